@@ -1,0 +1,13 @@
+//! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
+
+/// Joins an error chain into one sentence: "outer: inner: root".
+pub fn one_sentence(e: &anyhow::Error) -> String {
+    let mut s = String::new();
+    for (i, cause) in e.chain().enumerate() {
+        if i > 0 {
+            s.push_str(": ");
+        }
+        s.push_str(&cause.to_string());
+    }
+    s
+}

@@ -1,0 +1,1 @@
+//! Run-time fixed-point formats and the hardware arithmetic primitives built on them.

@@ -1,0 +1,29 @@
+//! The `shadesim` command line: clap arguments in, validated configs to the library, `anyhow`
+//! errors out as one sentence and a non-zero exit.
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Cycle-level simulator of a hardware Gouraud/Phong shading unit.
+#[derive(Parser)]
+#[command(name = "shadesim", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {}
+
+fn main() {
+    let cli = Cli::parse();
+    let result: anyhow::Result<i32> = match cli.cmd {};
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {}", cli::one_sentence(&e));
+            std::process::exit(2);
+        }
+    }
+}

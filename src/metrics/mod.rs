@@ -1,0 +1,1 @@
+//! Image comparison (NMSE, PSNR, max error, differing pixels, heat-map) and image I/O.
