@@ -14,11 +14,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Cmd {}
+enum Cmd {
+    /// Compare two images (NMSE, PSNR, max error, differing pixels; optional heat-map).
+    Compare(cli::compare::CompareArgs),
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<i32> = match cli.cmd {};
+    let result: anyhow::Result<i32> = match cli.cmd {
+        Cmd::Compare(a) => cli::compare::run(&a),
+    };
     match result {
         Ok(code) => std::process::exit(code),
         Err(e) => {
