@@ -17,13 +17,12 @@ pub enum ImageError {
         source: std::io::Error,
     },
     /// The file was read but is not a decodable PNG.
-    #[error("{} is not a valid PNG image", path.display())]
+    #[error("{} is not a valid PNG image: {message}", path.display())]
     Decode {
         /// The file that failed.
         path: PathBuf,
-        /// The decoder's complaint.
-        #[source]
-        source: image::ImageError,
+        /// The decoder's complaint (flattened: the decoder repeats itself along its chain).
+        message: String,
     },
     /// The image's fields are inconsistent, so it cannot be encoded.
     #[error("image is malformed: {0}")]
@@ -146,12 +145,13 @@ impl Image {
     /// Grey is replicated to three channels, 16-bit samples are scaled to 8 bits and alpha is
     /// dropped (not composited), so a transparent pixel keeps its stored colour.
     pub fn decode_png(bytes: &[u8], path: &Path) -> Result<Image, ImageError> {
-        let decoded = image::load_from_memory_with_format(bytes, image::ImageFormat::Png).map_err(
-            |source| ImageError::Decode {
-                path: path.to_path_buf(),
-                source,
-            },
-        )?;
+        let decoded =
+            image::load_from_memory_with_format(bytes, image::ImageFormat::Png).map_err(|e| {
+                ImageError::Decode {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                }
+            })?;
         let rgb = decoded.to_rgb8();
         let (width, height) = rgb.dimensions();
         let pixels = rgb.pixels().map(|p| p.0).collect();
