@@ -14,3 +14,4 @@ pub mod raster;
 pub mod scene;
 pub mod shade;
 pub mod util;
+pub mod hw;

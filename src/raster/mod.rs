@@ -2,3 +2,8 @@
 //! fixed-point reference rasterizer.
 
 pub mod coverage;
+pub mod ideal;
+pub mod reference;
+pub mod stats;
+
+pub use stats::{RenderStats, TriangleCounts};

@@ -1,0 +1,121 @@
+//! Triangle setup: the plane equation of an attribute in the direct form of SPEC §5,
+//!
+//! `A(x, y) = A0 + gx·(x − ax) + gy·(y − ay)`  (units: the attribute's LSB · 2^−G),
+//!
+//! where `(ax, ay)` is the anchor pixel (the pixel holding vertex 0), `A0` the plane's value at
+//! the anchor's centre and `gx`, `gy` its change per pixel, each rounded once here (setup
+//! rounding) with G = `gradient_extra_bits` extra fraction bits. Products and sums at a pixel
+//! are exact; the consumer rounds once at the end.
+
+use crate::fixed::round::div_round;
+use crate::fixed::{Counters, Rounding};
+
+/// Snapped triangle geometry shared by every attribute's plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TriGeom {
+    /// Vertices in sub-pixel units, `area2 > 0`.
+    pub v: [(i64, i64); 3],
+    /// Sub-pixel fraction bits.
+    pub sub_bits: u32,
+    /// Twice the area, sub-pixel units squared.
+    pub area2: i64,
+    /// The anchor pixel: the pixel holding vertex 0.
+    pub anchor: (i64, i64),
+}
+
+impl TriGeom {
+    /// Geometry of a snapped triangle (caller guarantees `area2 > 0`).
+    pub fn new(v: [(i64, i64); 3], sub_bits: u32) -> TriGeom {
+        let area2 = crate::raster::coverage::area2(&v);
+        let anchor = (v[0].0 >> sub_bits, v[0].1 >> sub_bits);
+        TriGeom { v, sub_bits, area2, anchor }
+    }
+}
+
+/// One attribute's plane; values are raw attribute LSBs · 2^−G.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Plane {
+    /// Value at the anchor pixel's centre.
+    pub a0: i64,
+    /// Change per pixel in x.
+    pub gx: i64,
+    /// Change per pixel in y.
+    pub gy: i64,
+}
+
+impl Plane {
+    /// Sets up the plane through the three vertex values `a` (raw, any format) with `g` extra
+    /// fraction bits: `gx = round(numx·2^(S+G)/D)`, `gy = round(numy·2^(S+G)/D)`,
+    /// `A0 = round((a0·D + numx·(cx−x0) + numy·(cy−y0))·2^G/D)`, where
+    /// `numx = (a1−a0)(y2−y0) − (a2−a0)(y1−y0)`, `numy = (a2−a0)(x1−x0) − (a1−a0)(x2−x0)`,
+    /// `D = area2` and `(cx, cy)` the anchor centre in sub-pixel units.
+    pub fn setup(t: &TriGeom, a: [i64; 3], g: u32, r: Rounding, c: &mut Counters) -> Plane {
+        let [(x0, y0), (x1, y1), (x2, y2)] = t.v;
+        let (da1, da2) = ((a[1] - a[0]) as i128, (a[2] - a[0]) as i128);
+        let numx = da1 * (y2 - y0) as i128 - da2 * (y1 - y0) as i128;
+        let numy = da2 * (x1 - x0) as i128 - da1 * (x2 - x0) as i128;
+        let d = t.area2 as i128;
+        let s = t.sub_bits;
+        let half = 1i64 << (s - 1);
+        let cx = (t.anchor.0 << s) + half;
+        let cy = (t.anchor.1 << s) + half;
+        let mut div = |n: i128| {
+            let (q, inexact) = div_round(n, d, r);
+            c.ops += 1;
+            c.inexact += inexact as u64;
+            q
+        };
+        let gx = div(numx << (s + g));
+        let gy = div(numy << (s + g));
+        let a0 = div((a[0] as i128 * d + numx * (cx - x0) as i128 + numy * (cy - y0) as i128) << g);
+        Plane { a0: a0 as i64, gx: gx as i64, gy: gy as i64 }
+    }
+
+    /// A flat plane holding `a` (raw) everywhere, G extra bits.
+    pub fn constant(a: i64, g: u32) -> Plane {
+        Plane { a0: a << g, gx: 0, gy: 0 }
+    }
+
+    /// The exact wide value at pixel `(x, y)` (direct form).
+    #[inline]
+    pub fn eval(&self, anchor: (i64, i64), x: i64, y: i64) -> i128 {
+        self.a0 as i128 + self.gx as i128 * (x - anchor.0) as i128 + self.gy as i128 * (y - anchor.1) as i128
+    }
+
+    /// True when every value over pixels with |x − ax| ≤ dx and |y − ay| ≤ dy fits an i64 with
+    /// a bit to spare, so [`Plane::eval_i64`] is exact there (the per-triangle fast path).
+    pub fn fits_i64(&self, dx: i64, dy: i64) -> bool {
+        let m = self.a0.unsigned_abs() as u128
+            + self.gx.unsigned_abs() as u128 * dx.unsigned_abs() as u128
+            + self.gy.unsigned_abs() as u128 * dy.unsigned_abs() as u128;
+        m < (1u128 << 62)
+    }
+
+    /// [`Plane::eval`] in i64, valid where [`Plane::fits_i64`] holds.
+    #[inline]
+    pub fn eval_i64(&self, anchor: (i64, i64), x: i64, y: i64) -> i64 {
+        self.a0 + self.gx * (x - anchor.0) + self.gy * (y - anchor.1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plane_reproduces_vertex_values_at_pixel_centres() {
+        // Vertices on pixel centres: the plane must give the vertex values exactly.
+        let s = 4;
+        let c = |p: i64| (p << s) + 8;
+        let t = TriGeom::new([(c(1), c(1)), (c(9), c(2)), (c(3), c(7))], s);
+        assert!(t.area2 > 0);
+        let a = [100 << 8, 30 << 8, 250 << 8];
+        let mut cnt = Counters::default();
+        let p = Plane::setup(&t, a, 16, Rounding::HalfEven, &mut cnt);
+        for (i, &(px, py)) in [(1, 1), (9, 2), (3, 7)].iter().enumerate() {
+            let v = p.eval(t.anchor, px, py);
+            let got = crate::fixed::round::round_shift(v, 16, Rounding::HalfEven);
+            assert!((got - a[i] as i128).abs() <= 1, "vertex {i}: {got} vs {}", a[i]);
+        }
+    }
+}
