@@ -14,11 +14,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Cmd {}
+enum Cmd {
+    /// Self-test every arithmetic unit: error in output LSBs against exact oracles.
+    Units(cli::units::UnitsArgs),
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<i32> = match cli.cmd {};
+    let result: anyhow::Result<i32> = match cli.cmd {
+        Cmd::Units(a) => cli::units::run(&a),
+    };
     match result {
         Ok(code) => std::process::exit(code),
         Err(e) => {
