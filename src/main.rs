@@ -17,12 +17,15 @@ struct Cli {
 enum Cmd {
     /// Compare two images (NMSE, PSNR, max error, differing pixels; optional heat-map).
     Compare(cli::compare::CompareArgs),
+    /// Self-test every arithmetic unit: error in output LSBs against exact oracles.
+    Units(cli::units::UnitsArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result: anyhow::Result<i32> = match cli.cmd {
         Cmd::Compare(a) => cli::compare::run(&a),
+        Cmd::Units(a) => cli::units::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),
