@@ -4,7 +4,12 @@
 //! parameter has its value. [`screen::project`] turns it into snapped screen-space triangles,
 //! which every renderer (ideal, reference, device) consumes.
 
+pub mod load;
 pub mod mesh;
+pub mod normals;
+pub mod obj;
+pub mod ply;
+pub mod tds;
 
 pub use mesh::Mesh;
 
