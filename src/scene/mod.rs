@@ -103,3 +103,4 @@ pub struct Scene {
     /// Background colour.
     pub background: [u8; 3],
 }
+pub mod screen;
