@@ -5,6 +5,8 @@
 //! which every renderer (ideal, reference, device) consumes.
 
 pub mod mesh;
+pub mod primitives;
+pub mod teapot;
 
 pub use mesh::Mesh;
 
