@@ -10,6 +10,9 @@ pub mod normals;
 pub mod obj;
 pub mod ply;
 pub mod tds;
+pub mod primitives;
+pub mod screen;
+pub mod teapot;
 
 pub use mesh::Mesh;
 
@@ -103,4 +106,4 @@ pub struct Scene {
     /// Background colour.
     pub background: [u8; 3],
 }
-pub mod screen;
+
