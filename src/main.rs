@@ -15,6 +15,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Render one image with the ideal, reference or device model.
+    Render(cli::render::RenderArgs),
     /// Compare two images (NMSE, PSNR, max error, differing pixels; optional heat-map).
     Compare(cli::compare::CompareArgs),
     /// Self-test every arithmetic unit: error in output LSBs against exact oracles.
@@ -24,6 +26,7 @@ enum Cmd {
 fn main() {
     let cli = Cli::parse();
     let result: anyhow::Result<i32> = match cli.cmd {
+        Cmd::Render(a) => cli::render::run(&a),
         Cmd::Compare(a) => cli::compare::run(&a),
         Cmd::Units(a) => cli::units::run(&a),
     };

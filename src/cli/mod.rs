@@ -1,6 +1,8 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod common;
 pub mod compare;
+pub mod render;
 pub mod units;
 
 /// Joins an error chain into one sentence: "outer: inner: root".

@@ -4,6 +4,8 @@
 //! parameter has its value. [`screen::project`] turns it into snapped screen-space triangles,
 //! which every renderer (ideal, reference, device) consumes.
 
+pub mod builtin;
+pub mod file;
 pub mod load;
 pub mod mesh;
 pub mod normals;

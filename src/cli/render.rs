@@ -1,0 +1,143 @@
+//! `shadesim render`: one image from the ideal, reference or device model.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+
+use shadesim::raster::RenderStats;
+
+use super::common::{load_device, load_scene, screen_of, SceneArgs, ShadeArgs};
+
+/// Which renderer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// f64 shading on the snapped geometry (ground truth).
+    Ideal,
+    /// The fixed-point reference rasterizer (golden model).
+    Reference,
+    /// The cycle-level device.
+    Device,
+}
+
+/// Arguments of `render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    shade: ShadeArgs,
+    /// Renderer.
+    #[arg(long, value_enum, default_value_t = Model::Reference)]
+    model: Model,
+    /// Device file (functional formats for reference; everything for device).
+    #[arg(long)]
+    hw: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The serialized summary of `render --json`.
+#[derive(Serialize)]
+struct RenderJson<'a> {
+    scene: &'a str,
+    model: Model,
+    method: String,
+    width: u32,
+    height: u32,
+    out: String,
+    render_seconds: f64,
+    stats: &'a RenderStats,
+    roots_per_phong_pixel: f64,
+}
+
+/// Runs `render`.
+pub fn run(a: &RenderArgs) -> Result<i32> {
+    let scene = load_scene(&a.scene)?;
+    let dev = load_device(a.hw.as_ref())?;
+    let cfg = a.shade.config();
+    let screen = screen_of(&scene, &dev);
+    let t0 = Instant::now();
+    let (image, stats) = match a.model {
+        Model::Ideal => shadesim::raster::ideal::render(&scene, &screen, &cfg)?,
+        Model::Reference => {
+            let out = shadesim::raster::reference::render(&scene, &screen, &dev.functional, &cfg)?;
+            (out.image, out.stats)
+        }
+        Model::Device => render_device(&scene, &screen, &dev, &cfg)?,
+    };
+    let secs = t0.elapsed().as_secs_f64();
+    image.save_png(&a.out).with_context(|| format!("cannot write {}", a.out.display()))?;
+    if a.json {
+        let j = RenderJson {
+            scene: &scene.name,
+            model: a.model,
+            method: cfg.label(),
+            width: scene.width,
+            height: scene.height,
+            out: a.out.display().to_string(),
+            render_seconds: secs,
+            stats: &stats,
+            roots_per_phong_pixel: stats.roots_per_phong_pixel(),
+        };
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        print_summary(&scene.name, a.model, &cfg.label(), scene.width, scene.height, &stats, secs);
+        println!("wrote {}", a.out.display());
+    }
+    Ok(0)
+}
+
+fn render_device(
+    scene: &shadesim::scene::Scene,
+    screen: &shadesim::scene::screen::ScreenMesh,
+    dev: &shadesim::hw::DeviceFile,
+    cfg: &shadesim::shade::ShadeConfig,
+) -> Result<(shadesim::metrics::Image, RenderStats)> {
+    let _ = (scene, screen, dev, cfg);
+    anyhow::bail!("the cycle-level device model is not part of this build yet; use --model reference or --model ideal")
+}
+
+/// Prints the human summary of a render.
+pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s: &RenderStats, secs: f64) {
+    let t = &s.triangles;
+    println!("{scene} {w}x{h}, {model:?} model, method {method}");
+    println!(
+        "  triangles: {} in; culled {} back-facing, {} off-screen, {} zero-area; {} from clipping",
+        t.input, t.culled_backface, t.culled_offscreen, t.culled_zero_area, t.clipped
+    );
+    println!("  shaded: {} flat, {} Gouraud, {} Phong", t.shaded_flat, t.shaded_gouraud, t.shaded_phong);
+    println!(
+        "  fragments: {} shaded ({} flat, {} Gouraud, {} Phong), {} written",
+        s.pixels, s.pixels_flat, s.pixels_gouraud, s.pixels_phong, s.writes
+    );
+    println!(
+        "  skipped: {} pow evaluations (specular rounds to 0), {} triangles kept off Phong, {} flat triangles without interpolators",
+        s.specular_skipped, s.phong_skipped_triangles, s.interp_skipped_triangles
+    );
+    let spans = s.znorm_spans_recurrence + s.znorm_spans_single_pixel + s.znorm_spans_antiparallel + s.znorm_spans_depth_limit;
+    if spans > 0 {
+        println!(
+            "  z-recurrence spans: {} recurred (mean {:.2} levels), {} single-pixel, {} antiparallel fallback, {} depth-limit fallback",
+            s.znorm_spans_recurrence,
+            s.znorm_levels as f64 / s.znorm_spans_recurrence.max(1) as f64,
+            s.znorm_spans_single_pixel,
+            s.znorm_spans_antiparallel,
+            s.znorm_spans_depth_limit
+        );
+    }
+    println!(
+        "  square roots: {} ({:.3} per Phong fragment); saturations {}",
+        s.roots,
+        s.roots_per_phong_pixel(),
+        s.saturations
+    );
+    println!("  render time {:.3} s ({:.1} M fragments/s)", secs, s.pixels as f64 / secs.max(1e-9) / 1e6);
+}
