@@ -122,13 +122,13 @@ pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s:
         "  skipped: {} pow evaluations (specular rounds to 0), {} triangles kept off Phong, {} flat triangles without interpolators",
         s.specular_skipped, s.phong_skipped_triangles, s.interp_skipped_triangles
     );
-    let spans = s.znorm_spans_recurrence + s.znorm_spans_single_pixel + s.znorm_spans_antiparallel + s.znorm_spans_depth_limit;
+    let spans = s.znorm_spans_recurrence + s.znorm_spans_ends_only + s.znorm_spans_antiparallel + s.znorm_spans_depth_limit;
     if spans > 0 {
         println!(
-            "  z-recurrence spans: {} recurred (mean {:.2} levels), {} single-pixel, {} antiparallel fallback, {} depth-limit fallback",
+            "  z-recurrence spans: {} recurred (mean {:.2} levels), {} one- or two-pixel, {} antiparallel fallback, {} depth-limit fallback",
             s.znorm_spans_recurrence,
             s.znorm_levels as f64 / s.znorm_spans_recurrence.max(1) as f64,
-            s.znorm_spans_single_pixel,
+            s.znorm_spans_ends_only,
             s.znorm_spans_antiparallel,
             s.znorm_spans_depth_limit
         );

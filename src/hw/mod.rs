@@ -203,8 +203,8 @@ impl Default for Functional {
             overflow: Overflow::Saturate,
             pow: PowConfig::SquareMultiply,
             specular_skip: true,
-            znorm: Znorm { target_lsb: 0.5, fallback_cos: -0.5 },
-            classifier: Classifier { mu: 0.02, q: 0.02, rho: 0.02 },
+            znorm: Znorm { target_lsb: 1.0, fallback_cos: -0.5 },
+            classifier: Classifier { mu: 0.25, q: 0.01, rho: 0.25 },
         }
     }
 }

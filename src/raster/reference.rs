@@ -219,9 +219,13 @@ fn shade_phong_span(
             let nb = if n > 1 { dp.normalize_exact(normals[n - 1])? } else { na };
             let plan = znorm::plan(dp, fr, na, nb, len)?;
             match plan.fallback {
-                Some(Fallback::SinglePixel) => {
-                    stats.znorm_spans_single_pixel += 1;
-                    emit(dp, stats, 0, na)
+                Some(Fallback::EndsOnly) => {
+                    stats.znorm_spans_ends_only += 1;
+                    emit(dp, stats, 0, na)?;
+                    if n > 1 {
+                        emit(dp, stats, 1, nb)?;
+                    }
+                    Ok(())
                 }
                 Some(f) => {
                     match f {

@@ -49,7 +49,7 @@ pub struct RenderStats {
     /// z-recurrence spans by outcome.
     pub znorm_spans_recurrence: u64,
     /// See `znorm_spans_recurrence`.
-    pub znorm_spans_single_pixel: u64,
+    pub znorm_spans_ends_only: u64,
     /// See `znorm_spans_recurrence`.
     pub znorm_spans_antiparallel: u64,
     /// See `znorm_spans_recurrence`.

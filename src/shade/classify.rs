@@ -22,7 +22,8 @@ pub struct Decision {
 /// `vn` are the quantised vertex normals, `face` the quantised unit face normal, `colors` the
 /// three vertex colours (colour format). Flat if the colours are identical; else Gouraud if
 /// for every vertex pair |Ni·N − Nj·N| ≤ μ, |Ni·H − Nj·H| ≤ q and |Ni·L − Nj·L| ≤ ρ (dot
-/// products in the dot format); else Phong. The cone variant also sends a triangle to Phong
+/// products in the dot format; N·H clamped from below at the frame's zero-specular threshold,
+/// since every N·H under it gives the same, zero, specular term); else Phong. The cone variant also sends a triangle to Phong
 /// when [`cone_gain`] shows a highlight inside the normals' cone that the vertices miss.
 pub fn classify(
     dp: &mut Datapath,
@@ -40,7 +41,8 @@ pub fn classify(
     let mut c = [0i64; 3];
     for i in 0..3 {
         a[i] = dp.dot.dot(vn[i], face)?;
-        b[i] = dp.dot.dot(vn[i], fr.h)?;
+        // N·H as the specular path sees it: at or below the zero threshold the term is 0.
+        b[i] = dp.dot.dot(vn[i], fr.h)?.max(fr.spec_zero_below);
         c[i] = dp.dot.dot(vn[i], fr.l)?;
     }
     let ok = |v: &[i64; 3], t: i64| {

@@ -41,6 +41,9 @@ pub struct Frame {
     /// Pow inputs x ≤ this raw value give a specular contribution that rounds to zero in every
     /// channel: the pow unit is skipped for them (None: no skip).
     pub skip_below: Option<i64>,
+    /// The same threshold whether or not skipping is enabled: N·H at or below it gives a
+    /// specular term of exactly zero (the classifier's q test clamps N·H here).
+    pub spec_zero_below: i64,
     /// 255.0 in the accumulator format.
     pub accum_255: i64,
     /// ε of the z-recurrence, as 2ε in the znorm_z format: stop when 2 − z_(k+1) ≤ this.
@@ -73,11 +76,8 @@ impl Frame {
         let ks_ii = scene.ii.map(|c| quantize(m.ks * c, f.color, ri));
         let accum_255 = quantize(255.0, f.accum, Rounding::HalfEven);
         let ks_ii_max_raw = ks_ii.iter().copied().max().unwrap_or(0);
-        let skip_below = if func.specular_skip {
-            Some(skip_threshold(dp, ks_ii_max_raw))
-        } else {
-            None
-        };
+        let spec_zero_below = skip_threshold(dp, ks_ii_max_raw);
+        let skip_below = func.specular_skip.then_some(spec_zero_below);
         let ii_max = scene.ii.iter().cloned().fold(0.0, f64::max);
         let sens = ii_max * (m.kd + m.n as f64 * m.ks);
         let eps = if sens > 0.0 { func.znorm.target_lsb / sens } else { 1.0 };
@@ -94,6 +94,7 @@ impl Frame {
             n: m.n,
             model: m.specular,
             skip_below,
+            spec_zero_below,
             accum_255,
             znorm_two_eps: two_eps,
             znorm_eps: eps,

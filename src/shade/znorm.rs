@@ -5,6 +5,7 @@
 //!
 //! - `z_1 = sqrt(2 + 2c)`, `z_(k+1) = sqrt(2 + z_k)` (sqrt unit, u3.Fz → znorm_z);
 //! - stop at the smallest `k ≥ 0` with `2 − z_(k+1) ≤ 2ε` (i.e. `d_(k+1) ≤ ε`);
+//! - spans of one or two pixels need no plan: both are span ends;
 //! - fall back to exact per-pixel normalisation when `c < fallback_cos` (ψ → π, z_1 → 0) or
 //!   when `k` would exceed `ceil(log2(len))` (pieces shorter than a pixel);
 //! - level-k nodes sit at span parameter `t = j/2^k`: `N = (N_left + N_right)·(1/z_k)`
@@ -29,8 +30,8 @@ pub const MAX_LEVELS: usize = 15;
 /// Why a span is normalised exactly instead of by the recurrence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Fallback {
-    /// A one-pixel span: its only pixel is a span end.
-    SinglePixel,
+    /// A span of one or two pixels: every pixel is a span end, already exact.
+    EndsOnly,
     /// cos ψ below `fallback_cos`: the end normals are nearly antiparallel.
     Antiparallel,
     /// ε not reached within ceil(log2(len)) levels.
@@ -85,8 +86,8 @@ pub fn reached(fr: &Frame, z: i64) -> bool {
 /// Plans a span of `len` intervals between exact unit end normals `na`, `nb`.
 pub fn plan(dp: &mut Datapath, fr: &Frame, na: [i64; 3], nb: [i64; 3], len: u32) -> Result<ZPlan, OverflowError> {
     let mut p = ZPlan { levels: 0, fallback: None, recips: [0; MAX_LEVELS + 1] };
-    if len == 0 {
-        p.fallback = Some(Fallback::SinglePixel);
+    if len <= 1 {
+        p.fallback = Some(Fallback::EndsOnly);
         return Ok(p);
     }
     let c = dp.dot.dot(na, nb)?;
