@@ -14,11 +14,16 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Cmd {}
+enum Cmd {
+    /// List the built-in scenes with their triangle counts and resolutions.
+    Scenes(cli::scenes::Args),
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<i32> = match cli.cmd {};
+    let result: anyhow::Result<i32> = match cli.cmd {
+        Cmd::Scenes(a) => cli::scenes::run(&a),
+    };
     match result {
         Ok(code) => std::process::exit(code),
         Err(e) => {

@@ -1,5 +1,7 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod scenes;
+
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {
     let mut s = String::new();

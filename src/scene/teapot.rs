@@ -167,9 +167,10 @@ pub fn patch_normal(p: &Patch, u: f64, v: f64, scale: f64) -> DVec3 {
 ///
 /// The teapot's patches have ∂P/∂u × ∂P/∂v pointing inward, so the outward normal is its
 /// negation and quad (i, j) becomes triangles (i,j)(i+1,j+1)(i+1,j) and (i,j)(i,j+1)(i+1,j+1),
-/// counter-clockwise seen from outside. Vertices on shared patch
-/// edges get bit-identical positions (the evaluation is exact at t = 0 and 1), so the mesh is
-/// crack-free; they keep separate indices because their normals come from different patches.
+/// counter-clockwise seen from outside. Evaluated positions that agree to within rounding
+/// (shared patch edges, collapsed rows) are then welded to one bit-identical value, so the
+/// mesh is crack-free and pole triangles have exactly zero area; they keep separate indices
+/// because their normals come from different patches.
 pub fn tessellate_patches(patches: &[Patch], level: u32) -> Mesh {
     let l = level.clamp(1, MAX_LEVEL) as usize;
     let per = (l + 1) * (l + 1);
@@ -202,11 +203,49 @@ pub fn tessellate_patches(patches: &[Patch], level: u32) -> Mesh {
             }
         }
     }
+    weld_positions(&mut positions);
     Mesh {
         positions,
         normals: Some(normals),
         triangles,
         smoothing: None,
+    }
+}
+
+/// Gives positions closer than 1e-9 of the model's size one value: that of the first in the
+/// cluster (in index order), so the result does not depend on sorting ties.
+pub fn weld_positions(positions: &mut [DVec3]) {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for p in positions.iter() {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let tol = 1e-9 * (hi - lo).length();
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by(|&a, &b| positions[a].x.total_cmp(&positions[b].x).then(a.cmp(&b)));
+    // Union-find whose root is always the smallest index of its cluster.
+    let mut parent: Vec<usize> = (0..positions.len()).collect();
+    fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if positions[j].x - positions[i].x > tol {
+                break;
+            }
+            if (positions[j] - positions[i]).length() <= tol {
+                let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+                parent[ri.max(rj)] = ri.min(rj);
+            }
+        }
+    }
+    for i in 0..positions.len() {
+        let r = find(&mut parent, i);
+        positions[i] = positions[r];
     }
 }
 
