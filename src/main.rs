@@ -21,6 +21,8 @@ enum Cmd {
     Compare(cli::compare::CompareArgs),
     /// Self-test every arithmetic unit: error in output LSBs against exact oracles.
     Units(cli::units::UnitsArgs),
+    /// List the built-in scenes with their triangle counts and resolutions.
+    Scenes(cli::scenes::Args),
 }
 
 fn main() {
@@ -29,6 +31,7 @@ fn main() {
         Cmd::Render(a) => cli::render::run(&a),
         Cmd::Compare(a) => cli::compare::run(&a),
         Cmd::Units(a) => cli::units::run(&a),
+        Cmd::Scenes(a) => cli::scenes::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

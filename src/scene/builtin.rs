@@ -29,17 +29,32 @@ pub fn default_light() -> DVec3 {
 
 /// Built-in scenes as (name, description).
 pub const NAMES: &[(&str, &str)] = &[
-    ("teapot", "the default: Utah teapot, level 8, thesis lighting, 3/4 view"),
+    (
+        "teapot",
+        "the default: Utah teapot, level 8, thesis lighting, 3/4 view",
+    ),
     ("teapot_hd", "the default teapot at 1920×1080"),
     ("teapot_fine", "the teapot at level 32 (small triangles)"),
-    ("teapot_ortho", "the default teapot through an orthographic camera"),
+    (
+        "teapot_ortho",
+        "the default teapot through an orthographic camera",
+    ),
     ("sphere", "UV sphere, level 24"),
-    ("sphere_fine", "icosphere, level 6: triangles of a few pixels each"),
+    (
+        "sphere_fine",
+        "icosphere, level 6: triangles of a few pixels each",
+    ),
     ("icosphere", "icosphere, level 3"),
     ("torus", "torus, level 24"),
     ("cube", "faceted cube, 3/4 view"),
-    ("plane", "one square of 2 triangles filling a 1024×1024 image (throughput)"),
-    ("highlight", "one triangle whose highlight lies inside it while its vertex N·H are equal and low"),
+    (
+        "plane",
+        "one square of 2 triangles filling a 1024×1024 image (throughput)",
+    ),
+    (
+        "highlight",
+        "one triangle whose highlight lies inside it while its vertex N·H are equal and low",
+    ),
 ];
 
 fn primitive_scene(name: &str, p: Primitive, level: u32, look: &Look) -> Option<Scene> {

@@ -227,7 +227,9 @@ pub fn frame_camera(
     if unit(up) == DVec3::ZERO {
         return Err("field `camera.up` must not be the zero vector".into());
     }
-    let projection = spec.projection.unwrap_or(ProjectionSpec::Perspective { fov_y_deg: None });
+    let projection = spec
+        .projection
+        .unwrap_or(ProjectionSpec::Perspective { fov_y_deg: None });
     let fov = match projection {
         ProjectionSpec::Perspective { fov_y_deg } => {
             let f = fov_y_deg.unwrap_or(DEFAULT_FOV_Y_DEG);
@@ -289,7 +291,12 @@ pub fn frame_camera(
     }
     let projection = match (projection, fov) {
         (_, Some(f)) => Projection::Perspective { fov_y_deg: f },
-        (ProjectionSpec::Orthographic { half_height: Some(h) }, None) => {
+        (
+            ProjectionSpec::Orthographic {
+                half_height: Some(h),
+            },
+            None,
+        ) => {
             if !(h.is_finite() && h > 0.0) {
                 return Err(format!(
                     "field `camera.projection.half_height` is {h}, but it must be > 0"
@@ -428,7 +435,8 @@ pub fn validate_look(look: &Look) -> Result<(), String> {
 /// Builds a scene from a world-space mesh and its parameters, validating everything.
 pub fn assemble(name: &str, mut mesh: Mesh, look: &Look) -> Result<Scene, String> {
     validate_look(look)?;
-    mesh.validate().map_err(|e| format!("the object is unusable: {e}"))?;
+    mesh.validate()
+        .map_err(|e| format!("the object is unusable: {e}"))?;
     if mesh.normals.is_none() {
         mesh = normals::compute_normals(&mesh, NormalWeighting::Angle, DEFAULT_CREASE_DEG);
     }
@@ -483,7 +491,10 @@ fn read_text(path: &Path, what: &str) -> Result<String, SceneError> {
     String::from_utf8(bytes).map_err(|e| {
         invalid(
             path,
-            format!("it is not UTF-8 text (bad byte at offset {})", e.utf8_error().valid_up_to()),
+            format!(
+                "it is not UTF-8 text (bad byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
         )
     })
 }
@@ -503,7 +514,10 @@ fn load_object_mesh(
         if !(1..=teapot::MAX_LEVEL).contains(&l) {
             return Err(invalid(
                 path,
-                format!("field `object.level` is {l}, but it must be in 1..={}", teapot::MAX_LEVEL),
+                format!(
+                    "field `object.level` is {l}, but it must be in 1..={}",
+                    teapot::MAX_LEVEL
+                ),
             ));
         }
         return Ok(teapot::tessellate_patches(&patches, l));
@@ -537,10 +551,7 @@ fn build_object(
             path,
             "field `object` gives both `primitive` and `mesh`; give one",
         )),
-        (None, None) => Err(invalid(
-            path,
-            "field `object` needs `primitive` or `mesh`",
-        )),
+        (None, None) => Err(invalid(path, "field `object` needs `primitive` or `mesh`")),
         (Some(p), None) => {
             if obj.normals.is_some() || obj.crease_deg.is_some() {
                 return Err(invalid(
@@ -592,8 +603,7 @@ fn build_object(
 /// Loads a scene JSON file (see docs/scene.md); returns the scene and any warnings.
 pub fn load_scene_file(path: &Path) -> Result<(Scene, Vec<String>), SceneError> {
     let text = read_text(path, "scene file")?;
-    let file: SceneFile =
-        serde_json::from_str(&text).map_err(|e| invalid(path, format!("{e}")))?;
+    let file: SceneFile = serde_json::from_str(&text).map_err(|e| invalid(path, format!("{e}")))?;
     let mut warnings = Vec::new();
     let mut look = Look::default();
     if let Some(cam) = file.camera {

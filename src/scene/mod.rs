@@ -16,6 +16,7 @@ pub mod primitives;
 pub mod screen;
 pub mod teapot;
 
+
 pub use mesh::Mesh;
 
 use glam::DVec3;

@@ -176,7 +176,11 @@ fn clip_plane(poly: &mut Vec<PV>, tmp: &mut Vec<PV>, d: impl Fn(&PV) -> f64) -> 
         }
         if (da >= 0.0) != (db >= 0.0) {
             // Interpolate from the inside vertex so the result is the same for either order.
-            let (i0, i1, d0, d1) = if da >= 0.0 { (a, b, da, db) } else { (b, a, db, da) };
+            let (i0, i1, d0, d1) = if da >= 0.0 {
+                (a, b, da, db)
+            } else {
+                (b, a, db, da)
+            };
             let t = d0 / (d0 - d1);
             let mut v = lerp(i0, i1, t);
             if v.n == DVec3::ZERO {
