@@ -566,3 +566,37 @@ fn primitive_generators_match_their_names() {
             .is_some_and(|n| n.iter().all(|v| v.is_finite())));
     }
 }
+
+fn model(name: &str) -> String {
+    format!(
+        "{}/../shared/data/models/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn mesh_files_resolve_with_the_default_look() {
+    for m in ["box.obj", "cube.ply", "test1.3ds", "Wuson.ply"] {
+        let (scene, _) = resolve(&model(m)).unwrap_or_else(|e| panic!("{m}: {e}"));
+        assert_eq!((scene.width, scene.height), (512, 512));
+        let n = scene.mesh.normals.as_ref().expect("normals");
+        assert!(n.iter().all(|v| v.is_finite()), "{m}");
+        let sm = project(&scene, &ProjectConfig::default());
+        check_screen(&sm, m);
+        assert!(sm.cull.emitted > 0, "{m}: {:?}", sm.cull);
+    }
+    // A scene file naming a mesh relative to itself, with computed normals.
+    let d = tmp_dir("meshref");
+    let rel = format!("{}/../shared/data/models", env!("CARGO_MANIFEST_DIR"));
+    let p = write(
+        &d,
+        "wuson.json",
+        &format!(
+            r#"{{"object": {{"mesh": "{rel}/WusonOBJ.obj", "normals": "area", "crease_deg": 45}}}}"#
+        ),
+    );
+    let (scene, _) = resolve(&p).expect("wuson scene");
+    assert_eq!(scene.name, "wuson");
+    let e = err_of(resolve(&model("invalid/../nonexistent.obj")));
+    assert!(e.contains("nonexistent.obj"), "{e}");
+}

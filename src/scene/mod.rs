@@ -4,17 +4,15 @@
 //! parameter has its value. [`screen::project`] turns it into snapped screen-space triangles,
 //! which every renderer (ideal, reference, device) consumes.
 
+pub mod mesh;
+
+pub use mesh::Mesh;
+
 pub mod builtin;
 pub mod file;
-pub mod mesh;
 pub mod primitives;
 pub mod screen;
 pub mod teapot;
-
-pub mod load;
-pub mod normals;
-
-pub use mesh::Mesh;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
