@@ -34,7 +34,10 @@ fn ideal_img(s: &Scene, sm: &ScreenMesh, method: Method, normalize: Normalize) -
 #[test]
 fn closed_mesh_is_watertight_under_the_fill_rule() {
     let f = Functional::default();
-    for name in ["sphere", "icosphere", "torus"] {
+    for name in ["sphere", "icosphere", "cube"] {
+        // Convex closed meshes: every pixel of the silhouette has exactly one front face. (Not
+        // sphere_fine: there, edge-on triangles at the silhouette can flip orientation when
+        // snapped, a property of snapping that the fill rule cannot undo.)
         let s = scene(name, Some((256, 256)));
         let front = screen(&s, &f);
         let mut back_scene = s.clone();
@@ -59,12 +62,7 @@ fn closed_mesh_is_watertight_under_the_fill_rule() {
         assert!(inside > 1000, "{name}: the silhouette covers {inside} pixels");
         for i in 0..cf.len() {
             assert!(cf[i] <= 1, "{name}: pixel {} painted {} times by front faces", i, cf[i]);
-            if name != "torus" {
-                // Convex: every pixel inside the silhouette has exactly one front face.
-                assert_eq!(cf[i] > 0, cb[i] > 0, "{name}: pixel ({}, {}) gap or overhang", i % 256, i / 256);
-            } else if cb[i] > 0 {
-                assert_eq!(cf[i], 1, "{name}: pixel ({}, {}) inside the silhouette is not painted", i % 256, i / 256);
-            }
+            assert_eq!(cf[i] > 0, cb[i] > 0, "{name}: pixel ({}, {}) gap or overhang", i % 256, i / 256);
         }
     }
 }
