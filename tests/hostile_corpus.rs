@@ -200,3 +200,18 @@ fn lying_sizes_are_refused_quickly() {
         println!("{e}");
     }
 }
+
+#[test]
+fn stacked_coincident_faces_stay_fast() {
+    // 200,000 copies of one triangle: every vertex has valence 200,000.
+    let mut obj = b"v 0 0 0\nv 1 0 0\nv 0 1 0\n".to_vec();
+    for _ in 0..200_000 {
+        obj.extend_from_slice(b"f 1 2 3\n");
+    }
+    let t0 = Instant::now();
+    let l = parse_mesh(&obj, MeshFormat::Obj, "stack.obj").expect("valid");
+    let c = compute_normals(&l.mesh, NormalWeighting::Angle, 30.0);
+    assert!(t0.elapsed() < LIMIT, "{:?}", t0.elapsed());
+    assert_eq!(c.positions.len(), 3);
+    assert!(check(&obj, MeshFormat::Obj, "stack.obj"));
+}

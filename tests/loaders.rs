@@ -324,6 +324,11 @@ fn ply_refusals_and_byte_orders() {
         "no vertex element",
     );
     refuse(b"plx\n", MeshFormat::Ply, "magic");
+    refuse(
+        b"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nelement vertex 0\nend_header\n",
+        MeshFormat::Ply,
+        "a second 'vertex' element",
+    );
 }
 
 /// A 3DS file with one object holding the given vertices and faces (+ optional smoothing).

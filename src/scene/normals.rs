@@ -146,6 +146,7 @@ pub fn compute_normals(mesh: &Mesh, weighting: NormalWeighting, crease_deg: f64)
     // The normal of each triangle corner.
     let mut corner = vec![[DVec3::ZERO; 3]; mesh.triangles.len()];
     let mut by_mask: HashMap<u32, DVec3> = HashMap::new();
+    let mut by_normal: HashMap<[u64; 3], DVec3> = HashMap::new();
     for v in 0..n_class {
         let inc = &list[start[v]..start[v + 1]];
         let sum_where = |keep: &dyn Fn(usize) -> bool| -> DVec3 {
@@ -159,6 +160,7 @@ pub fn compute_normals(mesh: &Mesh, weighting: NormalWeighting, crease_deg: f64)
             unit_or_zero(s)
         };
         by_mask.clear();
+        by_normal.clear();
         let mut all: Option<DVec3> = None;
         for &(t, k) in inc {
             let t = t as usize;
@@ -178,7 +180,11 @@ pub fn compute_normals(mesh: &Mesh, weighting: NormalWeighting, crease_deg: f64)
                     if all_smooth || f == DVec3::ZERO {
                         *all.get_or_insert_with(|| sum_where(&|_| true))
                     } else {
-                        sum_where(&|g| f.dot(faces.normal[g]) >= cos_crease)
+                        // Faces with bitwise-equal normals get equal sums; caching them keeps
+                        // stacks of coincident faces linear instead of quadratic.
+                        *by_normal
+                            .entry(f.to_array().map(f64::to_bits))
+                            .or_insert_with(|| sum_where(&|g| f.dot(faces.normal[g]) >= cos_crease))
                     }
                 }
             };

@@ -443,6 +443,11 @@ fn parse_header(
                     "header line {ln}: element '{}' has no valid count",
                     clip(name)
                 ))?;
+                if (name == "vertex" || name == "face") && elements.iter().any(|e| e.name == name) {
+                    return Err(format!(
+                        "header line {ln}: a second '{name}' element is declared"
+                    ));
+                }
                 elements.push(Element {
                     name: name.to_string(),
                     count,

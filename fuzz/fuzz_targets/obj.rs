@@ -1,0 +1,15 @@
+//! Fuzzes the obj loader: any input must give Ok(valid mesh) or an error, never a panic.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use shadesim::scene::load::{parse_mesh, MeshFormat};
+use shadesim::scene::normals::{compute_normals, NormalWeighting};
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(l) = parse_mesh(data, MeshFormat::Obj, "fuzz") {
+        assert!(l.mesh.validate().is_ok());
+        let c = compute_normals(&l.mesh, NormalWeighting::Angle, 30.0);
+        assert!(c.validate().is_ok());
+        assert!(c.normals.iter().flatten().all(|n| n.is_finite()));
+    }
+});
