@@ -139,7 +139,8 @@ pub fn compute_normals(mesh: &Mesh, weighting: NormalWeighting, crease_deg: f64)
         .smoothing
         .as_ref()
         .filter(|s| s.len() == mesh.triangles.len());
-    let all_smooth = !(crease_deg < 180.0);
+    // NaN counts as "no crease": smooth everything rather than split everything.
+    let all_smooth = crease_deg >= 180.0 || crease_deg.is_nan();
     let cos_crease =
         libm::cos(crease_deg.clamp(0.0, 180.0) * (std::f64::consts::PI / 180.0)) - 1e-12;
 
