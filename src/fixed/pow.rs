@@ -166,6 +166,13 @@ fn pow_bounds(o: u64, n: u32, p: u64) -> (Bound, Bound) {
 /// integer that is the answer (rounding is monotone). Otherwise `p` grows ×4 until it does,
 /// which it must: at p ≥ n·bits(a) the bounds are exact.
 pub fn pow_exact_raw(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Rounding) -> (u64, bool) {
+    pow_exact_raw_from(a, in_frac, n, out_frac, r, 128)
+}
+
+/// [`pow_exact_raw`] starting at `p0` bits of precision: tests use a tiny `p0` to drive the
+/// precision-raising path that 128 bits almost never needs.
+#[doc(hidden)]
+pub fn pow_exact_raw_from(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Rounding, p0: u64) -> (u64, bool) {
     debug_assert!(in_frac <= 63 && (a as u128) <= 1u128 << in_frac && out_frac <= 62);
     if n == 0 {
         return (1u64 << out_frac, false);
@@ -181,7 +188,7 @@ pub fn pow_exact_raw(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Rounding) -
         return round_big(&[1], -e0, r);
     }
     let exact_bits = n as u64 * (64 - o.leading_zeros() as u64);
-    let mut p: u64 = 128;
+    let mut p: u64 = p0.max(2);
     loop {
         let (lo, hi) = pow_bounds(o, n, p);
         let (ql, il) = round_big(&lo.m, -(lo.e + e0), r);
@@ -189,9 +196,9 @@ pub fn pow_exact_raw(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Rounding) -
             return (ql, il);
         }
         let (qh, _) = round_big(&hi.m, -(hi.e + e0), r);
-        if ql == qh || p >= exact_bits {
-            // lo ≠ hi means the value is not on the output grid (a grid value would have
-            // been computed exactly), so the result is inexact.
+        if (ql == qh && p >= 64) || p >= exact_bits {
+            // lo ≠ hi at p ≥ 64 means the value is not on the output's half-LSB grid: a grid
+            // value x^n = o^n·2^−k has o^n < 2^64 and would have been computed exactly.
             return (ql, true);
         }
         p *= 4;
