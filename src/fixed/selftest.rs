@@ -229,8 +229,11 @@ impl Acc {
         }
     }
 
-    /// Adds one input: its error (None if it saturated) and oracle agreement.
-    fn add(&mut self, input: &[i64], err: Option<f64>, oracle_ok: Option<bool>) {
+    /// Adds one input: its result `q` (which must lie in `fmt`: a result outside its format
+    /// is a silent wrap and counts as an infinite error), its error (None if it saturated)
+    /// and oracle agreement.
+    fn add(&mut self, fmt: Format, q: i64, input: &[i64], err: Option<f64>, oracle_ok: Option<bool>) {
+        let err = if fmt.contains(q) { err } else { Some(f64::INFINITY) };
         self.n += 1;
         if let Some(e) = err {
             self.measured += 1;
@@ -353,7 +356,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let q = if is_sub { u.sub(x, y) } else { u.add(x, y) }.unwrap_or(0);
             let v = if is_sub { x as i128 - y as i128 } else { x as i128 + y as i128 };
             let sat = u.counters().saturations != before;
-            acc.add(&[x, y], (!sat).then(|| err_exact(q, v, c.frac(), c.frac())), None);
+            acc.add(c, q, &[x, y], (!sat).then(|| err_exact(q, v, c.frac(), c.frac())), None);
         });
         let op = if is_sub { "-" } else { "+" };
         out.push(acc.report(name, format!("{c} {op} {c} -> {c}"), r, ex, 0.0, u.counters(), String::new()));
@@ -369,7 +372,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let q = u.mul(x, y).unwrap_or(0);
             let sat = u.counters().saturations != before;
             let e = err_exact(q, x as i128 * y as i128, a.frac() + b.frac(), c.frac());
-            acc.add(&[x, y], (!sat).then_some(e), None);
+            acc.add(c, q, &[x, y], (!sat).then_some(e), None);
         });
         let bound = bound_if(a.frac() + b.frac() > c.frac(), r);
         out.push(acc.report("mul", format!("{a} x {b} -> {c}"), r, ex, bound, u.counters(), String::new()));
@@ -389,7 +392,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 (u.shr(x, k).unwrap_or(0), x as i128, d.frac() + k)
             };
             let sat = u.counters().saturations != before;
-            acc.add(&[x], (!sat).then(|| err_exact(q, v, from, d.frac())), None);
+            acc.add(d, q, &[x], (!sat).then(|| err_exact(q, v, from, d.frac())), None);
         });
         let bound = bound_if(!left, r);
         let op = if left { "<<" } else { ">>" };
@@ -403,7 +406,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
         let mut acc = Acc::new(true);
         let ex = for_inputs2(z, z, opts, 6, |x, y| {
             let ok = u.cmp(x, y) == x.cmp(&y);
-            acc.add(&[x, y], Some(if ok { 0.0 } else { 1.0 }), Some(ok));
+            acc.add(z, 0, &[x, y], Some(if ok { 0.0 } else { 1.0 }), Some(ok));
         });
         out.push(acc.report("cmp", format!("{z} <=> {z}"), r, ex, 0.0, u.counters(), String::new()));
     }
@@ -417,7 +420,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let before = u.counters().saturations;
             let q = u.clamp(x);
             let sat = u.counters().saturations != before;
-            acc.add(&[x], (!sat).then(|| err_exact(q, x as i128, a.frac(), c.frac())), None);
+            acc.add(c, q, &[x], (!sat).then(|| err_exact(q, x as i128, a.frac(), c.frac())), None);
         });
         let bound = bound_if(a.frac() > c.frac(), r);
         out.push(acc.report("clamp", format!("{a} -> {c} [0, max]"), r, ex, bound, u.counters(), String::new()));
@@ -440,7 +443,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 .flatten()
                 .map(|v| oracle::saturate(v, c.min_raw(), c.max_raw()).0);
             let exact = (x as f64 * pow2(2 * c.frac() as i32 - a.frac() as i32)).sqrt();
-            acc.add(&[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
         });
         out.push(acc.report("sqrt", format!("{a} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
     }
@@ -462,7 +465,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 .flatten()
                 .map(|v| oracle::saturate(v, c.min_raw(), c.max_raw()).0);
             let exact = (pow2(2 * c.frac() as i32 + a.frac() as i32) / x as f64).sqrt();
-            acc.add(&[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
         });
         out.push(acc.report("rsqrt", format!("{a} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
     }
@@ -481,7 +484,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 oracle::saturate(v, c.min_raw(), c.max_raw()).0
             });
             let exact = pow2((c.frac() + a.frac()) as i32) / x as f64;
-            acc.add(&[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
         });
         out.push(acc.report("recip", format!("{a} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
     }
@@ -505,7 +508,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 oracle::saturate(oracle::div_rational(n, d, r), c.min_raw(), c.max_raw()).0
             });
             let exact = x as f64 * pow2(k) / y as f64;
-            acc.add(&[x, y], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(c, q, &[x, y], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
         });
         out.push(acc.report("div", format!("{a} / {b} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
     }
@@ -523,7 +526,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let q = u.dot(x, y).unwrap_or(0);
             let sat = u.counters().saturations != before;
             let e = err_exact(q, Dot3Unit::exact(x, y), a.frac() + b.frac(), c.frac());
-            acc.add(&[x[0], x[1], x[2], y[0], y[1], y[2]], (!sat).then_some(e), None);
+            acc.add(c, q, &[x[0], x[1], x[2], y[0], y[1], y[2]], (!sat).then_some(e), None);
         }
         let bound = bound_if(a.frac() + b.frac() > c.frac(), r);
         out.push(acc.report("dot3", format!("{a}^3 . {b}^3 -> {c}"), r, false, bound, u.counters(), String::new()));
@@ -545,7 +548,7 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let ex = for_inputs1(a, opts, 13, |x| {
                 let (q, sat, cn) = op(x);
                 last = cn;
-                acc.add(&[x], (!sat).then(|| (q as f64 - exact(x)).abs()), None);
+                acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact(x)).abs()), None);
             });
             acc.report(name, fm.clone(), r, ex, bound, last, params)
         };
