@@ -25,7 +25,13 @@ fn f64_round(p: i128, s: u32, r: Rounding) -> i128 {
 
 #[test]
 fn sqrt_every_16bit_input_is_correctly_rounded() {
-    for (inp, out) in [("u2.14", "u2.14"), ("u0.16", "u0.16"), ("u16.0", "u8.8"), ("s1.14", "u1.15"), ("u8.8", "u4.12")] {
+    for (inp, out) in [
+        ("u2.14", "u2.14"),
+        ("u0.16", "u0.16"),
+        ("u16.0", "u8.8"),
+        ("s1.14", "u1.15"),
+        ("u8.8", "u4.12"),
+    ] {
         let (inp, out) = (f(inp), f(out));
         for r in Rounding::ALL {
             let mut u = SqrtUnit::new(inp, out, r, Overflow::Saturate).unwrap();
@@ -44,7 +50,11 @@ fn sqrt_every_16bit_input_is_correctly_rounded() {
                 };
                 assert_eq!(got, want, "sqrt {inp}->{out} {r} x={x:#x}");
             }
-            assert_eq!(u.counters().saturations, sats, "sqrt {inp}->{out} {r} saturation count");
+            assert_eq!(
+                u.counters().saturations,
+                sats,
+                "sqrt {inp}->{out} {r} saturation count"
+            );
             assert_eq!(u.counters().ops, (inp.max_raw() - inp.min_raw() + 1) as u64);
         }
     }
@@ -52,7 +62,12 @@ fn sqrt_every_16bit_input_is_correctly_rounded() {
 
 #[test]
 fn rsqrt_every_16bit_input_is_correctly_rounded() {
-    for (inp, out) in [("u2.14", "u2.14"), ("u0.16", "u4.12"), ("u16.0", "u0.16"), ("s1.14", "u3.13")] {
+    for (inp, out) in [
+        ("u2.14", "u2.14"),
+        ("u0.16", "u4.12"),
+        ("u16.0", "u0.16"),
+        ("s1.14", "u3.13"),
+    ] {
         let (inp, out) = (f(inp), f(out));
         for r in Rounding::ALL {
             let mut u = RsqrtUnit::new(inp, out, r, Overflow::Saturate).unwrap();
@@ -74,14 +89,24 @@ fn rsqrt_every_16bit_input_is_correctly_rounded() {
                 };
                 assert_eq!(got, want, "rsqrt {inp}->{out} {r} x={x:#x}");
             }
-            assert_eq!(u.counters().saturations, sats, "rsqrt {inp}->{out} {r} saturation count");
+            assert_eq!(
+                u.counters().saturations,
+                sats,
+                "rsqrt {inp}->{out} {r} saturation count"
+            );
         }
     }
 }
 
 #[test]
 fn recip_every_16bit_input_is_correctly_rounded() {
-    for (inp, out) in [("u2.14", "u4.12"), ("u0.16", "u8.8"), ("s1.14", "s5.10"), ("s7.8", "u2.14"), ("u16.0", "u0.16")] {
+    for (inp, out) in [
+        ("u2.14", "u4.12"),
+        ("u0.16", "u8.8"),
+        ("s1.14", "s5.10"),
+        ("s7.8", "u2.14"),
+        ("u16.0", "u0.16"),
+    ] {
         let (inp, out) = (f(inp), f(out));
         for r in Rounding::ALL {
             let mut u = RecipUnit::new(inp, out, r, Overflow::Saturate).unwrap();
@@ -99,18 +124,27 @@ fn recip_every_16bit_input_is_correctly_rounded() {
                 };
                 assert_eq!(got, want, "recip {inp}->{out} {r} x={x:#x}");
             }
-            assert_eq!(u.counters().saturations, sats, "recip {inp}->{out} {r} saturation count");
+            assert_eq!(
+                u.counters().saturations,
+                sats,
+                "recip {inp}->{out} {r} saturation count"
+            );
         }
     }
 }
 
 #[test]
 fn rsqrt_and_recip_of_zero_saturate_or_error() {
-    let mut r = RsqrtUnit::new(f("u2.14"), f("u2.14"), Rounding::HalfEven, Overflow::Error).unwrap();
+    let mut r =
+        RsqrtUnit::new(f("u2.14"), f("u2.14"), Rounding::HalfEven, Overflow::Error).unwrap();
     assert!(r.rsqrt(0).is_err());
-    assert!(r.rsqrt(1).is_err(), "1/sqrt(2^-14) = 128 does not fit u2.14");
+    assert!(
+        r.rsqrt(1).is_err(),
+        "1/sqrt(2^-14) = 128 does not fit u2.14"
+    );
     assert!(r.rsqrt(1 << 14).is_ok());
-    let mut c = RecipUnit::new(f("u2.14"), f("u4.12"), Rounding::HalfEven, Overflow::Error).unwrap();
+    let mut c =
+        RecipUnit::new(f("u2.14"), f("u4.12"), Rounding::HalfEven, Overflow::Error).unwrap();
     assert!(c.recip(0).is_err());
     assert!(c.recip(1).is_err());
     let mut s = SqrtUnit::new(f("s1.14"), f("u1.15"), Rounding::HalfEven, Overflow::Error).unwrap();
@@ -148,25 +182,42 @@ fn check_pairs(
             }
         }
         assert_eq!(last.0, sats, "{name} {a},{b}->{out} {r} saturation count");
-        assert_eq!(last.1, inexact, "{name} {a},{b}->{out} {r} rounding-event count");
+        assert_eq!(
+            last.1, inexact,
+            "{name} {a},{b}->{out} {r} rounding-event count"
+        );
     }
 }
 
 #[test]
 fn mul_every_8bit_pair() {
-    for (a, b, out) in [("s1.6", "s1.6", "s1.6"), ("u4.4", "u4.4", "u4.4"), ("u0.8", "u0.8", "u0.8"), ("s3.4", "u2.6", "s1.6"), ("u0.8", "s0.7", "s0.15")] {
+    for (a, b, out) in [
+        ("s1.6", "s1.6", "s1.6"),
+        ("u4.4", "u4.4", "u4.4"),
+        ("u0.8", "u0.8", "u0.8"),
+        ("s3.4", "u2.6", "s1.6"),
+        ("u0.8", "s0.7", "s0.15"),
+    ] {
         let (a, b, out) = (f(a), f(b), f(out));
         let mut unit = None;
         let mut mode = None;
-        check_pairs("mul", a, b, out, a.frac() + b.frac(), |x, y| x as i128 * y as i128, |r, x, y| {
-            if mode != Some(r) {
-                unit = Some(MulUnit::new(a, b, out, r, Overflow::Saturate));
-                mode = Some(r);
-            }
-            let u = unit.as_mut().unwrap();
-            let q = u.mul(x, y).unwrap();
-            (q, u.counters().saturations, u.counters().inexact)
-        });
+        check_pairs(
+            "mul",
+            a,
+            b,
+            out,
+            a.frac() + b.frac(),
+            |x, y| x as i128 * y as i128,
+            |r, x, y| {
+                if mode != Some(r) {
+                    unit = Some(MulUnit::new(a, b, out, r, Overflow::Saturate));
+                    mode = Some(r);
+                }
+                let u = unit.as_mut().unwrap();
+                let q = u.mul(x, y).unwrap();
+                (q, u.counters().saturations, u.counters().inexact)
+            },
+        );
     }
 }
 
@@ -188,7 +239,12 @@ fn mul_fast_path_equals_checked_path_where_nothing_saturates() {
 
 #[test]
 fn add_and_sub_every_8bit_pair() {
-    for (a, b, out) in [("u4.4", "u4.4", "u4.4"), ("s3.4", "s1.6", "s3.4"), ("u8.0", "u4.4", "u8.0"), ("u0.8", "s0.7", "s1.6")] {
+    for (a, b, out) in [
+        ("u4.4", "u4.4", "u4.4"),
+        ("s3.4", "s1.6", "s3.4"),
+        ("u8.0", "u4.4", "u8.0"),
+        ("u0.8", "s0.7", "s1.6"),
+    ] {
         let (a, b, out) = (f(a), f(b), f(out));
         let fm = a.frac().max(b.frac());
         let align = move |x: i64, fx: Format| (x as i128) << (fm - fx.frac());
@@ -201,7 +257,13 @@ fn add_and_sub_every_8bit_pair() {
                 b,
                 out,
                 fm,
-                |x, y| if sub { align(x, a) - align(y, b) } else { align(x, a) + align(y, b) },
+                |x, y| {
+                    if sub {
+                        align(x, a) - align(y, b)
+                    } else {
+                        align(x, a) + align(y, b)
+                    }
+                },
                 |r, x, y| {
                     if mode != Some(r) {
                         unit = Some(AddUnit::new(a, b, out, r, Overflow::Saturate));

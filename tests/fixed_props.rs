@@ -10,7 +10,11 @@ use shadesim::fixed::{
 };
 
 fn rounding() -> impl Strategy<Value = Rounding> {
-    prop_oneof![Just(Rounding::Truncate), Just(Rounding::HalfUp), Just(Rounding::HalfEven)]
+    prop_oneof![
+        Just(Rounding::Truncate),
+        Just(Rounding::HalfUp),
+        Just(Rounding::HalfEven)
+    ]
 }
 
 /// A format of at most `max_w` bits.
@@ -313,7 +317,9 @@ proptest! {
 
 #[test]
 fn bad_format_strings_are_rejected_with_a_clear_message() {
-    for bad in ["", "s", "x1.15", "s1", "s1.", "s.15", "u40.40", "s-1.4", "u1.15x", "u0.0"] {
+    for bad in [
+        "", "s", "x1.15", "s1", "s1.", "s.15", "u40.40", "s-1.4", "u1.15x", "u0.0",
+    ] {
         let e = bad.parse::<Format>().unwrap_err().to_string();
         assert!(e.contains("bad fixed-point format"), "{bad}: {e}");
     }
@@ -330,7 +336,12 @@ fn pow_exact_resolves_ties_exactly() {
     let inp: Format = "u1.15".parse().unwrap();
     let out: Format = "u1.3".parse().unwrap();
     let x = 3i64 << 13;
-    let got = |r| PowExact::new(inp, out, 2, r, Overflow::Saturate).unwrap().pow(x).unwrap();
+    let got = |r| {
+        PowExact::new(inp, out, 2, r, Overflow::Saturate)
+            .unwrap()
+            .pow(x)
+            .unwrap()
+    };
     assert_eq!(got(Rounding::Truncate), 4);
     assert_eq!(got(Rounding::HalfUp), 5);
     assert_eq!(got(Rounding::HalfEven), 4);

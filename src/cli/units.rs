@@ -64,8 +64,17 @@ pub fn run_with(args: &UnitsArgs, mut formats: UnitFormats) -> anyhow::Result<i3
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         println!(
-            "{:<10} {:<28} {:<9} {:>9} {:<10} {:>9} {:>9} {:>9} {:>9} {:>9}  {}",
-            "unit", "formats", "rounding", "inputs", "coverage", "worst", "mean", "bound", "sat", "inexact", "result"
+            "{:<10} {:<28} {:<9} {:>9} {:<10} {:>9} {:>9} {:>9} {:>9} {:>9}  result",
+            "unit",
+            "formats",
+            "rounding",
+            "inputs",
+            "coverage",
+            "worst",
+            "mean",
+            "bound",
+            "sat",
+            "inexact"
         );
         for r in &rows {
             println!(

@@ -24,12 +24,19 @@ pub struct RecipUnit {
 
 impl RecipUnit {
     /// Builds the unit; rejects formats for which 2^(out.frac + inp.frac) exceeds 2^125.
-    pub fn new(inp: Format, out: Format, r: Rounding, o: Overflow) -> Result<RecipUnit, FormatError> {
+    pub fn new(
+        inp: Format,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<RecipUnit, FormatError> {
         let e = out.frac() + inp.frac();
         if e > MAX_BITS - 1 {
             return Err(FormatError::Unit {
                 unit: "recip",
-                detail: format!("{inp} -> {out} needs a 2^{e} dividend; at most 2^125 is supported"),
+                detail: format!(
+                    "{inp} -> {out} needs a 2^{e} dividend; at most 2^125 is supported"
+                ),
             });
         }
         Ok(RecipUnit {
@@ -72,14 +79,23 @@ pub struct DivUnit {
 
 impl DivUnit {
     /// Builds the unit; rejects formats whose scaled operands exceed 126 bits.
-    pub fn new(a: Format, b: Format, out: Format, r: Rounding, o: Overflow) -> Result<DivUnit, FormatError> {
+    pub fn new(
+        a: Format,
+        b: Format,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<DivUnit, FormatError> {
         let k = out.frac() as i32 + b.frac() as i32 - a.frac() as i32;
         let nb = a.width() as i32 + k.max(0);
         let db = b.width() as i32 + (-k).max(0);
         if nb > MAX_BITS as i32 || db > MAX_BITS as i32 {
             return Err(FormatError::Unit {
                 unit: "div",
-                detail: format!("{a} / {b} -> {out} needs {}-bit operands; at most 126 bits are supported", nb.max(db)),
+                detail: format!(
+                    "{a} / {b} -> {out} needs {}-bit operands; at most 126 bits are supported",
+                    nb.max(db)
+                ),
             });
         }
         Ok(DivUnit {

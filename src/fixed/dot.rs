@@ -42,7 +42,9 @@ impl Dot3Unit {
     /// `x·y`, rounded once and range-checked.
     #[inline]
     pub fn dot(&mut self, x: [i64; 3], y: [i64; 3]) -> Result<i64, OverflowError> {
-        debug_assert!(x.iter().all(|&v| self.a.contains(v)) && y.iter().all(|&v| self.b.contains(v)));
+        debug_assert!(
+            x.iter().all(|&v| self.a.contains(v)) && y.iter().all(|&v| self.b.contains(v))
+        );
         self.out.finish(Self::exact(x, y), self.f)
     }
 

@@ -84,7 +84,10 @@ impl Format {
 
     /// Unsigned format `u<int>.<frac>` for compile-time constants; panics on a bad width.
     pub const fn u(int_bits: u8, frac_bits: u8) -> Format {
-        assert!(int_bits as u32 + frac_bits as u32 <= MAX_WIDTH && int_bits as u32 + frac_bits as u32 > 0);
+        assert!(
+            int_bits as u32 + frac_bits as u32 <= MAX_WIDTH
+                && int_bits as u32 + frac_bits as u32 > 0
+        );
         Format {
             signed: false,
             int_bits,
@@ -254,7 +257,8 @@ impl FromStr for Format {
             _ => return Err(bad()),
         };
         let (i, f) = s[1..].split_once('.').ok_or_else(bad)?;
-        let digits = |t: &str| !t.is_empty() && t.len() <= 3 && t.bytes().all(|c| c.is_ascii_digit());
+        let digits =
+            |t: &str| !t.is_empty() && t.len() <= 3 && t.bytes().all(|c| c.is_ascii_digit());
         if !digits(i) || !digits(f) {
             return Err(bad());
         }

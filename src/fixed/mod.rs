@@ -29,8 +29,8 @@ pub use format::{pow2, Format, FormatError, Overflow, Rounding, MAX_WIDTH};
 pub use ops::{AddUnit, ClampUnit, CmpUnit, MulUnit, ShiftUnit};
 pub use pow::{pow_exact_raw, pow_exact_raw_from, PowExact, PowSquareMultiply, PowTable, MAX_N};
 pub use round::{
-    div_round, is_inexact, mode, requantize, round_shift, round_shift_i64, round_shift_sticky, Event,
-    OutStage, OverflowError,
+    div_round, is_inexact, mode, requantize, round_shift, round_shift_i64, round_shift_sticky,
+    Event, OutStage, OverflowError,
 };
 pub use selftest::{selftest, SelftestOptions, UnitFormats, UnitReport};
 pub use sqrt::{isqrt_u128, RsqrtUnit, SqrtUnit};

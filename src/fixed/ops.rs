@@ -200,7 +200,14 @@ impl ShiftUnit {
             self.out.finish(0, 0)
         } else {
             // Any non-zero value shifted this far is outside every format.
-            self.out.finish(if x > 0 { i128::MAX >> 1 } else { i128::MIN >> 1 }, 0)
+            self.out.finish(
+                if x > 0 {
+                    i128::MAX >> 1
+                } else {
+                    i128::MIN >> 1
+                },
+                0,
+            )
         }
     }
 
@@ -292,7 +299,9 @@ impl ClampUnit {
         if lo > hi || !out.contains(lo) || !out.contains(hi) {
             return Err(FormatError::Unit {
                 unit: "clamp",
-                detail: format!("bounds {lo}..={hi} are not an ordered range of raw values of {out}"),
+                detail: format!(
+                    "bounds {lo}..={hi} are not an ordered range of raw values of {out}"
+                ),
             });
         }
         Ok(ClampUnit {
@@ -319,7 +328,10 @@ impl ClampUnit {
         debug_assert!(self.inp.contains(x));
         let before = self.out.counters.saturations;
         // Overflow::Saturate never errors; fall back to the range bound if it ever did.
-        let q = self.out.finish(x as i128, self.inp.frac()).unwrap_or(self.hi);
+        let q = self
+            .out
+            .finish(x as i128, self.inp.frac())
+            .unwrap_or(self.hi);
         let c = q.clamp(self.lo, self.hi);
         if c != q && self.out.counters.saturations == before {
             self.out.counters.saturations += 1;

@@ -11,7 +11,11 @@ pub fn sqrt_rational(n: u128, d: u128, r: Rounding) -> Option<i128> {
         return None;
     }
     // le(q): q² · d ≤ n, with overflow meaning "greater".
-    let le = |q: u128| q.checked_mul(q).and_then(|s| s.checked_mul(d)).is_some_and(|v| v <= n);
+    let le = |q: u128| {
+        q.checked_mul(q)
+            .and_then(|s| s.checked_mul(d))
+            .is_some_and(|v| v <= n)
+    };
     let (mut lo, mut hi) = (0u128, 1u128 << 64); // le(lo) holds, le(hi) fails
     while hi - lo > 1 {
         let mid = lo + (hi - lo) / 2;
@@ -29,15 +33,9 @@ pub fn sqrt_rational(n: u128, d: u128, r: Rounding) -> Option<i128> {
             // Compare sqrt(n/d) with t + 1/2: 4n against (2t + 1)² d.
             let m = (2 * t + 1).checked_mul(2 * t + 1)?.checked_mul(d)?;
             let four_n = 4 * n;
-            if exact || four_n < m {
-                t
-            } else if four_n > m {
-                t + 1
-            } else if r == Rounding::HalfUp || t & 1 == 1 {
-                t + 1
-            } else {
-                t
-            }
+            let tie = four_n == m;
+            let up = !exact && (four_n > m || (tie && (r == Rounding::HalfUp || t & 1 == 1)));
+            t + up as u128
         }
     };
     Some(out as i128)

@@ -81,7 +81,11 @@ fn big_shr(a: &[u64], k: u64) -> (Vec<u64>, bool) {
     for i in 0..src.len() {
         let lo = src[i];
         let hi = src.get(i + 1).copied().unwrap_or(0);
-        out.push(if off == 0 { lo } else { (lo >> off) | (hi << (64 - off)) });
+        out.push(if off == 0 {
+            lo
+        } else {
+            (lo >> off) | (hi << (64 - off))
+        });
     }
     (trim(out), dropped)
 }
@@ -116,7 +120,10 @@ impl Bound {
         if up && dropped {
             big_inc(&mut s);
         }
-        Bound { m: s, e: e + k as i64 }
+        Bound {
+            m: s,
+            e: e + k as i64,
+        }
     }
 
     fn mul(&self, other: &Bound, p: u64, up: bool) -> Bound {
@@ -172,7 +179,14 @@ pub fn pow_exact_raw(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Rounding) -
 /// [`pow_exact_raw`] starting at `p0` bits of precision: tests use a tiny `p0` to drive the
 /// precision-raising path that 128 bits almost never needs.
 #[doc(hidden)]
-pub fn pow_exact_raw_from(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Rounding, p0: u64) -> (u64, bool) {
+pub fn pow_exact_raw_from(
+    a: u64,
+    in_frac: u32,
+    n: u32,
+    out_frac: u32,
+    r: Rounding,
+    p0: u64,
+) -> (u64, bool) {
     debug_assert!(in_frac <= 63 && (a as u128) <= 1u128 << in_frac && out_frac <= 62);
     if n == 0 {
         return (1u64 << out_frac, false);
@@ -207,7 +221,12 @@ pub fn pow_exact_raw_from(a: u64, in_frac: u32, n: u32, out_frac: u32, r: Roundi
 
 /// Maps an input raw value into [0, 1] (raw `0..=one`), applying the unit's policy to
 /// values outside; returns the clamped raw value.
-fn clamp_unit_interval(out: &mut OutStage, inp: Format, one: i64, x: i64) -> Result<u64, OverflowError> {
+fn clamp_unit_interval(
+    out: &mut OutStage,
+    inp: Format,
+    one: i64,
+    x: i64,
+) -> Result<u64, OverflowError> {
     if (0..=one).contains(&x) {
         return Ok(x as u64);
     }
@@ -253,7 +272,13 @@ pub struct PowExact {
 
 impl PowExact {
     /// Builds the unit for exponent `n` ≤ [`MAX_N`].
-    pub fn new(inp: Format, out: Format, n: u32, r: Rounding, o: Overflow) -> Result<PowExact, FormatError> {
+    pub fn new(
+        inp: Format,
+        out: Format,
+        n: u32,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<PowExact, FormatError> {
         check_n("pow_exact", n)?;
         Ok(PowExact {
             inp,
@@ -272,7 +297,8 @@ impl PowExact {
     pub fn pow(&mut self, x: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.inp.contains(x));
         let a = clamp_unit_interval(&mut self.out, self.inp, self.one, x)?;
-        let (q, inexact) = pow_exact_raw(a, self.inp.frac(), self.n, self.out.fmt.frac(), self.out.r);
+        let (q, inexact) =
+            pow_exact_raw(a, self.inp.frac(), self.n, self.out.fmt.frac(), self.out.r);
         self.out.finish_rounded(q as i128, inexact)
     }
 
@@ -300,7 +326,9 @@ impl PowSquareMultiply {
     /// A working precision that keeps the propagated error ≤ δ/2 output LSB:
     /// out.frac + bits(n) + 1, at least inp.frac and at most 62.
     pub fn default_work_frac(inp: Format, out: Format, n: u32) -> u32 {
-        (out.frac() + (32 - n.leading_zeros()) + 1).max(inp.frac()).min(62)
+        (out.frac() + (32 - n.leading_zeros()) + 1)
+            .max(inp.frac())
+            .min(62)
     }
 
     /// Builds the unit; `work_frac` must lie in `inp.frac..=62`.
@@ -316,7 +344,10 @@ impl PowSquareMultiply {
         if work_frac < inp.frac() || work_frac > 62 {
             return Err(FormatError::Unit {
                 unit: "pow_sqmul",
-                detail: format!("working fraction {work_frac} must lie between the input's {} and 62", inp.frac()),
+                detail: format!(
+                    "working fraction {work_frac} must lie between the input's {} and 62",
+                    inp.frac()
+                ),
             });
         }
         Ok(PowSquareMultiply {
@@ -414,7 +445,10 @@ impl PowTable {
         if table_bits == 0 || table_bits > inp.frac() || table_bits > 20 {
             return Err(FormatError::Unit {
                 unit: "pow_table",
-                detail: format!("table bits {table_bits} must lie between 1 and min({}, 20)", inp.frac()),
+                detail: format!(
+                    "table bits {table_bits} must lie between 1 and min({}, 20)",
+                    inp.frac()
+                ),
             });
         }
         if entry_frac > 62 || entry_frac + inp.frac() > 120 {
@@ -482,7 +516,11 @@ impl PowTable {
         let n = self.n as f64;
         let interp = n * (n - 1.0).max(0.0) / 8.0 * super::format::pow2(fo - 2 * self.t as i32);
         let entries = d * super::format::pow2(fo - self.we as i32);
-        let last = if (self.we + self.inp.frac() - self.t) as i32 > fo { d } else { 0.0 };
+        let last = if (self.we + self.inp.frac() - self.t) as i32 > fo {
+            d
+        } else {
+            0.0
+        };
         interp + entries + last
     }
 }

@@ -24,7 +24,11 @@ pub struct OverflowError {
 impl OverflowError {
     /// Builds the error for an exact result `v · 2^−from_frac` that does not fit `fmt`.
     pub fn new(unit: &'static str, v: i128, from_frac: u32, fmt: Format) -> OverflowError {
-        Self::with_value(unit, v as f64 * super::format::pow2(-(from_frac as i32)), fmt)
+        Self::with_value(
+            unit,
+            v as f64 * super::format::pow2(-(from_frac as i32)),
+            fmt,
+        )
     }
 
     /// Builds the error from a real value.

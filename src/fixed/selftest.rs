@@ -86,8 +86,22 @@ impl Default for UnitFormats {
 impl UnitFormats {
     /// The names [`UnitFormats::from_named`] accepts.
     pub const NAMES: [&'static str; 16] = [
-        "normal", "dot", "colour", "accum", "depth", "pow_in", "pow_out", "sqrt_in", "sqrt_out",
-        "rsqrt_in", "rsqrt_out", "recip_in", "recip_out", "div_num", "div_den", "div_out",
+        "normal",
+        "dot",
+        "colour",
+        "accum",
+        "depth",
+        "pow_in",
+        "pow_out",
+        "sqrt_in",
+        "sqrt_out",
+        "rsqrt_in",
+        "rsqrt_out",
+        "recip_in",
+        "recip_out",
+        "div_num",
+        "div_den",
+        "div_out",
     ];
 
     /// Builds the formats from a device file's name → format map (missing names keep their
@@ -123,7 +137,10 @@ impl UnitFormats {
                 other => {
                     return Err(FormatError::Unit {
                         unit: "formats",
-                        detail: format!("unknown format name \"{other}\" (expected one of {})", Self::NAMES.join(", ")),
+                        detail: format!(
+                            "unknown format name \"{other}\" (expected one of {})",
+                            Self::NAMES.join(", ")
+                        ),
                     })
                 }
             };
@@ -232,8 +249,19 @@ impl Acc {
     /// Adds one input: its result `q` (which must lie in `fmt`: a result outside its format
     /// is a silent wrap and counts as an infinite error), its error (None if it saturated)
     /// and oracle agreement.
-    fn add(&mut self, fmt: Format, q: i64, input: &[i64], err: Option<f64>, oracle_ok: Option<bool>) {
-        let err = if fmt.contains(q) { err } else { Some(f64::INFINITY) };
+    fn add(
+        &mut self,
+        fmt: Format,
+        q: i64,
+        input: &[i64],
+        err: Option<f64>,
+        oracle_ok: Option<bool>,
+    ) {
+        let err = if fmt.contains(q) {
+            err
+        } else {
+            Some(f64::INFINITY)
+        };
         self.n += 1;
         if let Some(e) = err {
             self.measured += 1;
@@ -267,7 +295,11 @@ impl Acc {
             inputs_tested: self.n,
             coverage: if exhaustive { "exhaustive" } else { "sampled" },
             worst_err_lsb: self.worst,
-            mean_err_lsb: if self.measured > 0 { self.sum / self.measured as f64 } else { 0.0 },
+            mean_err_lsb: if self.measured > 0 {
+                self.sum / self.measured as f64
+            } else {
+                0.0
+            },
             bound_lsb: bound,
             worst_input: self
                 .worst_input
@@ -312,7 +344,13 @@ fn for_inputs1(fmt: Format, opts: &SelftestOptions, salt: u64, mut f: impl FnMut
 }
 
 /// Runs `f` on every pair (exhaustive) or on `samples` seeded pairs.
-fn for_inputs2(a: Format, b: Format, opts: &SelftestOptions, salt: u64, mut f: impl FnMut(i64, i64)) -> bool {
+fn for_inputs2(
+    a: Format,
+    b: Format,
+    opts: &SelftestOptions,
+    salt: u64,
+    mut f: impl FnMut(i64, i64),
+) -> bool {
     let sa = (a.max_raw() - a.min_raw()) as u64 + 1;
     let sb = (b.max_raw() - b.min_raw()) as u64 + 1;
     if sa.checked_mul(sb).is_some_and(|s| s <= EXHAUSTIVE_LIMIT) {
@@ -354,12 +392,30 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
         let ex = for_inputs2(c, c, opts, salt, |x, y| {
             let before = u.counters().saturations;
             let q = if is_sub { u.sub(x, y) } else { u.add(x, y) }.unwrap_or(0);
-            let v = if is_sub { x as i128 - y as i128 } else { x as i128 + y as i128 };
+            let v = if is_sub {
+                x as i128 - y as i128
+            } else {
+                x as i128 + y as i128
+            };
             let sat = u.counters().saturations != before;
-            acc.add(c, q, &[x, y], (!sat).then(|| err_exact(q, v, c.frac(), c.frac())), None);
+            acc.add(
+                c,
+                q,
+                &[x, y],
+                (!sat).then(|| err_exact(q, v, c.frac(), c.frac())),
+                None,
+            );
         });
         let op = if is_sub { "-" } else { "+" };
-        out.push(acc.report(name, format!("{c} {op} {c} -> {c}"), r, ex, 0.0, u.counters(), String::new()));
+        out.push(acc.report(
+            name,
+            format!("{c} {op} {c} -> {c}"),
+            r,
+            ex,
+            0.0,
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // mul: dot × colour → colour (the lighting unit's kd·Ii·(N·L)).
@@ -375,7 +431,15 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             acc.add(c, q, &[x, y], (!sat).then_some(e), None);
         });
         let bound = bound_if(a.frac() + b.frac() > c.frac(), r);
-        out.push(acc.report("mul", format!("{a} x {b} -> {c}"), r, ex, bound, u.counters(), String::new()));
+        out.push(acc.report(
+            "mul",
+            format!("{a} x {b} -> {c}"),
+            r,
+            ex,
+            bound,
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // shifts: dot >> 3 and dot << 1, dot → dot.
@@ -392,11 +456,25 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 (u.shr(x, k).unwrap_or(0), x as i128, d.frac() + k)
             };
             let sat = u.counters().saturations != before;
-            acc.add(d, q, &[x], (!sat).then(|| err_exact(q, v, from, d.frac())), None);
+            acc.add(
+                d,
+                q,
+                &[x],
+                (!sat).then(|| err_exact(q, v, from, d.frac())),
+                None,
+            );
         });
         let bound = bound_if(!left, r);
         let op = if left { "<<" } else { ">>" };
-        out.push(acc.report(name, format!("{d} {op} {k} -> {d}"), r, ex, bound, u.counters(), String::new()));
+        out.push(acc.report(
+            name,
+            format!("{d} {op} {k} -> {d}"),
+            r,
+            ex,
+            bound,
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // cmp: depth against depth (the depth test).
@@ -408,7 +486,15 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let ok = u.cmp(x, y) == x.cmp(&y);
             acc.add(z, 0, &[x, y], Some(if ok { 0.0 } else { 1.0 }), Some(ok));
         });
-        out.push(acc.report("cmp", format!("{z} <=> {z}"), r, ex, 0.0, u.counters(), String::new()));
+        out.push(acc.report(
+            "cmp",
+            format!("{z} <=> {z}"),
+            r,
+            ex,
+            0.0,
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // clamp: accumulator → colour, [0, max].
@@ -420,10 +506,24 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let before = u.counters().saturations;
             let q = u.clamp(x);
             let sat = u.counters().saturations != before;
-            acc.add(c, q, &[x], (!sat).then(|| err_exact(q, x as i128, a.frac(), c.frac())), None);
+            acc.add(
+                c,
+                q,
+                &[x],
+                (!sat).then(|| err_exact(q, x as i128, a.frac(), c.frac())),
+                None,
+            );
         });
         let bound = bound_if(a.frac() > c.frac(), r);
-        out.push(acc.report("clamp", format!("{a} -> {c} [0, max]"), r, ex, bound, u.counters(), String::new()));
+        out.push(acc.report(
+            "clamp",
+            format!("{a} -> {c} [0, max]"),
+            r,
+            ex,
+            bound,
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // sqrt.
@@ -443,9 +543,23 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 .flatten()
                 .map(|v| oracle::saturate(v, c.min_raw(), c.max_raw()).0);
             let exact = (x as f64 * pow2(2 * c.frac() as i32 - a.frac() as i32)).sqrt();
-            acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(
+                c,
+                q,
+                &[x],
+                (!sat).then(|| (q as f64 - exact).abs()),
+                orc.map(|v| v == q),
+            );
         });
-        out.push(acc.report("sqrt", format!("{a} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
+        out.push(acc.report(
+            "sqrt",
+            format!("{a} -> {c}"),
+            r,
+            ex,
+            r.step_bound(),
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // rsqrt.
@@ -465,9 +579,23 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 .flatten()
                 .map(|v| oracle::saturate(v, c.min_raw(), c.max_raw()).0);
             let exact = (pow2(2 * c.frac() as i32 + a.frac() as i32) / x as f64).sqrt();
-            acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(
+                c,
+                q,
+                &[x],
+                (!sat).then(|| (q as f64 - exact).abs()),
+                orc.map(|v| v == q),
+            );
         });
-        out.push(acc.report("rsqrt", format!("{a} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
+        out.push(acc.report(
+            "rsqrt",
+            format!("{a} -> {c}"),
+            r,
+            ex,
+            r.step_bound(),
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // recip.
@@ -484,9 +612,23 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 oracle::saturate(v, c.min_raw(), c.max_raw()).0
             });
             let exact = pow2((c.frac() + a.frac()) as i32) / x as f64;
-            acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(
+                c,
+                q,
+                &[x],
+                (!sat).then(|| (q as f64 - exact).abs()),
+                orc.map(|v| v == q),
+            );
         });
-        out.push(acc.report("recip", format!("{a} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
+        out.push(acc.report(
+            "recip",
+            format!("{a} -> {c}"),
+            r,
+            ex,
+            r.step_bound(),
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // div.
@@ -508,9 +650,23 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
                 oracle::saturate(oracle::div_rational(n, d, r), c.min_raw(), c.max_raw()).0
             });
             let exact = x as f64 * pow2(k) / y as f64;
-            acc.add(c, q, &[x, y], (!sat).then(|| (q as f64 - exact).abs()), orc.map(|v| v == q));
+            acc.add(
+                c,
+                q,
+                &[x, y],
+                (!sat).then(|| (q as f64 - exact).abs()),
+                orc.map(|v| v == q),
+            );
         });
-        out.push(acc.report("div", format!("{a} / {b} -> {c}"), r, ex, r.step_bound(), u.counters(), String::new()));
+        out.push(acc.report(
+            "div",
+            format!("{a} / {b} -> {c}"),
+            r,
+            ex,
+            r.step_bound(),
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // dot3: normal · dot-format direction → dot.
@@ -526,10 +682,24 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             let q = u.dot(x, y).unwrap_or(0);
             let sat = u.counters().saturations != before;
             let e = err_exact(q, Dot3Unit::exact(x, y), a.frac() + b.frac(), c.frac());
-            acc.add(c, q, &[x[0], x[1], x[2], y[0], y[1], y[2]], (!sat).then_some(e), None);
+            acc.add(
+                c,
+                q,
+                &[x[0], x[1], x[2], y[0], y[1], y[2]],
+                (!sat).then_some(e),
+                None,
+            );
         }
         let bound = bound_if(a.frac() + b.frac() > c.frac(), r);
-        out.push(acc.report("dot3", format!("{a}^3 . {b}^3 -> {c}"), r, false, bound, u.counters(), String::new()));
+        out.push(acc.report(
+            "dot3",
+            format!("{a}^3 . {b}^3 -> {c}"),
+            r,
+            false,
+            bound,
+            u.counters(),
+            String::new(),
+        ));
     }
 
     // pow: the three forms on pow_in → pow_out, against the real x^n.
@@ -542,13 +712,22 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
         let tb = opts.table_bits.min(a.frac());
         let mut pt = PowTable::new(a, c, n, tb, PowTable::default_entry_frac(c), r, o)?;
         let fm = format!("{a} -> {c}");
-        let run = |name: &str, bound: f64, params: String, op: &mut dyn FnMut(i64) -> (i64, bool, Counters)| {
+        let run = |name: &str,
+                   bound: f64,
+                   params: String,
+                   op: &mut dyn FnMut(i64) -> (i64, bool, Counters)| {
             let mut acc = Acc::new(false);
             let mut last = Counters::default();
             let ex = for_inputs1(a, opts, 13, |x| {
                 let (q, sat, cn) = op(x);
                 last = cn;
-                acc.add(c, q, &[x], (!sat).then(|| (q as f64 - exact(x)).abs()), None);
+                acc.add(
+                    c,
+                    q,
+                    &[x],
+                    (!sat).then(|| (q as f64 - exact(x)).abs()),
+                    None,
+                );
             });
             acc.report(name, fm.clone(), r, ex, bound, last, params)
         };
@@ -559,18 +738,28 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
             (q, pe.counters().saturations != before, pe.counters())
         }));
         let bs = ps.bound_lsb();
-        out.push(run("pow_sqmul", bs, format!("n={n} work=u1.{w}"), &mut |x| {
-            let before = ps.counters().saturations;
-            let q = ps.pow(x).unwrap_or(0);
-            (q, ps.counters().saturations != before, ps.counters())
-        }));
+        out.push(run(
+            "pow_sqmul",
+            bs,
+            format!("n={n} work=u1.{w}"),
+            &mut |x| {
+                let before = ps.counters().saturations;
+                let q = ps.pow(x).unwrap_or(0);
+                (q, ps.counters().saturations != before, ps.counters())
+            },
+        ));
         let bt = pt.bound_lsb();
         let we = pt.entry_frac();
-        out.push(run("pow_table", bt, format!("n={n} table=2^{tb}+1 entries u1.{we}"), &mut |x| {
-            let before = pt.counters().saturations;
-            let q = pt.pow(x).unwrap_or(0);
-            (q, pt.counters().saturations != before, pt.counters())
-        }));
+        out.push(run(
+            "pow_table",
+            bt,
+            format!("n={n} table=2^{tb}+1 entries u1.{we}"),
+            &mut |x| {
+                let before = pt.counters().saturations;
+                let q = pt.pow(x).unwrap_or(0);
+                (q, pt.counters().saturations != before, pt.counters())
+            },
+        ));
     }
 
     Ok(out)

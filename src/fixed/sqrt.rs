@@ -47,13 +47,20 @@ pub struct SqrtUnit {
 
 impl SqrtUnit {
     /// Builds the unit; rejects formats for which `M` would exceed 126 bits.
-    pub fn new(inp: Format, out: Format, r: Rounding, o: Overflow) -> Result<SqrtUnit, FormatError> {
+    pub fn new(
+        inp: Format,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<SqrtUnit, FormatError> {
         let e2 = 2 * out.frac() as i32 - inp.frac() as i32 + 2;
         let bits = inp.width() as i32 + e2.max(0);
         if bits > MAX_M_BITS as i32 {
             return Err(FormatError::Unit {
                 unit: "sqrt",
-                detail: format!("{inp} -> {out} needs a {bits}-bit radicand; at most 126 bits are supported"),
+                detail: format!(
+                    "{inp} -> {out} needs a {bits}-bit radicand; at most 126 bits are supported"
+                ),
             });
         }
         Ok(SqrtUnit {
@@ -91,7 +98,6 @@ impl SqrtUnit {
         let v = round_shift_sticky(q as i128, 1, sticky, self.out.r);
         self.out.finish_rounded(v, sticky || q & 1 != 0)
     }
-
 }
 unit_common!(SqrtUnit);
 
@@ -109,12 +115,19 @@ pub struct RsqrtUnit {
 
 impl RsqrtUnit {
     /// Builds the unit; rejects formats for which `2^e` would exceed 126 bits.
-    pub fn new(inp: Format, out: Format, r: Rounding, o: Overflow) -> Result<RsqrtUnit, FormatError> {
+    pub fn new(
+        inp: Format,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<RsqrtUnit, FormatError> {
         let e = 2 * out.frac() + inp.frac() + 2;
         if e > MAX_M_BITS {
             return Err(FormatError::Unit {
                 unit: "rsqrt",
-                detail: format!("{inp} -> {out} needs a 2^{e} dividend; at most 2^126 is supported"),
+                detail: format!(
+                    "{inp} -> {out} needs a 2^{e} dividend; at most 2^126 is supported"
+                ),
             });
         }
         Ok(RsqrtUnit {
@@ -143,12 +156,11 @@ impl RsqrtUnit {
         let a = x as u128;
         let n = 1u128 << self.e;
         let m = n / a;
-        let exact_m = n % a == 0;
+        let exact_m = n.is_multiple_of(a);
         let q = isqrt_u128(m);
         let sticky = !(exact_m && q * q == m);
         let v = round_shift_sticky(q as i128, 1, sticky, self.out.r);
         self.out.finish_rounded(v, sticky || q & 1 != 0)
     }
-
 }
 unit_common!(RsqrtUnit);

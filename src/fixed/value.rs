@@ -42,7 +42,12 @@ impl Fx {
     }
 
     /// Converts into another format with one rounding and the policy `o`.
-    pub fn convert(self, to: Format, r: Rounding, o: Overflow) -> Result<(Fx, Event), OverflowError> {
+    pub fn convert(
+        self,
+        to: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<(Fx, Event), OverflowError> {
         let (raw, ev) = requantize("convert", self.raw as i128, self.fmt.frac(), to, r, o)?;
         Ok((Fx { raw, fmt: to }, ev))
     }
@@ -57,21 +62,39 @@ impl Fx {
     }
 
     /// Exact sum rounded once into `out`.
-    pub fn add(self, other: Fx, out: Format, r: Rounding, o: Overflow) -> Result<(Fx, Event), OverflowError> {
+    pub fn add(
+        self,
+        other: Fx,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<(Fx, Event), OverflowError> {
         let (a, b, f) = self.aligned(other);
         let (raw, ev) = requantize("add", a + b, f, out, r, o)?;
         Ok((Fx { raw, fmt: out }, ev))
     }
 
     /// Exact difference rounded once into `out`.
-    pub fn sub(self, other: Fx, out: Format, r: Rounding, o: Overflow) -> Result<(Fx, Event), OverflowError> {
+    pub fn sub(
+        self,
+        other: Fx,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<(Fx, Event), OverflowError> {
         let (a, b, f) = self.aligned(other);
         let (raw, ev) = requantize("sub", a - b, f, out, r, o)?;
         Ok((Fx { raw, fmt: out }, ev))
     }
 
     /// Exact product rounded once into `out`.
-    pub fn mul(self, other: Fx, out: Format, r: Rounding, o: Overflow) -> Result<(Fx, Event), OverflowError> {
+    pub fn mul(
+        self,
+        other: Fx,
+        out: Format,
+        r: Rounding,
+        o: Overflow,
+    ) -> Result<(Fx, Event), OverflowError> {
         let p = self.raw as i128 * other.raw as i128;
         let (raw, ev) = requantize("mul", p, self.fmt.frac() + other.fmt.frac(), out, r, o)?;
         Ok((Fx { raw, fmt: out }, ev))
