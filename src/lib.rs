@@ -9,9 +9,9 @@
 //! - [`util`]: atomic file output and other small helpers.
 
 pub mod fixed;
+pub mod hw;
 pub mod metrics;
 pub mod raster;
 pub mod scene;
 pub mod shade;
 pub mod util;
-pub mod hw;

@@ -38,7 +38,11 @@ pub struct ShadeArgs {
 impl ShadeArgs {
     /// The validated configuration.
     pub fn config(&self) -> ShadeConfig {
-        ShadeConfig { method: self.method, normalize: self.normalize, classifier: self.classifier }
+        ShadeConfig {
+            method: self.method,
+            normalize: self.normalize,
+            classifier: self.classifier,
+        }
     }
 }
 
@@ -47,8 +51,14 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .with_context(|| format!("--size {s}: expected WxH, e.g. 1920x1080"))?;
-    let w: u32 = w.trim().parse().with_context(|| format!("--size {s}: the width is not a whole number"))?;
-    let h: u32 = h.trim().parse().with_context(|| format!("--size {s}: the height is not a whole number"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--size {s}: the width is not a whole number"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--size {s}: the height is not a whole number"))?;
     if w == 0 || h == 0 || w > 16384 || h > 16384 || (w as u64 * h as u64) > (1 << 26) {
         bail!("--size {s}: each side must be 1 to 16384 pixels and the image at most 2^26 pixels");
     }
@@ -81,6 +91,9 @@ pub fn load_device(hw: Option<&PathBuf>) -> Result<DeviceFile> {
 pub fn screen_of(scene: &Scene, dev: &DeviceFile) -> ScreenMesh {
     project(
         scene,
-        &ProjectConfig { subpixel_bits: dev.functional.subpixel_bits, guard_band_px: dev.functional.guard_band_px },
+        &ProjectConfig {
+            subpixel_bits: dev.functional.subpixel_bits,
+            guard_band_px: dev.functional.guard_band_px,
+        },
     )
 }

@@ -3,8 +3,8 @@
 pub mod common;
 pub mod compare;
 pub mod render;
-pub mod units;
 pub mod scenes;
+pub mod units;
 
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {

@@ -74,7 +74,9 @@ pub fn run(a: &RenderArgs) -> Result<i32> {
         Model::Device => render_device(&scene, &screen, &dev, &cfg)?,
     };
     let secs = t0.elapsed().as_secs_f64();
-    image.save_png(&a.out).with_context(|| format!("cannot write {}", a.out.display()))?;
+    image
+        .save_png(&a.out)
+        .with_context(|| format!("cannot write {}", a.out.display()))?;
     if a.json {
         let j = RenderJson {
             scene: &scene.name,
@@ -89,7 +91,15 @@ pub fn run(a: &RenderArgs) -> Result<i32> {
         };
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
-        print_summary(&scene.name, a.model, &cfg.label(), scene.width, scene.height, &stats, secs);
+        print_summary(
+            &scene.name,
+            a.model,
+            &cfg.label(),
+            scene.width,
+            scene.height,
+            &stats,
+            secs,
+        );
         println!("wrote {}", a.out.display());
     }
     Ok(0)
@@ -106,14 +116,25 @@ fn render_device(
 }
 
 /// Prints the human summary of a render.
-pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s: &RenderStats, secs: f64) {
+pub fn print_summary(
+    scene: &str,
+    model: Model,
+    method: &str,
+    w: u32,
+    h: u32,
+    s: &RenderStats,
+    secs: f64,
+) {
     let t = &s.triangles;
     println!("{scene} {w}x{h}, {model:?} model, method {method}");
     println!(
         "  triangles: {} in; culled {} back-facing, {} off-screen, {} zero-area; {} from clipping",
         t.input, t.culled_backface, t.culled_offscreen, t.culled_zero_area, t.clipped
     );
-    println!("  shaded: {} flat, {} Gouraud, {} Phong", t.shaded_flat, t.shaded_gouraud, t.shaded_phong);
+    println!(
+        "  shaded: {} flat, {} Gouraud, {} Phong",
+        t.shaded_flat, t.shaded_gouraud, t.shaded_phong
+    );
     println!(
         "  fragments: {} shaded ({} flat, {} Gouraud, {} Phong), {} written",
         s.pixels, s.pixels_flat, s.pixels_gouraud, s.pixels_phong, s.writes
@@ -122,7 +143,10 @@ pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s:
         "  skipped: {} pow evaluations (specular rounds to 0), {} triangles kept off Phong, {} flat triangles without interpolators",
         s.specular_skipped, s.phong_skipped_triangles, s.interp_skipped_triangles
     );
-    let spans = s.znorm_spans_recurrence + s.znorm_spans_ends_only + s.znorm_spans_antiparallel + s.znorm_spans_depth_limit;
+    let spans = s.znorm_spans_recurrence
+        + s.znorm_spans_ends_only
+        + s.znorm_spans_antiparallel
+        + s.znorm_spans_depth_limit;
     if spans > 0 {
         println!(
             "  z-recurrence spans: {} recurred (mean {:.2} levels), {} one- or two-pixel, {} antiparallel fallback, {} depth-limit fallback",
@@ -139,5 +163,9 @@ pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s:
         s.roots_per_phong_pixel(),
         s.saturations
     );
-    println!("  render time {:.3} s ({:.1} M fragments/s)", secs, s.pixels as f64 / secs.max(1e-9) / 1e6);
+    println!(
+        "  render time {:.3} s ({:.1} M fragments/s)",
+        secs,
+        s.pixels as f64 / secs.max(1e-9) / 1e6
+    );
 }

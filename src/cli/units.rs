@@ -8,8 +8,12 @@ use serde::Serialize;
 use shadesim::fixed::{selftest, Rounding, SelftestOptions, UnitFormats, UnitReport};
 
 /// Arguments of `shadesim units`.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct UnitsArgs {
+    /// Device file whose functional formats the units are tested in (default: the built-in
+    /// device's formats).
+    #[arg(long)]
+    pub hw: Option<std::path::PathBuf>,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -105,5 +109,41 @@ pub fn run_with(args: &UnitsArgs, mut formats: UnitFormats) -> anyhow::Result<i3
 
 /// Runs `units` on the built-in default formats.
 pub fn run(args: &UnitsArgs) -> anyhow::Result<i32> {
-    run_with(args, UnitFormats::default())
+    let dev = super::common::load_device(args.hw.as_ref())?;
+    let mut a = args.clone();
+    if let shadesim::hw::PowConfig::Table { table_bits } = dev.functional.pow {
+        if args.table_bits == 12 {
+            a.table_bits = table_bits;
+        }
+    }
+    run_with(&a, device_unit_formats(&dev.functional)?)
+}
+
+/// The formats each primitive has in the device's datapath (docs/pipeline.md): the rsqrt unit
+/// reads len2 and writes rsqrt, the z-recurrence's sqrt reads u3.F and writes znorm_z, its
+/// reciprocal reads znorm_z and writes znorm_recip, the pow unit reads u1.(dot.F). Every unit
+/// is tested with the lighting rounding mode unless `--rounding` says otherwise.
+pub fn device_unit_formats(f: &shadesim::hw::Functional) -> anyhow::Result<UnitFormats> {
+    use std::collections::BTreeMap;
+    let fm = &f.formats;
+    let u = |i: u32, fr: u32| shadesim::fixed::Format::new(false, i, fr);
+    let mut m = BTreeMap::new();
+    m.insert("normal".to_string(), fm.normal);
+    m.insert("dot".to_string(), fm.dot);
+    m.insert("colour".to_string(), fm.color);
+    m.insert("accum".to_string(), fm.accum);
+    m.insert("depth".to_string(), fm.depth);
+    m.insert("pow_in".to_string(), u(1, fm.dot.frac())?);
+    m.insert("pow_out".to_string(), fm.pow);
+    m.insert("rsqrt_in".to_string(), fm.len2);
+    m.insert("rsqrt_out".to_string(), fm.rsqrt);
+    m.insert("sqrt_in".to_string(), u(3, fm.znorm_z.frac())?);
+    m.insert("sqrt_out".to_string(), fm.znorm_z);
+    m.insert("recip_in".to_string(), fm.znorm_z);
+    m.insert("recip_out".to_string(), fm.znorm_recip);
+    Ok(UnitFormats::from_named(
+        &m,
+        f.rounding.lighting,
+        f.overflow,
+    )?)
 }

@@ -203,8 +203,15 @@ impl Default for Functional {
             overflow: Overflow::Saturate,
             pow: PowConfig::SquareMultiply,
             specular_skip: true,
-            znorm: Znorm { target_lsb: 1.0, fallback_cos: -0.5 },
-            classifier: Classifier { mu: 0.25, q: 0.01, rho: 0.25 },
+            znorm: Znorm {
+                target_lsb: 1.0,
+                fallback_cos: -0.5,
+            },
+            classifier: Classifier {
+                mu: 0.25,
+                q: 0.01,
+                rho: 0.25,
+            },
         }
     }
 }
@@ -218,7 +225,10 @@ impl Functional {
             problem,
         };
         if !(1..=8).contains(&self.subpixel_bits) {
-            return Err(bad("subpixel_bits", format!("is {}; it must be 1 to 8", self.subpixel_bits)));
+            return Err(bad(
+                "subpixel_bits",
+                format!("is {}; it must be 1 to 8", self.subpixel_bits),
+            ));
         }
         if !(16..=(1 << 20)).contains(&self.guard_band_px) {
             return Err(bad(
@@ -258,11 +268,17 @@ impl Functional {
         need("znorm_recip", f.znorm_recip, false, 1)?;
         need("znorm_u", f.znorm_u, false, 0)?;
         if f.depth.int_bits != 0 {
-            return Err(bad("formats.depth", format!("is {}; depth must be u0.F", f.depth)));
+            return Err(bad(
+                "formats.depth",
+                format!("is {}; depth must be u0.F", f.depth),
+            ));
         }
         if let PowConfig::Table { table_bits } = self.pow {
             if !(2..=16).contains(&table_bits) {
-                return Err(bad("pow.table_bits", format!("is {table_bits}; it must be 2 to 16")));
+                return Err(bad(
+                    "pow.table_bits",
+                    format!("is {table_bits}; it must be 2 to 16"),
+                ));
             }
         }
         if !(self.znorm.target_lsb > 0.0 && self.znorm.target_lsb <= 64.0) {
@@ -271,9 +287,16 @@ impl Functional {
         if !(-1.0..=1.0).contains(&self.znorm.fallback_cos) {
             return Err(bad("znorm.fallback_cos", "must be in [-1, 1]".into()));
         }
-        for (name, v) in [("mu", self.classifier.mu), ("q", self.classifier.q), ("rho", self.classifier.rho)] {
+        for (name, v) in [
+            ("mu", self.classifier.mu),
+            ("q", self.classifier.q),
+            ("rho", self.classifier.rho),
+        ] {
             if !(0.0..=2.0).contains(&v) {
-                return Err(bad(&format!("classifier.{name}"), format!("is {v}; it must be in [0, 2]")));
+                return Err(bad(
+                    &format!("classifier.{name}"),
+                    format!("is {v}; it must be in [0, 2]"),
+                ));
             }
         }
         Ok(())
@@ -284,7 +307,10 @@ impl DeviceFile {
     /// Reads and validates a device file.
     pub fn load(path: &Path) -> Result<DeviceFile, HwError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| HwError::Io { path: p.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| HwError::Io {
+            path: p.clone(),
+            source,
+        })?;
         Self::parse(&text, &p)
     }
 
@@ -301,7 +327,10 @@ impl DeviceFile {
 
     /// The built-in default device (the same as hw/midline4.json), used when no file is given.
     pub fn builtin_default() -> DeviceFile {
-        Self::parse(include_str!("../../hw/midline4.json"), "hw/midline4.json (built in)")
-            .expect("the built-in device file is valid")
+        Self::parse(
+            include_str!("../../hw/midline4.json"),
+            "hw/midline4.json (built in)",
+        )
+        .expect("the built-in device file is valid")
     }
 }

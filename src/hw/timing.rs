@@ -111,20 +111,39 @@ impl Timing {
             problem,
         };
         if !(self.clock_mhz > 0.0 && self.clock_mhz <= 100_000.0) {
-            return Err(bad("clock_mhz", format!("is {}; it must be in (0, 100000]", self.clock_mhz)));
+            return Err(bad(
+                "clock_mhz",
+                format!("is {}; it must be in (0, 100000]", self.clock_mhz),
+            ));
         }
         if !(1..=16).contains(&self.lanes) {
-            return Err(bad("lanes", format!("is {}; it must be 1 to 16", self.lanes)));
+            return Err(bad(
+                "lanes",
+                format!("is {}; it must be 1 to 16", self.lanes),
+            ));
         }
         if !(1..=4).contains(&self.midline_levels) {
-            return Err(bad("midline_levels", format!("is {}; it must be 1 to 4", self.midline_levels)));
+            return Err(bad(
+                "midline_levels",
+                format!("is {}; it must be 1 to 4", self.midline_levels),
+            ));
         }
         if !(1..=16).contains(&self.write_ports) {
-            return Err(bad("write_ports", format!("is {}; it must be 1 to 16", self.write_ports)));
+            return Err(bad(
+                "write_ports",
+                format!("is {}; it must be 1 to 16", self.write_ports),
+            ));
         }
-        for (name, d) in [("triangle", self.fifos.triangle), ("lane", self.fifos.lane), ("pixel", self.fifos.pixel)] {
+        for (name, d) in [
+            ("triangle", self.fifos.triangle),
+            ("lane", self.fifos.lane),
+            ("pixel", self.fifos.pixel),
+        ] {
             if !(1..=4096).contains(&d) {
-                return Err(bad(&format!("fifos.{name}"), format!("is {d}; it must be 1 to 4096")));
+                return Err(bad(
+                    &format!("fifos.{name}"),
+                    format!("is {d}; it must be 1 to 4096"),
+                ));
             }
         }
         let u = &self.units;
@@ -143,7 +162,10 @@ impl Timing {
             if !(1..=1024).contains(&t.latency) || !(1..=1024).contains(&t.interval) {
                 return Err(bad(
                     &format!("units.{name}"),
-                    format!("has latency {} and interval {}; both must be 1 to 1024", t.latency, t.interval),
+                    format!(
+                        "has latency {} and interval {}; both must be 1 to 1024",
+                        t.latency, t.interval
+                    ),
                 ));
             }
         }

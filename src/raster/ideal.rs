@@ -26,7 +26,11 @@ pub enum IdealError {
 
 /// Renders the scene in f64. `Normalize::Znorm` is rendered as its exact counterpart, angular
 /// (slerp) interpolation between the exactly normalised span ends.
-pub fn render(scene: &Scene, screen: &ScreenMesh, cfg: &ShadeConfig) -> Result<(Image, RenderStats), IdealError> {
+pub fn render(
+    scene: &Scene,
+    screen: &ScreenMesh,
+    cfg: &ShadeConfig,
+) -> Result<(Image, RenderStats), IdealError> {
     if cfg.method == Method::Adaptive {
         return Err(IdealError::Adaptive);
     }
@@ -45,7 +49,11 @@ pub fn render(scene: &Scene, screen: &ScreenMesh, cfg: &ShadeConfig) -> Result<(
     let slerp = matches!(cfg.normalize, Normalize::Znorm | Normalize::Slerp);
     let mut row_n: Vec<DVec3> = Vec::new();
     for t in &screen.tris {
-        let v = [(t.v[0].x, t.v[0].y), (t.v[1].x, t.v[1].y), (t.v[2].x, t.v[2].y)];
+        let v = [
+            (t.v[0].x, t.v[0].y),
+            (t.v[1].x, t.v[1].y),
+            (t.v[2].x, t.v[2].y),
+        ];
         let d = area2(&v) as f64;
         match cfg.method {
             Method::Flat => stats.triangles.shaded_flat += 1,
@@ -57,7 +65,9 @@ pub fn render(scene: &Scene, screen: &ScreenMesh, cfg: &ShadeConfig) -> Result<(
         // Barycentric weights at a pixel centre from the exact integer edge functions.
         let weights = |px: i64, py: i64| {
             let (cx, cy) = ((px << sb) + (1 << (sb - 1)), (py << sb) + (1 << (sb - 1)));
-            let e = |a: (i64, i64), b: (i64, i64)| ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64;
+            let e = |a: (i64, i64), b: (i64, i64)| {
+                ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64
+            };
             [e(v[1], v[2]) / d, e(v[2], v[0]) / d, e(v[0], v[1]) / d]
         };
         let _ = one;
@@ -81,7 +91,8 @@ pub fn render(scene: &Scene, screen: &ScreenMesh, cfg: &ShadeConfig) -> Result<(
                 }
                 let color = match cfg.method {
                     Method::Flat => flat,
-                    Method::Gouraud => [0, 1, 2].map(|c| to_u8(vc[0][c] * b[0] + vc[1][c] * b[1] + vc[2][c] * b[2])),
+                    Method::Gouraud => [0, 1, 2]
+                        .map(|c| to_u8(vc[0][c] * b[0] + vc[1][c] * b[1] + vc[2][c] * b[2])),
                     _ => {
                         let n = if slerp {
                             let i = (x - x0) as usize;
@@ -94,7 +105,8 @@ pub fn render(scene: &Scene, screen: &ScreenMesh, cfg: &ShadeConfig) -> Result<(
                                 slerp_unit(na, nb, i as f64 / len as f64)
                             }
                         } else {
-                            (t.v[0].normal * b[0] + t.v[1].normal * b[1] + t.v[2].normal * b[2]).normalize_or_zero()
+                            (t.v[0].normal * b[0] + t.v[1].normal * b[1] + t.v[2].normal * b[2])
+                                .normalize_or_zero()
                         };
                         light.shade(n).map(to_u8)
                     }

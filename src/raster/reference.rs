@@ -85,9 +85,21 @@ pub fn render(
     let fm = func.formats;
     let g = func.gradient_extra_bits;
     let ri = func.rounding.interp;
-    let zi = Interp { shift: g, lo: 0, hi: fm.depth.max_raw() };
-    let ci = Interp { shift: g + fm.color.frac(), lo: 0, hi: 255 };
-    let ni = Interp { shift: g, lo: fm.normal.min_raw(), hi: fm.normal.max_raw() };
+    let zi = Interp {
+        shift: g,
+        lo: 0,
+        hi: fm.depth.max_raw(),
+    };
+    let ci = Interp {
+        shift: g + fm.color.frac(),
+        lo: 0,
+        hi: 255,
+    };
+    let ni = Interp {
+        shift: g,
+        lo: fm.normal.min_raw(),
+        hi: fm.normal.max_raw(),
+    };
     let mut nodes: Vec<[i64; 3]> = Vec::new();
     let mut row_normals: Vec<[i64; 3]> = Vec::new();
     for t in &screen.tris {
@@ -133,7 +145,9 @@ pub fn render(
                         let z = zi.apply(s.depth.eval(a, x, yy), ri, &mut interp_c) as u32;
                         let idx = row + x as usize;
                         if z < depth[idx] {
-                            let c = [0, 1, 2].map(|k| ci.apply(s.color[k].eval(a, x, yy), ri, &mut interp_c) as u8);
+                            let c = [0, 1, 2].map(|k| {
+                                ci.apply(s.color[k].eval(a, x, yy), ri, &mut interp_c) as u8
+                            });
                             depth[idx] = z;
                             image.pixels[idx] = c;
                             stats.writes += 1;
@@ -151,7 +165,12 @@ pub fn render(
                         row_normals.push(normal_at(x, &mut interp_c));
                     }
                     let res = shade_phong_span(
-                        &mut dp, &fr, cfg.normalize, &row_normals, &mut nodes, &mut stats,
+                        &mut dp,
+                        &fr,
+                        cfg.normalize,
+                        &row_normals,
+                        &mut nodes,
+                        &mut stats,
                         |i, color| {
                             let x = xs + i as i64;
                             let z = zi.apply(s.depth.eval(a, x, yy), ri, &mut interp_c) as u32;
@@ -182,7 +201,12 @@ pub fn render(
     units.push(("setup_div", sc.div));
     units.push(("interp", interp_c));
     stats.saturations = units.iter().map(|(_, c)| c.saturations).sum();
-    Ok(RefOutput { image, depth, stats, units })
+    Ok(RefOutput {
+        image,
+        depth,
+        stats,
+        units,
+    })
 }
 
 /// Shades one Phong span from its per-pixel interpolated normals (`normals[i]` is pixel
@@ -198,25 +222,32 @@ fn shade_phong_span(
     mut write: impl FnMut(usize, [u8; 3]) -> bool,
 ) -> Result<(), OverflowError> {
     let n = normals.len();
-    let mut emit = |dp: &mut Datapath, stats: &mut RenderStats, i: usize, nrm: [i64; 3]| -> Result<(), OverflowError> {
+    let mut emit = |dp: &mut Datapath,
+                    stats: &mut RenderStats,
+                    i: usize,
+                    nrm: [i64; 3]|
+     -> Result<(), OverflowError> {
         let (c, skipped) = dp.pixel_color(nrm, fr)?;
         stats.specular_skipped += skipped as u64;
         stats.writes += write(i, c) as u64;
         Ok(())
     };
-    let exact = |dp: &mut Datapath, stats: &mut RenderStats, emit: &mut dyn FnMut(&mut Datapath, &mut RenderStats, usize, [i64; 3]) -> Result<(), OverflowError>| {
-        for (i, &nv) in normals.iter().enumerate() {
-            let u = dp.normalize_exact(nv)?;
-            emit(dp, stats, i, u)?;
-        }
-        Ok::<(), OverflowError>(())
-    };
     match mode {
-        Normalize::Exact | Normalize::Slerp => exact(dp, stats, &mut emit),
+        Normalize::Exact | Normalize::Slerp => {
+            for (i, &nv) in normals.iter().enumerate() {
+                let u = dp.normalize_exact(nv)?;
+                emit(dp, stats, i, u)?;
+            }
+            Ok(())
+        }
         Normalize::Znorm => {
             let len = (n - 1) as u32;
             let na = dp.normalize_exact(normals[0])?;
-            let nb = if n > 1 { dp.normalize_exact(normals[n - 1])? } else { na };
+            let nb = if n > 1 {
+                dp.normalize_exact(normals[n - 1])?
+            } else {
+                na
+            };
             let plan = znorm::plan(dp, fr, na, nb, len)?;
             match plan.fallback {
                 Some(Fallback::EndsOnly) => {

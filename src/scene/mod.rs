@@ -11,11 +11,10 @@ pub mod mesh;
 pub mod normals;
 pub mod obj;
 pub mod ply;
-pub mod tds;
 pub mod primitives;
 pub mod screen;
+pub mod tds;
 pub mod teapot;
-
 
 pub use mesh::Mesh;
 
@@ -52,7 +51,13 @@ pub struct Material {
 
 impl Default for Material {
     fn default() -> Self {
-        Material { ka: 1.0, kd: 1.0, ks: 1.0, n: 100, specular: SpecularModel::Blinn }
+        Material {
+            ka: 1.0,
+            kd: 1.0,
+            ks: 1.0,
+            n: 100,
+            specular: SpecularModel::Blinn,
+        }
     }
 }
 
@@ -109,4 +114,3 @@ pub struct Scene {
     /// Background colour.
     pub background: [u8; 3],
 }
-

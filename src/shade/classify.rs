@@ -34,7 +34,11 @@ pub fn classify(
     kind: ClassifierKind,
 ) -> Result<Decision, OverflowError> {
     if colors[0] == colors[1] && colors[1] == colors[2] {
-        return Ok(Decision { class: Class::Flat, thesis_gouraud: true, cone_phong: false });
+        return Ok(Decision {
+            class: Class::Flat,
+            thesis_gouraud: true,
+            cone_phong: false,
+        });
     }
     let mut a = [0i64; 3];
     let mut b = [0i64; 3];
@@ -50,8 +54,16 @@ pub fn classify(
     };
     let thesis_gouraud = ok(&a, fr.mu) && ok(&b, fr.q) && ok(&c, fr.rho);
     let cone_phong = kind == ClassifierKind::Cone && cone_gain(dp, fr, vn) >= 0.5;
-    let class = if thesis_gouraud && !cone_phong { Class::Gouraud } else { Class::Phong };
-    Ok(Decision { class, thesis_gouraud, cone_phong })
+    let class = if thesis_gouraud && !cone_phong {
+        Class::Gouraud
+    } else {
+        Class::Phong
+    };
+    Ok(Decision {
+        class,
+        thesis_gouraud,
+        cone_phong,
+    })
 }
 
 /// How much brighter, in output LSBs of the brightest channel, the specular term can get
@@ -76,7 +88,11 @@ pub fn cone_gain(dp: &Datapath, fr: &Frame, vn: &[[i64; 3]; 3]) -> f64 {
     let h = unit(to(fr.h));
     let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     let cross = |a: [f64; 3], b: [f64; 3]| {
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
     };
     let b = dot(n[0], h).max(dot(n[1], h)).max(dot(n[2], h));
     // H inside the cone: H = αNa + βNb + γNc with α, β, γ ≥ 0 (Cramer's rule).
@@ -104,7 +120,11 @@ pub fn cone_gain(dp: &Datapath, fr: &Frame, vn: &[[i64; 3]; 3]) -> f64 {
             let s = (hp - c * hq) / den;
             let t = (hq - c * hp) / den;
             if s >= 0.0 && t >= 0.0 {
-                let v = [s * p[0] + t * q[0], s * p[1] + t * q[1], s * p[2] + t * q[2]];
+                let v = [
+                    s * p[0] + t * q[0],
+                    s * p[1] + t * q[1],
+                    s * p[2] + t * q[2],
+                ];
                 let len = dot(v, v).sqrt();
                 if len > 0.0 {
                     m = m.max(dot(v, h) / len);

@@ -156,9 +156,16 @@ impl Datapath {
     pub fn spec_product(&self, ks_ii: i64, p: i64) -> i64 {
         let f = &self.func.formats;
         let v = ks_ii as i128 * p as i128;
-        requantize("ks_mul", v, f.color.frac() + f.pow.frac(), f.accum, self.func.rounding.lighting, crate::fixed::Overflow::Saturate)
-            .map(|(q, _)| q)
-            .unwrap_or(0)
+        requantize(
+            "ks_mul",
+            v,
+            f.color.frac() + f.pow.frac(),
+            f.accum,
+            self.func.rounding.lighting,
+            crate::fixed::Overflow::Saturate,
+        )
+        .map(|(q, _)| q)
+        .unwrap_or(0)
     }
 
     /// Every unit's counters by name, for statistics.
@@ -187,6 +194,7 @@ impl Datapath {
     /// S = N·H (Blinn) or V·R = 2(N·L)N.z − L.z (Phong). The pow unit is skipped where the
     /// frame proves its contribution rounds to zero. Returns (accumulator values, pow skipped).
     #[inline]
+    #[allow(clippy::needless_range_loop)] // three channels indexed in parallel arrays
     pub fn light(&mut self, n: [i64; 3], fr: &Frame) -> Result<([i64; 3], bool), OverflowError> {
         let d = self.dot.dot(n, fr.l)?;
         let s = match fr.model {
@@ -197,7 +205,14 @@ impl Datapath {
                 let fd = self.func.formats.dot.frac();
                 let fnm = self.func.formats.normal.frac();
                 let (v, from) = align_sub(2 * t as i128, fd, fr.l[2] as i128, fnm);
-                let (q, ev) = requantize("vr_sub", v, from, self.func.formats.dot, self.func.rounding.lighting, crate::fixed::Overflow::Saturate)?;
+                let (q, ev) = requantize(
+                    "vr_sub",
+                    v,
+                    from,
+                    self.func.formats.dot,
+                    self.func.rounding.lighting,
+                    crate::fixed::Overflow::Saturate,
+                )?;
                 self.convert.record(ev);
                 q
             }
@@ -210,7 +225,11 @@ impl Datapath {
         let mut out = [0i64; 3];
         for c in 0..3 {
             let a = self.kd_mul.mul(fr.kd_ii[c], d)?;
-            let b = if skipped { 0 } else { self.ks_mul.mul(fr.ks_ii[c], p)? };
+            let b = if skipped {
+                0
+            } else {
+                self.ks_mul.mul(fr.ks_ii[c], p)?
+            };
             let t = self.acc.add(fr.amb[c], a)?;
             out[c] = self.acc.add(t, b)?;
         }
@@ -225,7 +244,14 @@ impl Datapath {
         let mut out = [0i64; 3];
         for c in 0..3 {
             let v = acc[c].clamp(0, fr.accum_255);
-            let (q, ev) = requantize("to_color", v as i128, f.accum.frac(), f.color, self.func.rounding.lighting, self.func.overflow)?;
+            let (q, ev) = requantize(
+                "to_color",
+                v as i128,
+                f.accum.frac(),
+                f.color,
+                self.func.rounding.lighting,
+                self.func.overflow,
+            )?;
             self.convert.record(ev);
             out[c] = q;
         }
@@ -234,7 +260,11 @@ impl Datapath {
 
     /// A lit pixel: clamp to 0..255 and round to 8 bits (output rounding).
     #[inline]
-    pub fn pixel_color(&mut self, n: [i64; 3], fr: &Frame) -> Result<([u8; 3], bool), OverflowError> {
+    pub fn pixel_color(
+        &mut self,
+        n: [i64; 3],
+        fr: &Frame,
+    ) -> Result<([u8; 3], bool), OverflowError> {
         let (acc, skipped) = self.light(n, fr)?;
         let fa = self.func.formats.accum.frac();
         let r = self.func.rounding.output;
@@ -251,7 +281,8 @@ impl Datapath {
     #[inline]
     pub fn color_to_u8(&self, c: i64) -> u8 {
         let fc = self.func.formats.color.frac();
-        crate::fixed::round::round_shift(c as i128, fc, self.func.rounding.interp).clamp(0, 255) as u8
+        crate::fixed::round::round_shift(c as i128, fc, self.func.rounding.interp).clamp(0, 255)
+            as u8
     }
 
     /// Exact normalisation: N·(1/sqrt(N·N)), all with the normalize rounding.
@@ -260,7 +291,11 @@ impl Datapath {
         let l2 = self.len2.dot(n, n)?;
         let r = self.rsqrt.rsqrt(l2)?;
         self.roots += 1;
-        Ok([self.scale.mul(n[0], r)?, self.scale.mul(n[1], r)?, self.scale.mul(n[2], r)?])
+        Ok([
+            self.scale.mul(n[0], r)?,
+            self.scale.mul(n[1], r)?,
+            self.scale.mul(n[2], r)?,
+        ])
     }
 }
 

@@ -16,7 +16,11 @@ pub fn quantize(x: f64, f: Format, r: Rounding) -> i64 {
 
 /// Quantises a vector component-wise.
 pub fn quantize3(v: DVec3, f: Format, r: Rounding) -> [i64; 3] {
-    [quantize(v.x, f, r), quantize(v.y, f, r), quantize(v.z, f, r)]
+    [
+        quantize(v.x, f, r),
+        quantize(v.y, f, r),
+        quantize(v.z, f, r),
+    ]
 }
 
 /// The per-frame constants, all raw values in their documented formats.
@@ -80,7 +84,11 @@ impl Frame {
         let skip_below = func.specular_skip.then_some(spec_zero_below);
         let ii_max = scene.ii.iter().cloned().fold(0.0, f64::max);
         let sens = ii_max * (m.kd + m.n as f64 * m.ks);
-        let eps = if sens > 0.0 { func.znorm.target_lsb / sens } else { 1.0 };
+        let eps = if sens > 0.0 {
+            func.znorm.target_lsb / sens
+        } else {
+            1.0
+        };
         // Floor, so that the stopping test is never looser than ε.
         let two_eps = quantize(2.0 * eps, f.znorm_z, Rounding::Truncate);
         let q = |x: f64| quantize(x, f.dot, ri);

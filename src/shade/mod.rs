@@ -80,7 +80,11 @@ pub struct ShadeConfig {
 
 impl Default for ShadeConfig {
     fn default() -> Self {
-        ShadeConfig { method: Method::Phong, normalize: Normalize::Exact, classifier: ClassifierKind::Thesis }
+        ShadeConfig {
+            method: Method::Phong,
+            normalize: Normalize::Exact,
+            classifier: ClassifierKind::Thesis,
+        }
     }
 }
 

@@ -28,7 +28,12 @@ impl TriGeom {
     pub fn new(v: [(i64, i64); 3], sub_bits: u32) -> TriGeom {
         let area2 = crate::raster::coverage::area2(&v);
         let anchor = (v[0].0 >> sub_bits, v[0].1 >> sub_bits);
-        TriGeom { v, sub_bits, area2, anchor }
+        TriGeom {
+            v,
+            sub_bits,
+            area2,
+            anchor,
+        }
     }
 }
 
@@ -68,18 +73,28 @@ impl Plane {
         let gx = div(numx << (s + g));
         let gy = div(numy << (s + g));
         let a0 = div((a[0] as i128 * d + numx * (cx - x0) as i128 + numy * (cy - y0) as i128) << g);
-        Plane { a0: a0 as i64, gx: gx as i64, gy: gy as i64 }
+        Plane {
+            a0: a0 as i64,
+            gx: gx as i64,
+            gy: gy as i64,
+        }
     }
 
     /// A flat plane holding `a` (raw) everywhere, G extra bits.
     pub fn constant(a: i64, g: u32) -> Plane {
-        Plane { a0: a << g, gx: 0, gy: 0 }
+        Plane {
+            a0: a << g,
+            gx: 0,
+            gy: 0,
+        }
     }
 
     /// The exact wide value at pixel `(x, y)` (direct form).
     #[inline]
     pub fn eval(&self, anchor: (i64, i64), x: i64, y: i64) -> i128 {
-        self.a0 as i128 + self.gx as i128 * (x - anchor.0) as i128 + self.gy as i128 * (y - anchor.1) as i128
+        self.a0 as i128
+            + self.gx as i128 * (x - anchor.0) as i128
+            + self.gy as i128 * (y - anchor.1) as i128
     }
 
     /// True when every value over pixels with |x − ax| ≤ dx and |y − ay| ≤ dy fits an i64 with
@@ -115,7 +130,11 @@ mod tests {
         for (i, &(px, py)) in [(1, 1), (9, 2), (3, 7)].iter().enumerate() {
             let v = p.eval(t.anchor, px, py);
             let got = crate::fixed::round::round_shift(v, 16, Rounding::HalfEven);
-            assert!((got - a[i] as i128).abs() <= 1, "vertex {i}: {got} vs {}", a[i]);
+            assert!(
+                (got - a[i] as i128).abs() <= 1,
+                "vertex {i}: {got} vs {}",
+                a[i]
+            );
         }
     }
 }

@@ -38,6 +38,7 @@ pub struct SetupCounters {
 
 /// Sets up one triangle for `cfg`. Vertex normals, face normal and depths are quantised with
 /// the input rounding; vertex colours come from the vertex-lighting kernel.
+#[allow(clippy::needless_range_loop)] // vertices × components, indexed in parallel
 pub fn setup(
     dp: &mut Datapath,
     fr: &Frame,
@@ -47,8 +48,20 @@ pub fn setup(
     counters: &mut SetupCounters,
 ) -> Result<TriSetup, OverflowError> {
     let func = &dp.func;
-    let (fmts, ri, rs, g) = (func.formats, func.rounding.input, func.rounding.setup, func.gradient_extra_bits);
-    let geom = TriGeom::new([(t.v[0].x, t.v[0].y), (t.v[1].x, t.v[1].y), (t.v[2].x, t.v[2].y)], sub_bits);
+    let (fmts, ri, rs, g) = (
+        func.formats,
+        func.rounding.input,
+        func.rounding.setup,
+        func.gradient_extra_bits,
+    );
+    let geom = TriGeom::new(
+        [
+            (t.v[0].x, t.v[0].y),
+            (t.v[1].x, t.v[1].y),
+            (t.v[2].x, t.v[2].y),
+        ],
+        sub_bits,
+    );
     let z = [0, 1, 2].map(|i| quantize(t.v[i].z, fmts.depth, ri));
     let depth = Plane::setup(&geom, z, g, rs, &mut counters.div);
     let vn = [0, 1, 2].map(|i| quantize3(t.v[i].normal, fmts.normal, ri));
@@ -91,12 +104,24 @@ pub fn setup(
         }
         Class::Gouraud => {
             for c in 0..3 {
-                out.color[c] = Plane::setup(&geom, [colors[0][c], colors[1][c], colors[2][c]], g, rs, &mut counters.div);
+                out.color[c] = Plane::setup(
+                    &geom,
+                    [colors[0][c], colors[1][c], colors[2][c]],
+                    g,
+                    rs,
+                    &mut counters.div,
+                );
             }
         }
         Class::Phong => {
             for c in 0..3 {
-                out.normal[c] = Plane::setup(&geom, [vn[0][c], vn[1][c], vn[2][c]], g, rs, &mut counters.div);
+                out.normal[c] = Plane::setup(
+                    &geom,
+                    [vn[0][c], vn[1][c], vn[2][c]],
+                    g,
+                    rs,
+                    &mut counters.div,
+                );
             }
         }
     }

@@ -70,7 +70,14 @@ pub fn z_next(dp: &mut Datapath, z: i64) -> Result<i64, OverflowError> {
 
 fn z_sqrt(dp: &mut Datapath, v: i128, from: u32) -> Result<i64, OverflowError> {
     let zin = dp.zsqrt.in_format();
-    let (arg, ev) = requantize("znorm_arg", v, from, zin, dp.func.rounding.normalize, dp.func.overflow)?;
+    let (arg, ev) = requantize(
+        "znorm_arg",
+        v,
+        from,
+        zin,
+        dp.func.rounding.normalize,
+        dp.func.overflow,
+    )?;
     dp.convert.record(ev);
     dp.roots += 1;
     dp.zsqrt.sqrt(arg)
@@ -84,8 +91,18 @@ pub fn reached(fr: &Frame, z: i64) -> bool {
 }
 
 /// Plans a span of `len` intervals between exact unit end normals `na`, `nb`.
-pub fn plan(dp: &mut Datapath, fr: &Frame, na: [i64; 3], nb: [i64; 3], len: u32) -> Result<ZPlan, OverflowError> {
-    let mut p = ZPlan { levels: 0, fallback: None, recips: [0; MAX_LEVELS + 1] };
+pub fn plan(
+    dp: &mut Datapath,
+    fr: &Frame,
+    na: [i64; 3],
+    nb: [i64; 3],
+    len: u32,
+) -> Result<ZPlan, OverflowError> {
+    let mut p = ZPlan {
+        levels: 0,
+        fallback: None,
+        recips: [0; MAX_LEVELS + 1],
+    };
     if len <= 1 {
         p.fallback = Some(Fallback::EndsOnly);
         return Ok(p);
@@ -113,7 +130,12 @@ pub fn plan(dp: &mut Datapath, fr: &Frame, na: [i64; 3], nb: [i64; 3], len: u32)
 
 /// One node: `(l + r)·w` into the normal format (node multiplier).
 #[inline]
-pub fn node(dp: &mut Datapath, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
+pub fn node(
+    dp: &mut Datapath,
+    l: [i64; 3],
+    r: [i64; 3],
+    w: i64,
+) -> Result<[i64; 3], OverflowError> {
     Ok([
         dp.znode.mul(l[0] + r[0], w)?,
         dp.znode.mul(l[1] + r[1], w)?,
@@ -161,7 +183,12 @@ pub fn param(p: u32, len: u32, levels: u32, u_bits: u32) -> (u32, u64, i64) {
 
 /// The pixel's normal inside piece (nl, nr) at parameter u: `nl + round((nr − nl)·u)`.
 #[inline]
-pub fn lerp(dp: &mut Datapath, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
+pub fn lerp(
+    dp: &mut Datapath,
+    nl: [i64; 3],
+    nr: [i64; 3],
+    u: i64,
+) -> Result<[i64; 3], OverflowError> {
     let mut out = [0i64; 3];
     for c in 0..3 {
         let d = dp.zlerp.mul(nr[c] - nl[c], u)?;
@@ -191,7 +218,7 @@ mod tests {
         for p in 0..=len {
             let (j, rem, u) = param(p, len, k, 16);
             assert!(u < 1 << 16);
-            assert!((j, u as i64) >= last || p == 0);
+            assert!((j, u) >= last || p == 0);
             if rem == 0 {
                 assert_eq!(u, 0);
             }
