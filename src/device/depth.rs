@@ -1,0 +1,235 @@
+//! The per-pixel triangle-order scoreboard, the depth test and write arbiter, and the
+//! framebuffer ports.
+//!
+//! Order (SPEC §5): triangles may overlap, lanes run ahead of one another. Every dispatched
+//! triangle holds a scoreboard entry (its clipped pixel bounding box, items still walking,
+//! fragments still in flight) until its last fragment has left a write port. A fragment of
+//! triangle t may enter a port only when no older, unfinished triangle's box contains its
+//! pixel; otherwise it waits at the head of its lane's pixel FIFO (stall reason `order`).
+//! Boxes are conservative: the cost, in cycles, of not storing coverage.
+//!
+//! Unit `depth_test`: `write_ports` ports, each with the file's latency and interval; ports
+//! `pix_in[lane]` (pixel FIFOs) and the framebuffer. Each lane's FIFO has one read port, so a
+//! lane feeds at most one write port per cycle; lanes are served round-robin.
+
+use super::fifo::{Fifo, Pipe};
+use super::{Clock, Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
+use crate::shade::setup::TriSetup;
+
+/// One in-flight triangle.
+#[derive(Debug, Clone, Copy)]
+pub struct SbSlot {
+    /// Its set-up values (read by the lanes).
+    pub setup: TriSetup,
+    /// Clipped pixel box (x_lo, x_hi, y_lo, y_hi).
+    pub bbox: (i64, i64, i64, i64),
+    /// Items not yet fully interpolated.
+    pub items: u32,
+    /// Fragments emitted but not yet retired from a write port.
+    pub frags: u32,
+    /// All items sent to lanes.
+    pub dispatched: bool,
+}
+
+impl SbSlot {
+    #[inline]
+    fn finished(&self) -> bool {
+        self.dispatched && self.items == 0 && self.frags == 0
+    }
+}
+
+/// The scoreboard: a ring of in-flight triangles in sequence order.
+#[derive(Debug, Clone)]
+pub struct Scoreboard {
+    slots: Vec<SbSlot>,
+    /// Oldest unretired sequence number.
+    pub head: u32,
+    /// Next sequence number.
+    pub tail: u32,
+    /// Sum over cycles of entries in use (occupancy).
+    pub max_used: u32,
+}
+
+impl Scoreboard {
+    /// A scoreboard of `cap` entries.
+    pub fn new(cap: usize, blank: TriSetup) -> Scoreboard {
+        let s = SbSlot { setup: blank, bbox: (1, 0, 1, 0), items: 0, frags: 0, dispatched: false };
+        Scoreboard { slots: vec![s; cap], head: 0, tail: 0, max_used: 0 }
+    }
+
+    /// Entry of `seq`.
+    #[inline]
+    pub fn slot(&self, seq: u32) -> &SbSlot {
+        &self.slots[seq as usize % self.slots.len()]
+    }
+
+    /// Entry of `seq`, mutable.
+    #[inline]
+    pub fn slot_mut(&mut self, seq: u32) -> &mut SbSlot {
+        let n = self.slots.len();
+        &mut self.slots[seq as usize % n]
+    }
+
+    /// True when an entry is free.
+    #[inline]
+    pub fn can_alloc(&self) -> bool {
+        ((self.tail - self.head) as usize) < self.slots.len()
+    }
+
+    /// Entries in use.
+    #[inline]
+    pub fn used(&self) -> u32 {
+        self.tail - self.head
+    }
+
+    /// Takes an entry for a new triangle; returns its sequence number.
+    pub fn alloc(&mut self, setup: TriSetup, bbox: (i64, i64, i64, i64)) -> u32 {
+        let seq = self.tail;
+        *self.slot_mut(seq) = SbSlot { setup, bbox, items: 0, frags: 0, dispatched: false };
+        self.tail += 1;
+        self.max_used = self.max_used.max(self.used());
+        seq
+    }
+
+    /// Retires finished triangles from the head; true if any retired.
+    pub fn retire(&mut self) -> bool {
+        let mut any = false;
+        while self.head < self.tail && self.slot(self.head).finished() {
+            self.head += 1;
+            any = true;
+        }
+        any
+    }
+
+    /// True while an older unfinished triangle's box holds pixel (x, y).
+    #[inline]
+    pub fn blocked(&self, seq: u32, x: u32, y: u32) -> bool {
+        let (x, y) = (x as i64, y as i64);
+        let mut s = self.head;
+        while s < seq {
+            let e = self.slot(s);
+            if !e.finished() && x >= e.bbox.0 && x <= e.bbox.1 && y >= e.bbox.2 && y <= e.bbox.3 {
+                return true;
+            }
+            s += 1;
+        }
+        false
+    }
+}
+
+/// The framebuffer with its depth buffer and per-pixel writer record.
+#[derive(Debug, Clone)]
+pub struct Framebuffer {
+    /// Width.
+    pub width: u32,
+    /// Colours.
+    pub color: Vec<[u8; 3]>,
+    /// Depth (u32::MAX where never written).
+    pub depth: Vec<u32>,
+    /// Lane that last wrote each pixel (u8::MAX: none).
+    pub writer_lane: Vec<u8>,
+    /// Cycle of that write.
+    pub writer_cycle: Vec<u64>,
+}
+
+/// The depth-test and write-arbiter unit with its ports.
+#[derive(Debug, Clone)]
+pub struct DepthUnit {
+    /// Per port: clock index.
+    pub clocks: Vec<usize>,
+    /// Per port: statistics slot.
+    pub stats: Vec<usize>,
+    /// Per port: fragments in flight (pixel, lane).
+    pub pipes: Vec<Pipe<Pix>>,
+    rr: usize,
+    /// Fragments tested.
+    pub tested: u64,
+    /// Fragments written (depth passed).
+    pub writes: u64,
+    /// Cycles a lane's head fragment waited on the scoreboard.
+    pub order_waits: u64,
+}
+
+impl DepthUnit {
+    /// `ports` ports with their clocks and statistics slots.
+    pub fn new(clocks: Vec<usize>, stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
+        let pipes = clocks.iter().map(|_| Pipe::new(Pipe::<Pix>::regs(lat, ii))).collect();
+        DepthUnit { clocks, stats, pipes, rr: 0, tested: 0, writes: 0, order_waits: 0 }
+    }
+
+    /// One cycle: retire finished writes, then issue up to one fragment per free port.
+    pub fn tick(&mut self, cx: &mut Ctx, clocks: &mut [Clock], fifos: &mut [Fifo<Pix>], fb: &mut Framebuffer) {
+        let now = cx.now;
+        for p in &mut self.pipes {
+            while let Some(&px) = p.ready(now) {
+                p.pop();
+                cx.sb.slot_mut(px.seq).frags -= 1;
+                cx.progress();
+            }
+            if let Some(w) = p.pending(now) {
+                cx.wake(w);
+            }
+        }
+        if cx.sb.retire() {
+            cx.progress();
+        }
+        let n = fifos.len();
+        let mut taken: u32 = 0; // lanes already read this cycle (bit mask; lanes ≤ 16)
+        for port in 0..self.clocks.len() {
+            let stat = self.stats[port];
+            let clk = &mut clocks[self.clocks[port]];
+            if !clk.free(now) {
+                cx.wake(clk.next_issue);
+                cx.set(stat, ST_BUSY);
+                continue;
+            }
+            if self.pipes[port].is_full() {
+                cx.set(stat, super::ST_OUT_FULL);
+                continue;
+            }
+            let mut pick = None;
+            let mut waiting = false;
+            for i in 0..n {
+                let l = (self.rr + i) % n;
+                if taken & (1 << l) != 0 || fifos[l].is_empty() {
+                    continue;
+                }
+                let f = fifos[l].front();
+                if cx.sb.blocked(f.seq, f.x, f.y) {
+                    waiting = true;
+                    continue;
+                }
+                pick = Some(l);
+                break;
+            }
+            let Some(l) = pick else {
+                if waiting {
+                    self.order_waits += 1;
+                }
+                cx.set(stat, if waiting { ST_ORDER } else { ST_IDLE });
+                continue;
+            };
+            taken |= 1 << l;
+            self.rr = (l + 1) % n;
+            let p = fifos[l].pop();
+            let ready = clk.issue(now, stat as u16);
+            self.tested += 1;
+            let idx = p.y as usize * fb.width as usize + p.x as usize;
+            let pass = p.z < fb.depth[idx];
+            if pass {
+                fb.depth[idx] = p.z;
+                fb.color[idx] = p.color;
+                fb.writer_lane[idx] = l as u8;
+                fb.writer_cycle[idx] = now;
+                self.writes += 1;
+            }
+            if cx.debug_hit(p.x, p.y) {
+                let c = p.color;
+                cx.event("depth_test", l as u16, &p, [p.z as i64, pass as i64, c[0] as i64, ((c[1] as i64) << 8) | c[2] as i64], "z, written, r, g<<8|b");
+            }
+            self.pipes[port].push(ready, p);
+            cx.fire(stat);
+            cx.set(stat, ST_BUSY);
+        }
+    }
+}

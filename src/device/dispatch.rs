@@ -1,0 +1,149 @@
+//! Dispatch: gives each set-up triangle a sequence number and a scoreboard entry, and sends
+//! work items to the lanes' FIFOs, at most one item per lane per cycle, lanes taken round-robin.
+//!
+//! - Triangle-parallel: the whole triangle is one item, sent to the next lane with room.
+//! - Midline (M1): the triangle is split by its midpoints, recursively `midline_levels` times,
+//!   into 4^levels sub-triangles whose vertices are exact on a grid with one more fraction bit
+//!   per level (a midpoint is the sum of two doubled vertices). Each piece is an item walked
+//!   with the PARENT's planes (one setup per parent). Pieces without a pixel centre in their
+//!   box are dropped here.
+//!
+//! Ports `setup_in` (from setup) and `item_out[lane]` (lane FIFOs); no arithmetic latency.
+
+use super::edge_walker::pixel_bounds;
+use super::fifo::Pipe;
+use super::{Ctx, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
+use crate::hw::timing::Dispatch as Policy;
+
+/// Splits triangle `v` (grid of `bits` fraction bits) into its four midline pieces on the
+/// grid of `bits + 1`: AKG, KBD, GDC, DGK, each counter-clockwise like the parent.
+pub fn split4(v: &[(i64, i64); 3]) -> [[(i64, i64); 3]; 4] {
+    let d = |p: (i64, i64)| (p.0 * 2, p.1 * 2);
+    let s = |p: (i64, i64), q: (i64, i64)| (p.0 + q.0, p.1 + q.1);
+    let (a, b, c) = (d(v[0]), d(v[1]), d(v[2]));
+    let k = s(v[0], v[1]);
+    let dd = s(v[1], v[2]);
+    let g = s(v[0], v[2]);
+    [[a, k, g], [k, b, dd], [g, dd, c], [dd, g, k]]
+}
+
+/// All pieces of `levels` recursive splits, appended to `out` with their grid bits.
+pub fn subdivide(v: &[(i64, i64); 3], bits: u32, levels: u32, out: &mut Vec<([(i64, i64); 3], u32)>) {
+    if levels == 0 {
+        out.push((*v, bits));
+        return;
+    }
+    for p in split4(v) {
+        subdivide(&p, bits + 1, levels - 1, out);
+    }
+}
+
+/// The dispatch unit.
+#[derive(Debug, Clone)]
+pub struct Dispatcher {
+    policy: Policy,
+    levels: u32,
+    pieces: Vec<([(i64, i64); 3], u32)>,
+    items: Vec<WorkItem>,
+    next: usize,
+    seq: u32,
+    rr: usize,
+    /// Statistics slot.
+    pub stat: usize,
+    /// Items sent.
+    pub sent: u64,
+    /// Pieces dropped for having no pixel centre.
+    pub dropped: u64,
+}
+
+impl Dispatcher {
+    /// A dispatcher for `policy` with `levels` midline levels.
+    pub fn new(policy: Policy, levels: u32, stat: usize) -> Dispatcher {
+        let n = 4usize.pow(levels);
+        Dispatcher {
+            policy,
+            levels,
+            pieces: Vec::with_capacity(n),
+            items: Vec::with_capacity(n),
+            next: 0,
+            seq: 0,
+            rr: 0,
+            stat,
+            sent: 0,
+            dropped: 0,
+        }
+    }
+
+    /// True when items of a triangle are still to be sent.
+    pub fn active(&self) -> bool {
+        self.next < self.items.len()
+    }
+
+    /// One cycle.
+    pub fn tick(&mut self, cx: &mut Ctx, input: &mut Pipe<super::setup::SetupTok>, lanes: &mut super::LaneFifos) {
+        let now = cx.now;
+        if !self.active() {
+            let Some(s) = input.ready(now) else {
+                if let Some(w) = input.pending(now) {
+                    cx.wake(w);
+                }
+                cx.set(self.stat, ST_IDLE);
+                return;
+            };
+            if !cx.sb.can_alloc() {
+                cx.set(self.stat, ST_ORDER);
+                return;
+            }
+            let s = s.0;
+            input.pop();
+            cx.fire(self.stat);
+            let (w, h) = (cx.width, cx.height);
+            let bbox = pixel_bounds(&s.geom.v, s.geom.sub_bits, w, h);
+            self.seq = cx.sb.alloc(s, bbox);
+            self.items.clear();
+            self.next = 0;
+            self.pieces.clear();
+            let levels = if self.policy == Policy::Midline { self.levels } else { 0 };
+            subdivide(&s.geom.v, s.geom.sub_bits, levels, &mut self.pieces);
+            for &(v, bits) in &self.pieces {
+                let b = pixel_bounds(&v, bits, w, h);
+                if b.0 > b.1 || b.2 > b.3 {
+                    self.dropped += 1;
+                    continue;
+                }
+                self.items.push(WorkItem { seq: self.seq, v, bits });
+            }
+            let slot = cx.sb.slot_mut(self.seq);
+            slot.items = self.items.len() as u32;
+            if self.items.is_empty() {
+                slot.dispatched = true;
+                cx.set(self.stat, ST_BUSY);
+                return;
+            }
+        }
+        let n = lanes.len();
+        let mut sent = false;
+        for i in 0..n {
+            if self.next >= self.items.len() {
+                break;
+            }
+            let l = (self.rr + i) % n;
+            if !lanes.fifo(l).is_full() {
+                lanes.fifo(l).push(self.items[self.next]);
+                self.next += 1;
+                self.sent += 1;
+                sent = true;
+                self.rr = (l + 1) % n;
+            }
+        }
+        if self.next >= self.items.len() {
+            cx.sb.slot_mut(self.seq).dispatched = true;
+        }
+        if sent {
+            cx.progress();
+            cx.set(self.stat, ST_BUSY);
+        } else {
+            cx.set(self.stat, ST_OUT_FULL);
+        }
+    }
+}

@@ -1,0 +1,214 @@
+//! The span interpolator of one lane: one pixel per interval, each attribute stepped from the
+//! span's start value by `+= gx` in a wide accumulator (exactly the direct form), then rounded
+//! once into its consumer's format with the reference's rounding and clamp. Depth for every
+//! pixel; intensities (Gouraud) or normal components (Phong); for the z-recurrence it looks up
+//! the pixel's piece and node values prepared by the sequencer.
+//!
+//! Unit `interpolator`: latency and interval from the device file; ports `span_in` (from the
+//! sequencer) and `pix_out` (to the normaliser stage).
+
+use super::fifo::Pipe;
+use super::normalizer::Slots;
+use super::{Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL};
+use crate::fixed::round::round_shift;
+use crate::fixed::OverflowError;
+use crate::shade::datapath::Datapath;
+use crate::shade::znorm::{self, Fallback};
+use crate::shade::{Class, Normalize};
+
+/// The interpolator unit of one lane.
+#[derive(Debug, Clone)]
+pub struct Interp {
+    cur: Option<SpanTok>,
+    x: i32,
+    vals: [i128; 4],
+    gx: [i128; 4],
+    class: Class,
+    flat: [u8; 3],
+    /// Clock index.
+    pub clock: usize,
+    /// Statistics slot.
+    pub stat: usize,
+    /// Pixels to the normaliser stage.
+    pub pipe: Pipe<Pix>,
+    /// Pixels emitted.
+    pub pixels: u64,
+    /// Saturations of the consumer-format conversion.
+    pub saturations: u64,
+}
+
+impl Interp {
+    /// An interpolator with its pipeline.
+    pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> Interp {
+        Interp {
+            cur: None,
+            x: 0,
+            vals: [0; 4],
+            gx: [0; 4],
+            class: Class::Flat,
+            flat: [0; 3],
+            clock,
+            stat,
+            pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
+            pixels: 0,
+            saturations: 0,
+        }
+    }
+
+    /// True when it holds a span.
+    pub fn active(&self) -> bool {
+        self.cur.is_some()
+    }
+
+    #[inline]
+    fn rc(&mut self, v: i128, shift: u32, r: crate::fixed::Rounding, lo: i64, hi: i64) -> i64 {
+        let q = round_shift(v, shift, r);
+        if q < lo as i128 {
+            self.saturations += 1;
+            lo
+        } else if q > hi as i128 {
+            self.saturations += 1;
+            hi
+        } else {
+            q as i64
+        }
+    }
+
+    /// One cycle.
+    pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<SpanTok>,
+        slots: &mut Slots,
+        dp: &mut Datapath,
+        lane: u16,
+    ) -> Result<(), OverflowError> {
+        let now = cx.now;
+        let clk = &mut clocks[self.clock];
+        if !clk.free(now) {
+            cx.wake(clk.next_issue);
+            cx.set(self.stat, ST_BUSY);
+            return Ok(());
+        }
+        if self.cur.is_none() {
+            let Some(&t) = input.ready(now) else {
+                if let Some(w) = input.pending(now) {
+                    cx.wake(w);
+                }
+                cx.set(self.stat, ST_IDLE);
+                return Ok(());
+            };
+            input.pop();
+            cx.fire(self.stat);
+            if t.xl > t.xr {
+                // An item's empty last row: the item is done.
+                if t.last {
+                    cx.sb.slot_mut(t.seq).items -= 1;
+                }
+                cx.set(self.stat, ST_IDLE);
+                return Ok(());
+            }
+            let s = &cx.sb.slot(t.seq).setup;
+            self.class = s.class;
+            self.flat = s.flat;
+            let planes = match s.class {
+                Class::Flat => [s.depth, s.depth, s.depth, s.depth],
+                Class::Gouraud => [s.depth, s.color[0], s.color[1], s.color[2]],
+                Class::Phong => [s.depth, s.normal[0], s.normal[1], s.normal[2]],
+            };
+            self.gx = planes.map(|p| p.gx as i128);
+            self.vals = t.start;
+            self.x = t.xl;
+            self.cur = Some(t);
+        }
+        if self.pipe.is_full() {
+            cx.set(self.stat, ST_OUT_FULL);
+            return Ok(());
+        }
+        let Some(t) = self.cur else { return Ok(()) };
+        let ready = clk.issue(now, self.stat as u16);
+        let p = self.pixel(cx, &t, slots, dp)?;
+        if cx.debug_hit(p.x, p.y) {
+            cx.event("interpolator", lane, &p, [p.z as i64, p.n[0], p.n[1], p.n[2]], "depth, normal (raw)");
+        }
+        self.pipe.push(ready, p);
+        self.pixels += 1;
+        cx.sb.slot_mut(t.seq).frags += 1;
+        cx.fire(self.stat);
+        cx.set(self.stat, ST_BUSY);
+        self.x += 1;
+        let n = if self.class == Class::Flat { 1 } else { 4 };
+        for i in 0..n {
+            self.vals[i] += self.gx[i];
+        }
+        if self.x > t.xr {
+            if self.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm {
+                slots.free();
+            }
+            if t.last {
+                cx.sb.slot_mut(t.seq).items -= 1;
+            }
+            self.cur = None;
+        }
+        Ok(())
+    }
+
+    fn pixel(&mut self, cx: &mut Ctx, t: &SpanTok, slots: &Slots, dp: &mut Datapath) -> Result<Pix, OverflowError> {
+        let f = &dp.func;
+        let g = f.gradient_extra_bits;
+        let ri = f.rounding.interp;
+        let (cfrac, nmin, nmax, ub) = (f.formats.color.frac(), f.formats.normal.min_raw(), f.formats.normal.max_raw(), f.formats.znorm_u.frac());
+        let zmax = f.formats.depth.max_raw();
+        let z = self.rc(self.vals[0], g, ri, 0, zmax) as u32;
+        let mut p = Pix { seq: t.seq, x: self.x as u32, y: t.y, z, ..Default::default() };
+        match self.class {
+            Class::Flat => p.color = self.flat,
+            Class::Gouraud => {
+                let sh = g + cfrac;
+                for k in 0..3 {
+                    p.color[k] = self.rc(self.vals[1 + k], sh, ri, 0, 255) as u8;
+                }
+            }
+            Class::Phong => {
+                let (lo, hi) = (nmin, nmax);
+                let mut n = [0i64; 3];
+                for k in 0..3 {
+                    n[k] = self.rc(self.vals[1 + k], g, ri, lo, hi);
+                }
+                p.flags = F_LIGHT;
+                if cx.cfg.normalize != Normalize::Znorm {
+                    p.n = n;
+                    p.flags |= F_EXACT;
+                } else {
+                    let sl = &slots.s[t.slot as usize];
+                    let len = (t.pxr - t.pxl) as u32;
+                    match sl.plan.fallback {
+                        Some(Fallback::SinglePixel) => p.n = sl.na,
+                        Some(_) => {
+                            if self.x == t.pxl {
+                                p.n = sl.na;
+                            } else if self.x == t.pxr {
+                                p.n = sl.nb;
+                            } else {
+                                p.n = n;
+                                p.flags |= F_EXACT;
+                            }
+                        }
+                        None => {
+                            let (j, rem, u) = znorm::param((self.x - t.pxl) as u32, len, sl.plan.levels, ub);
+                            let j = j as usize;
+                            if rem == 0 {
+                                p.n = sl.nodes[j];
+                            } else {
+                                p.n = znorm::lerp(dp, sl.nodes[j], sl.nodes[j + 1], u)?;
+                                p.flags |= F_LERP;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(p)
+    }
+}

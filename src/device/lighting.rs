@@ -1,0 +1,134 @@
+//! The per-pixel stages of a lane after the interpolator: the normaliser's per-pixel step
+//! (exact: dot3 + rsqrt + scale; z-recurrence: the in-piece lerp), the lighting unit (dot
+//! products and the colour sums) and the power unit. Each is an in-order stage with one issue
+//! port; a pixel that does not need the stage's unit passes through its register in one cycle
+//! without using the unit, so per-lane order is kept.
+//!
+//! Units `normalizer` (or `znorm_node` timing for the lerp), `lighting`, `pow`: latency and
+//! interval from the device file; ports `pix_in` (valid/ready from the previous stage) and
+//! `pix_out` (this stage's pipeline, read by the next).
+
+use super::fifo::Pipe;
+use super::{Clock, Ctx, Pix, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
+use crate::fixed::OverflowError;
+use crate::shade::datapath::Datapath;
+
+/// Which stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Per-pixel normalisation (exact) or lerp (z-recurrence).
+    Norm,
+    /// Dot products and colour sums.
+    Light,
+    /// x^n.
+    Pow,
+}
+
+/// One per-pixel stage of a lane.
+#[derive(Debug, Clone)]
+pub struct PixStage {
+    /// Which stage.
+    pub kind: Kind,
+    /// The unit's clock (shared units share it).
+    pub clock: usize,
+    /// The z-recurrence lerp multiplier's clock (Norm only).
+    pub lerp_clock: usize,
+    /// Statistics slot.
+    pub stat: usize,
+    /// Pixels in this stage.
+    pub pipe: Pipe<Pix>,
+    /// Unit operations issued.
+    pub ops: u64,
+}
+
+impl PixStage {
+    /// A stage whose pipeline suits latency `lat` and interval `ii`.
+    pub fn new(kind: Kind, clock: usize, lerp_clock: usize, stat: usize, lat: u32, ii: u32) -> PixStage {
+        PixStage { kind, clock, lerp_clock, stat, pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)), ops: 0 }
+    }
+
+    fn needs(&self, p: &Pix) -> bool {
+        match self.kind {
+            Kind::Norm => p.flags & (F_EXACT | F_LERP) != 0,
+            Kind::Light => p.flags & F_LIGHT != 0,
+            Kind::Pow => p.flags & F_POW != 0,
+        }
+    }
+
+    /// One cycle: take the head of `input` if it is ready and this stage can accept it.
+    pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<Pix>,
+        dp: &mut Datapath,
+        lane: u16,
+    ) -> Result<(), OverflowError> {
+        let now = cx.now;
+        let me = self.stat as u16;
+        let own_busy = {
+            let c = &clocks[self.clock];
+            !c.free(now) && c.owner == me
+        };
+        if own_busy {
+            cx.wake(clocks[self.clock].next_issue);
+        }
+        let Some(&p) = input.ready(now) else {
+            if let Some(t) = input.pending(now) {
+                cx.wake(t);
+            }
+            cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+            return Ok(());
+        };
+        if self.pipe.is_full() {
+            cx.set(self.stat, ST_OUT_FULL);
+            return Ok(());
+        }
+        if !self.needs(&p) {
+            input.pop();
+            self.pipe.push(now, p);
+            cx.fire(self.stat);
+            cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+            return Ok(());
+        }
+        let ci = if self.kind == Kind::Norm && p.flags & F_LERP != 0 { self.lerp_clock } else { self.clock };
+        let clk = &mut clocks[ci];
+        if !clk.free(now) {
+            cx.wake(clk.next_issue);
+            cx.set(self.stat, if clk.owner == me { ST_BUSY } else { ST_RESOURCE });
+            return Ok(());
+        }
+        let ready = clk.issue(now, me);
+        let mut p = input.pop();
+        self.ops += 1;
+        match self.kind {
+            Kind::Norm => {
+                if p.flags & F_EXACT != 0 {
+                    p.n = dp.normalize_exact(p.n)?;
+                }
+            }
+            Kind::Light => {
+                let (c, skipped) = dp.pixel_color(p.n, cx.fr)?;
+                p.color = c;
+                if !skipped {
+                    p.flags |= F_POW;
+                } else {
+                    cx.spec_skipped += 1;
+                }
+            }
+            Kind::Pow => {}
+        }
+        if cx.debug_hit(p.x, p.y) {
+            let name = match self.kind {
+                Kind::Norm => "normalizer",
+                Kind::Light => "lighting",
+                Kind::Pow => "pow",
+            };
+            cx.event(name, lane, &p, [p.n[0], p.n[1], p.n[2], 0], "unit normal | colour");
+        }
+        self.pipe.push(ready, p);
+        cx.fire(self.stat);
+        cx.set(self.stat, ST_BUSY);
+        Ok(())
+    }
+}

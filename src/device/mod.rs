@@ -1,0 +1,654 @@
+//! The structural cycle-level device model (SPEC §6).
+//!
+//! ```text
+//! host → triangle FIFO → vertex_light → setup & classify → dispatch ─┬→ lane FIFO[0] → lane 0
+//!                                         (scoreboard entry per tri) ├→ …
+//!                                                                    └→ lane FIFO[L−1] → lane L−1
+//! lane: edge_walker → znorm sequencer → interpolator → normalizer → lighting → pow → pixel FIFO
+//! pixel FIFOs → depth test & write arbiter (write_ports ports, order scoreboard) → framebuffer
+//! ```
+//!
+//! Every unit is a struct with its registers, ports and a `tick`; FIFOs and pipelines between
+//! them are bounded, so back-pressure, contention for shared units and write ports, bubbles
+//! and the per-pixel order of SPEC §5 make the cycle count. The clock advances one cycle at a
+//! time; with fast-forward on, a cycle in which nothing moved is followed by a jump to the
+//! next cycle at which a latency or interval expires (identical results, tested). The values
+//! are computed with the shared fixed-point kernels of [`crate::shade`], by incremental walks;
+//! the device never calls the reference renderer. docs/device.md describes every unit.
+
+pub mod depth;
+pub mod dispatch;
+pub mod edge_walker;
+pub mod fifo;
+pub mod interp;
+pub mod lighting;
+pub mod normalizer;
+pub mod probe;
+pub mod setup;
+pub mod stats;
+pub mod vcd;
+
+use std::time::Instant;
+
+use crate::fixed::OverflowError;
+use crate::hw::timing::UnitTiming;
+use crate::hw::DeviceFile;
+use crate::metrics::Image;
+use crate::scene::screen::ScreenMesh;
+use crate::scene::Scene;
+use crate::shade::datapath::Datapath;
+use crate::shade::frame::Frame;
+use crate::shade::ShadeConfig;
+
+use depth::{DepthUnit, Framebuffer, Scoreboard};
+use dispatch::Dispatcher;
+use edge_walker::EdgeWalker;
+use fifo::Fifo;
+use interp::Interp;
+use lighting::{Kind, PixStage};
+use normalizer::ZnormSeq;
+pub use probe::{CycleView, PixelEvent, Probe};
+use setup::{Setup, VertexLight};
+pub use stats::{DeviceStats, StatsJson};
+
+/// Unit state: nothing to do.
+pub const ST_IDLE: u8 = 0;
+/// Unit state: working (issued this cycle or occupied by an iterative operation).
+pub const ST_BUSY: u8 = 1;
+/// Unit state: stalled, its output is full.
+pub const ST_OUT_FULL: u8 = 2;
+/// Unit state: stalled, a shared unit it needs is taken by another lane.
+pub const ST_RESOURCE: u8 = 3;
+/// Unit state: stalled on per-pixel triangle order (scoreboard).
+pub const ST_ORDER: u8 = 4;
+/// Number of unit states.
+pub const N_STATES: usize = 5;
+
+/// Pixel flag: normalise exactly at the normaliser stage.
+pub const F_EXACT: u8 = 1;
+/// Pixel flag: z-recurrence lerp at the normaliser stage.
+pub const F_LERP: u8 = 2;
+/// Pixel flag: light at the lighting stage.
+pub const F_LIGHT: u8 = 4;
+/// Pixel flag: the pow unit is needed (not skipped).
+pub const F_POW: u8 = 8;
+
+/// Scoreboard entries (triangles in flight).
+pub const SCOREBOARD: usize = 64;
+
+/// A deliberate fault, for mutation tests of `verify`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// The edge walker starts every multi-pixel span one pixel late.
+    EdgeWalkerOffByOne,
+}
+
+/// One lane's work item: a whole triangle or a midline piece, walked with its parent's planes.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WorkItem {
+    /// The parent's sequence number.
+    pub seq: u32,
+    /// Vertices on the item's grid.
+    pub v: [(i64, i64); 3],
+    /// Fraction bits of that grid.
+    pub bits: u32,
+}
+
+/// A span from the edge walker: row, own pixels, row-start accumulators, and the parent's
+/// span on the row (for the z-recurrence).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SpanTok {
+    /// Parent sequence number.
+    pub seq: u32,
+    /// Row.
+    pub y: u32,
+    /// First pixel (xl > xr: no pixels).
+    pub xl: i32,
+    /// Last pixel.
+    pub xr: i32,
+    /// Last span of its item.
+    pub last: bool,
+    /// Accumulators at (xl, y): depth and three colour or normal components.
+    pub start: [i128; 4],
+    /// Parent's first pixel on this row.
+    pub pxl: i32,
+    /// Parent's last pixel on this row.
+    pub pxr: i32,
+    /// Parent's normal accumulators at (pxl, y).
+    pub pstart: [i128; 3],
+    /// Span slot of the z-recurrence.
+    pub slot: u8,
+}
+
+/// A pixel in flight.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Pix {
+    /// Parent sequence number.
+    pub seq: u32,
+    /// Column.
+    pub x: u32,
+    /// Row.
+    pub y: u32,
+    /// Depth (depth format raw).
+    pub z: u32,
+    /// Colour (final once lit).
+    pub color: [u8; 3],
+    /// Normal (interpolated, then unit).
+    pub n: [i64; 3],
+    /// F_* flags.
+    pub flags: u8,
+}
+
+/// Issue timing of one unit instance.
+#[derive(Debug, Clone, Copy)]
+pub struct Clock {
+    /// Cycles to the result.
+    pub latency: u32,
+    /// Cycles between issues.
+    pub interval: u32,
+    /// First cycle at which it accepts again.
+    pub next_issue: u64,
+    /// Statistics slot of the last issuer.
+    pub owner: u16,
+}
+
+impl Clock {
+    fn new(t: UnitTiming) -> Clock {
+        Clock { latency: t.latency, interval: t.interval, next_issue: 0, owner: u16::MAX }
+    }
+
+    /// True when it can accept at `now`.
+    #[inline]
+    pub fn free(&self, now: u64) -> bool {
+        now >= self.next_issue
+    }
+
+    /// Accepts one operation; returns the cycle its result is ready.
+    #[inline]
+    pub fn issue(&mut self, now: u64, owner: u16) -> u64 {
+        self.next_issue = now + self.interval as u64;
+        self.owner = owner;
+        now + self.latency as u64
+    }
+
+    /// Accepts `n` ≥ 1 back-to-back operations; returns when the last result is ready.
+    #[inline]
+    pub fn issue_n(&mut self, now: u64, owner: u16, n: u32) -> u64 {
+        self.next_issue = now + (n * self.interval) as u64;
+        self.owner = owner;
+        now + ((n - 1) * self.interval + self.latency) as u64
+    }
+}
+
+/// What a unit's tick sees of the rest of the device.
+pub struct Ctx<'a> {
+    /// Current cycle.
+    pub now: u64,
+    /// Viewport.
+    pub width: u32,
+    /// Viewport.
+    pub height: u32,
+    /// Method choices.
+    pub cfg: ShadeConfig,
+    /// Injected fault.
+    pub fault: Option<Fault>,
+    /// Triangle-order scoreboard and the triangles' set-up values.
+    pub sb: &'a mut Scoreboard,
+    /// Per-frame constants.
+    pub fr: &'a Frame,
+    /// Unit states this cycle.
+    pub states: &'a mut [u8],
+    /// Handshakes this cycle.
+    pub fired: &'a mut [bool],
+    /// Something moved this cycle.
+    pub moved: bool,
+    /// Earliest future cycle at which a latency or interval expires.
+    pub wake_at: u64,
+    /// The pixel to follow.
+    pub debug: Option<(u32, u32)>,
+    /// Its events this cycle.
+    pub events: &'a mut Vec<PixelEvent>,
+    /// Lit pixels whose pow was skipped.
+    pub spec_skipped: u64,
+}
+
+impl Ctx<'_> {
+    /// Sets unit `i`'s state for this cycle.
+    #[inline]
+    pub fn set(&mut self, i: usize, s: u8) {
+        self.states[i] = s;
+    }
+
+    /// Records a handshake on unit `i`'s input (and progress).
+    #[inline]
+    pub fn fire(&mut self, i: usize) {
+        self.fired[i] = true;
+        self.moved = true;
+    }
+
+    /// Records progress without a handshake.
+    #[inline]
+    pub fn progress(&mut self) {
+        self.moved = true;
+    }
+
+    /// Notes a future cycle at which something may change.
+    #[inline]
+    pub fn wake(&mut self, t: u64) {
+        if t > self.now && t < self.wake_at {
+            self.wake_at = t;
+        }
+    }
+
+    /// True when (x, y) is the followed pixel.
+    #[inline]
+    pub fn debug_hit(&self, x: u32, y: u32) -> bool {
+        self.debug == Some((x, y))
+    }
+
+    /// Records an event of the followed pixel.
+    pub fn event(&mut self, unit: &'static str, lane: u16, p: &Pix, values: [i64; 4], labels: &'static str) {
+        self.events.push(PixelEvent {
+            cycle: self.now,
+            unit,
+            lane,
+            x: p.x,
+            y: p.y,
+            triangle: p.seq,
+            values,
+            labels,
+            color: p.color,
+        });
+    }
+}
+
+/// One lane.
+#[derive(Debug, Clone)]
+pub struct Lane {
+    /// Items waiting.
+    pub fifo: Fifo<WorkItem>,
+    /// Edge walker.
+    pub walker: EdgeWalker,
+    /// z-recurrence sequencer.
+    pub seq: ZnormSeq,
+    /// Span interpolator.
+    pub interp: Interp,
+    /// Normaliser, lighting and pow stages.
+    pub stages: [PixStage; 3],
+    /// The lane's datapath (its own counters).
+    pub dp: Datapath,
+}
+
+impl Lane {
+    fn active(&self) -> bool {
+        self.walker.active()
+            || !self.walker.out.is_empty()
+            || self.seq.active()
+            || !self.seq.out.is_empty()
+            || self.interp.active()
+            || !self.interp.pipe.is_empty()
+            || self.stages.iter().any(|s| !s.pipe.is_empty())
+    }
+}
+
+/// Run options.
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Step every cycle (false) or jump over cycles in which nothing can change (true).
+    pub no_fast_forward: bool,
+    /// Overrides the device file's watchdog.
+    pub watchdog: Option<u64>,
+    /// Observers of every cycle and of the followed pixel.
+    pub probes: Vec<&'a mut dyn Probe>,
+    /// Follow this pixel through every stage.
+    pub debug_pixel: Option<(u32, u32)>,
+    /// An injected fault (mutation tests).
+    pub fault: Option<Fault>,
+}
+
+/// A device run's results.
+#[derive(Debug, Clone)]
+pub struct DeviceOutput {
+    /// The framebuffer.
+    pub image: Image,
+    /// Depth buffer.
+    pub depth: Vec<u32>,
+    /// Lane that wrote each pixel last (u8::MAX: never written).
+    pub writer_lane: Vec<u8>,
+    /// Cycle of that write.
+    pub writer_cycle: Vec<u64>,
+    /// Statistics.
+    pub stats: DeviceStats,
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DeviceError {
+    /// A datapath unit overflowed under the `error` overflow policy.
+    #[error("cycle {cycle}: {source}")]
+    Overflow {
+        /// Cycle.
+        cycle: u64,
+        /// The unit's error.
+        source: OverflowError,
+    },
+    /// No unit made progress for the watchdog's number of cycles.
+    #[error("deadlock: no progress for {idle} cycles at cycle {cycle}; unit states: {units}")]
+    Deadlock {
+        /// Cycle.
+        cycle: u64,
+        /// Cycles without progress.
+        idle: u64,
+        /// Each unit's state.
+        units: String,
+    },
+}
+
+/// State names, indexed by the ST_* constants.
+pub const STATE_NAMES: [&str; N_STATES] = ["idle", "busy", "stalled_output_full", "stalled_resource", "stalled_order"];
+
+/// Runs the device on `screen` and returns its framebuffer and statistics.
+pub fn run(
+    scene: &Scene,
+    screen: &ScreenMesh,
+    dev: &DeviceFile,
+    cfg: &ShadeConfig,
+    opts: &mut RunOptions,
+) -> Result<DeviceOutput, DeviceError> {
+    let mut d = Device::new(scene, screen, dev, cfg);
+    d.run(opts)
+}
+
+/// The whole device.
+pub struct Device<'s> {
+    screen: &'s ScreenMesh,
+    dev: DeviceFile,
+    cfg: ShadeConfig,
+    fr: Frame,
+    clocks: Vec<Clock>,
+    names: Vec<String>,
+    tri_fifo: Fifo<u32>,
+    next_tri: usize,
+    vlight: VertexLight,
+    setup: Setup,
+    dispatch: Dispatcher,
+    lanes: Vec<Lane>,
+    pix_fifos: Vec<Fifo<Pix>>,
+    depth: DepthUnit,
+    sb: Scoreboard,
+    fb: Framebuffer,
+}
+
+impl<'s> Device<'s> {
+    /// Builds every unit from the device file.
+    pub fn new(scene: &Scene, screen: &'s ScreenMesh, dev: &DeviceFile, cfg: &ShadeConfig) -> Device<'s> {
+        let t = &dev.timing;
+        let u = t.units;
+        let dp = Datapath::new(&dev.functional, scene.material.n);
+        let fr = Frame::new(scene, &dev.functional, &dp);
+        let mut clocks = Vec::new();
+        let mut names: Vec<String> = Vec::new();
+        let mut clock = |ut: UnitTiming| {
+            clocks.push(Clock::new(ut));
+            clocks.len() - 1
+        };
+        let mut stat = |n: String| {
+            names.push(n);
+            names.len() - 1
+        };
+        let c_vl = clock(u.vertex_light);
+        let vlight = VertexLight::new(c_vl, stat("vertex_light".into()), u.vertex_light.latency, u.vertex_light.interval);
+        let c_su = clock(u.setup);
+        let setup = Setup::new(c_su, stat("setup".into()), u.setup.latency, u.setup.interval, dp.clone());
+        let dispatch = Dispatcher::new(t.dispatch, t.midline_levels, stat("dispatch".into()));
+        let shared = |ut: UnitTiming, clock: &mut dyn FnMut(UnitTiming) -> usize| if ut.per_lane { None } else { Some(clock(ut)) };
+        let s_ew = shared(u.edge_walker, &mut clock);
+        let s_in = shared(u.interpolator, &mut clock);
+        let s_no = shared(u.normalizer, &mut clock);
+        let s_zl = shared(u.znorm_level, &mut clock);
+        let s_zn = shared(u.znorm_node, &mut clock);
+        let s_li = shared(u.lighting, &mut clock);
+        let s_po = shared(u.pow, &mut clock);
+        let lerp_t = UnitTiming { latency: u.znorm_node.latency, interval: 1, per_lane: true };
+        let mut lanes = Vec::new();
+        let mut pix_fifos = Vec::new();
+        for l in 0..t.lanes {
+            let mut pick = |s: Option<usize>, ut: UnitTiming| s.unwrap_or_else(|| clock(ut));
+            let ew = pick(s_ew, u.edge_walker);
+            let inn = pick(s_in, u.interpolator);
+            let no = pick(s_no, u.normalizer);
+            let zl = pick(s_zl, u.znorm_level);
+            let zn = pick(s_zn, u.znorm_node);
+            let li = pick(s_li, u.lighting);
+            let po = pick(s_po, u.pow);
+            let le = clock(lerp_t);
+            let walker = EdgeWalker::new(ew, stat(format!("lane{l}.edge_walker")), u.edge_walker.latency, u.edge_walker.interval);
+            let seq = ZnormSeq::new([no, zl, zn], stat(format!("lane{l}.znorm_seq")), screen.width);
+            let interp = Interp::new(inn, stat(format!("lane{l}.interpolator")), u.interpolator.latency, u.interpolator.interval);
+            let stages = [
+                PixStage::new(Kind::Norm, no, le, stat(format!("lane{l}.normalizer")), u.normalizer.latency.max(u.znorm_node.latency), 1),
+                PixStage::new(Kind::Light, li, li, stat(format!("lane{l}.lighting")), u.lighting.latency, u.lighting.interval),
+                PixStage::new(Kind::Pow, po, po, stat(format!("lane{l}.pow")), u.pow.latency, u.pow.interval),
+            ];
+            lanes.push(Lane { fifo: Fifo::new(t.fifos.lane as usize), walker, seq, interp, stages, dp: dp.clone() });
+            pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
+        }
+        let mut pc = Vec::new();
+        let mut ps = Vec::new();
+        for p in 0..t.write_ports {
+            pc.push(clock(u.depth_test));
+            ps.push(stat(format!("depth.port{p}")));
+        }
+        let depth = DepthUnit::new(pc, ps, u.depth_test.latency, u.depth_test.interval);
+        let blank = setup::blank_setup();
+        let n = screen.width as usize * screen.height as usize;
+        Device {
+            screen,
+            dev: dev.clone(),
+            cfg: *cfg,
+            fr,
+            clocks,
+            names,
+            tri_fifo: Fifo::new(t.fifos.triangle as usize),
+            next_tri: 0,
+            vlight,
+            setup,
+            dispatch,
+            lanes,
+            pix_fifos,
+            depth,
+            sb: Scoreboard::new(SCOREBOARD, blank),
+            fb: Framebuffer {
+                width: screen.width,
+                color: vec![scene.background; n],
+                depth: vec![u32::MAX; n],
+                writer_lane: vec![u8::MAX; n],
+                writer_cycle: vec![0; n],
+            },
+        }
+    }
+
+    /// Unit (statistics slot) names.
+    pub fn unit_names(&self) -> &[String] {
+        &self.names
+    }
+
+    fn done(&self) -> bool {
+        self.next_tri == self.screen.tris.len()
+            && self.tri_fifo.is_empty()
+            && self.vlight.pipe.is_empty()
+            && self.setup.pipe.is_empty()
+            && !self.dispatch.active()
+            && self.sb.used() == 0
+    }
+
+    /// Runs to completion.
+    pub fn run(&mut self, opts: &mut RunOptions) -> Result<DeviceOutput, DeviceError> {
+        let t0 = Instant::now();
+        let nu = self.names.len();
+        let nl = self.lanes.len();
+        let mut states = vec![ST_IDLE; nu];
+        let mut fired = vec![false; nu];
+        let mut events: Vec<PixelEvent> = Vec::with_capacity(64);
+        let fifo_names = self.fifo_names();
+        let mut levels = vec![0u32; fifo_names.len()];
+        let mut lane_active = vec![false; nl];
+        let mut st = stats::StatsProbe::new(&self.names, &fifo_names);
+        for p in opts.probes.iter_mut() {
+            p.start(&self.names, &fifo_names, nl);
+        }
+        let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
+        let ff = !opts.no_fast_forward;
+        let mut now: u64 = 0;
+        let mut last_progress: u64 = 0;
+        let mut spec_skipped = 0u64;
+        let sub_bits = self.screen.subpixel_bits;
+        let (w, h) = (self.screen.width, self.screen.height);
+        loop {
+            if self.done() {
+                break;
+            }
+            let mut cx = Ctx {
+                now,
+                width: w,
+                height: h,
+                cfg: self.cfg,
+                fault: opts.fault,
+                sb: &mut self.sb,
+                fr: &self.fr,
+                states: &mut states,
+                fired: &mut fired,
+                moved: false,
+                wake_at: u64::MAX,
+                debug: opts.debug_pixel,
+                events: &mut events,
+                spec_skipped: 0,
+            };
+            let ov = |e: OverflowError| DeviceError::Overflow { cycle: now, source: e };
+            // Downstream first, so a slot freed this cycle is refilled next cycle.
+            self.depth.tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
+            // Rotate lane priority for shared units.
+            for k in 0..nl {
+                let l = (k + now as usize) % nl;
+                let lane = &mut self.lanes[l];
+                let lu = l as u16;
+                {
+                    let pf = &mut self.pix_fifos[l];
+                    let pow = &mut lane.stages[2].pipe;
+                    if let Some(&p) = pow.ready(now) {
+                        if !pf.is_full() {
+                            pow.pop();
+                            pf.push(p);
+                            cx.progress();
+                        }
+                    } else if let Some(t) = pow.pending(now) {
+                        cx.wake(t);
+                    }
+                }
+                let [s0, s1, s2] = &mut lane.stages;
+                s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu).map_err(ov)?;
+                s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu).map_err(ov)?;
+                s0.tick(&mut cx, &mut self.clocks, &mut lane.interp.pipe, &mut lane.dp, lu).map_err(ov)?;
+                lane.interp
+                    .tick(&mut cx, &mut self.clocks, &mut lane.seq.out, &mut lane.seq.slots, &mut lane.dp, lu)
+                    .map_err(ov)?;
+                lane.seq.tick(&mut cx, &mut self.clocks, &mut lane.walker.out, &mut lane.dp).map_err(ov)?;
+                lane.walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo, lu);
+            }
+            let mut ports = LaneFifos { lanes: &mut self.lanes };
+            self.dispatch.tick(&mut cx, &mut self.setup.pipe, &mut ports);
+            self.setup.tick(&mut cx, &mut self.clocks, &mut self.vlight.pipe, &self.screen.tris, sub_bits).map_err(ov)?;
+            self.vlight.tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
+            if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
+                self.tri_fifo.push(self.next_tri as u32);
+                self.next_tri += 1;
+                cx.progress();
+            }
+            let moved = cx.moved;
+            let wake_at = cx.wake_at;
+            spec_skipped += cx.spec_skipped;
+            // Observe.
+            levels[0] = self.tri_fifo.len() as u32;
+            for l in 0..nl {
+                levels[1 + l] = self.lanes[l].fifo.len() as u32;
+                levels[1 + nl + l] = self.pix_fifos[l].len() as u32;
+                lane_active[l] = self.lanes[l].active();
+            }
+            let repeat = if moved || !ff {
+                1
+            } else if wake_at == u64::MAX {
+                watchdog.saturating_sub(now - last_progress).max(1)
+            } else {
+                wake_at - now
+            };
+            let view = CycleView { cycle: now, repeat, states: &states, fired: &fired, fifo_levels: &levels, lane_active: &lane_active };
+            st.cycle(&view);
+            for p in opts.probes.iter_mut() {
+                p.cycle(&view);
+                for e in &events {
+                    p.pixel(e);
+                }
+            }
+            events.clear();
+            fired.iter_mut().for_each(|f| *f = false);
+            if moved {
+                last_progress = now;
+            }
+            now += repeat;
+            if !moved && now - last_progress >= watchdog {
+                let units = self
+                    .names
+                    .iter()
+                    .zip(&states)
+                    .map(|(n, &s)| format!("{n}={}", STATE_NAMES[s as usize]))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                return Err(DeviceError::Deadlock { cycle: now, idle: now - last_progress, units });
+            }
+        }
+        let host = t0.elapsed().as_secs_f64();
+        for p in opts.probes.iter_mut() {
+            p.finish(now);
+        }
+        let stats = stats::collect(self, st, now, host, spec_skipped, ff);
+        let image = Image { width: w, height: h, pixels: std::mem::take(&mut self.fb.color) };
+        Ok(DeviceOutput {
+            image,
+            depth: std::mem::take(&mut self.fb.depth),
+            writer_lane: std::mem::take(&mut self.fb.writer_lane),
+            writer_cycle: std::mem::take(&mut self.fb.writer_cycle),
+            stats,
+        })
+    }
+
+    /// FIFO names in the order of [`CycleView::fifo_levels`].
+    pub fn fifo_names(&self) -> Vec<String> {
+        let nl = self.lanes.len();
+        let mut v = vec!["triangle".to_string()];
+        v.extend((0..nl).map(|l| format!("lane{l}.items")));
+        v.extend((0..nl).map(|l| format!("lane{l}.pixels")));
+        v
+    }
+}
+
+/// The lanes' item FIFOs as dispatch's output ports.
+pub struct LaneFifos<'a> {
+    lanes: &'a mut Vec<Lane>,
+}
+
+impl LaneFifos<'_> {
+    /// Number of lanes.
+    pub fn len(&self) -> usize {
+        self.lanes.len()
+    }
+
+    /// True when there are no lanes.
+    pub fn is_empty(&self) -> bool {
+        self.lanes.is_empty()
+    }
+
+    /// Lane `l`'s item FIFO.
+    pub fn fifo(&mut self, l: usize) -> &mut Fifo<WorkItem> {
+        &mut self.lanes[l].fifo
+    }
+}

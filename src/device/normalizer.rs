@@ -1,0 +1,283 @@
+//! The normaliser's span part: the z-recurrence sequencer (M3) of one lane.
+//!
+//! For every Phong span under `--normalize znorm` it works on the PARENT triangle's row span
+//! (so that subdivision never changes a pixel): it normalises the two end normals exactly on
+//! the `normalizer` unit, plans the levels on the `znorm_level` unit (the dot product and z_1,
+//! then one recip + sqrt per level, each step waiting for the previous result) and computes
+//! on the `znorm_node` unit only the nodes this lane's pixels need (a level waits for the
+//! previous one). A lane that shades part of a row repeats this work: the cost of midline
+//! subdivision for M3, visible in cycles.
+//!
+//! Unit timings: `normalizer`, `znorm_level`, `znorm_node` from the device file; ports
+//! `span_in` (from the edge walker) and `span_out` (to the interpolator). Other spans pass
+//! through in one cycle.
+
+use super::fifo::Pipe;
+use super::{Clock, Ctx, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
+use crate::fixed::round::round_shift;
+use crate::fixed::OverflowError;
+use crate::shade::datapath::Datapath;
+use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
+use crate::shade::{Class, Normalize};
+
+/// Span slots per lane (double buffering between the sequencer and the interpolator).
+pub const SLOTS: usize = 4;
+
+/// The recurrence's results for one span.
+#[derive(Debug, Clone)]
+pub struct SpanSlot {
+    /// Exact unit normal at the parent span's left end.
+    pub na: [i64; 3],
+    /// Exact unit normal at the right end.
+    pub nb: [i64; 3],
+    /// The plan.
+    pub plan: ZPlan,
+    /// Nodes by finest-level position (only the needed ones are valid).
+    pub nodes: Vec<[i64; 3]>,
+    mark: Vec<u32>,
+    gen: u32,
+}
+
+/// A ring of span slots.
+#[derive(Debug, Clone)]
+pub struct Slots {
+    /// The slots.
+    pub s: Vec<SpanSlot>,
+    head: usize,
+    len: usize,
+}
+
+impl Slots {
+    fn new(max_nodes: usize) -> Slots {
+        let slot = SpanSlot {
+            na: [0; 3],
+            nb: [0; 3],
+            plan: ZPlan { levels: 0, fallback: None, recips: [0; MAX_LEVELS + 1] },
+            nodes: vec![[0; 3]; max_nodes],
+            mark: vec![0; max_nodes],
+            gen: 0,
+        };
+        Slots { s: vec![slot; SLOTS], head: 0, len: 0 }
+    }
+
+    /// Frees the oldest slot (the interpolator finished its span).
+    pub fn free(&mut self) {
+        self.head = (self.head + 1) % SLOTS;
+        self.len -= 1;
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Phase {
+    clock: usize,
+    count: u32,
+    chain: bool,
+}
+
+/// The z-recurrence sequencer of one lane.
+#[derive(Debug, Clone)]
+pub struct ZnormSeq {
+    /// Span slots.
+    pub slots: Slots,
+    cur: Option<SpanTok>,
+    phases: [Phase; MAX_LEVELS + 3],
+    nphases: usize,
+    phase: usize,
+    dep_ready: u64,
+    done_at: u64,
+    /// Clocks of the normaliser, level and node units.
+    pub clocks: [usize; 3],
+    /// Statistics slot.
+    pub stat: usize,
+    /// Spans to the interpolator.
+    pub out: Pipe<SpanTok>,
+    /// Operations issued per unit (normaliser, level, node).
+    pub ops: [u64; 3],
+    /// Spans planned (this lane), and of them fallbacks.
+    pub spans: u64,
+}
+
+impl ZnormSeq {
+    /// A sequencer; `width` bounds the span length and so the node count.
+    pub fn new(clocks: [usize; 3], stat: usize, width: u32) -> ZnormSeq {
+        let k = znorm::max_levels(width.max(1));
+        ZnormSeq {
+            slots: Slots::new((1usize << k) + 1),
+            cur: None,
+            phases: [Phase::default(); MAX_LEVELS + 3],
+            nphases: 0,
+            phase: 0,
+            dep_ready: 0,
+            done_at: 0,
+            clocks,
+            stat,
+            out: Pipe::new(SLOTS),
+            ops: [0; 3],
+            spans: 0,
+        }
+    }
+
+    /// True when it holds a span.
+    pub fn active(&self) -> bool {
+        self.cur.is_some()
+    }
+
+    /// One cycle.
+    pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<SpanTok>,
+        dp: &mut Datapath,
+    ) -> Result<(), OverflowError> {
+        let now = cx.now;
+        if self.cur.is_none() {
+            let Some(&t) = input.ready(now) else {
+                if let Some(w) = input.pending(now) {
+                    cx.wake(w);
+                }
+                cx.set(self.stat, ST_IDLE);
+                return Ok(());
+            };
+            let class = cx.sb.slot(t.seq).setup.class;
+            let needs = t.xl <= t.xr && class == Class::Phong && cx.cfg.normalize == Normalize::Znorm;
+            if self.out.is_full() || (needs && self.slots.len == SLOTS) {
+                cx.set(self.stat, ST_OUT_FULL);
+                return Ok(());
+            }
+            input.pop();
+            cx.fire(self.stat);
+            if !needs {
+                self.out.push(now, t);
+                cx.set(self.stat, ST_IDLE);
+                return Ok(());
+            }
+            let mut t = t;
+            t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
+            self.slots.len += 1;
+            self.plan_span(cx, &t, dp)?;
+            self.cur = Some(t);
+            self.phase = 0;
+            self.dep_ready = now;
+            self.done_at = now;
+        }
+        // Sequence the micro-operations.
+        while self.phase < self.nphases && self.phases[self.phase].count == 0 {
+            self.phase += 1;
+            self.dep_ready = self.done_at;
+            cx.progress();
+        }
+        if self.phase < self.nphases {
+            if now < self.dep_ready {
+                cx.wake(self.dep_ready);
+                cx.set(self.stat, ST_BUSY);
+                return Ok(());
+            }
+            let ph = &mut self.phases[self.phase];
+            let clk = &mut clocks[ph.clock];
+            let me = self.stat as u16;
+            if !clk.free(now) {
+                cx.wake(clk.next_issue);
+                cx.set(self.stat, if clk.owner == me { ST_BUSY } else { ST_RESOURCE });
+                return Ok(());
+            }
+            let r = clk.issue(now, me);
+            let which = self.clocks.iter().position(|&c| c == ph.clock).unwrap_or(0);
+            self.ops[which] += 1;
+            ph.count -= 1;
+            self.done_at = self.done_at.max(r);
+            if ph.chain {
+                self.dep_ready = r;
+            }
+            cx.progress();
+            cx.set(self.stat, ST_BUSY);
+            return Ok(());
+        }
+        if now < self.done_at {
+            cx.wake(self.done_at);
+            cx.set(self.stat, ST_BUSY);
+            return Ok(());
+        }
+        if self.out.is_full() {
+            cx.set(self.stat, ST_OUT_FULL);
+            return Ok(());
+        }
+        if let Some(t) = self.cur.take() {
+            self.out.push(now, t);
+            cx.progress();
+        }
+        cx.set(self.stat, ST_BUSY);
+        Ok(())
+    }
+
+    /// The functional work for span `t` and its micro-operation schedule.
+    fn plan_span(&mut self, cx: &mut Ctx, t: &SpanTok, dp: &mut Datapath) -> Result<(), OverflowError> {
+        self.spans += 1;
+        let s = &cx.sb.slot(t.seq).setup;
+        let f = dp.func.clone();
+        let g = f.gradient_extra_bits;
+        let (lo, hi) = (f.formats.normal.min_raw(), f.formats.normal.max_raw());
+        let ri = f.rounding.interp;
+        let len = (t.pxr - t.pxl) as u32;
+        let clampn = |v: i128| round_shift(v, g, ri).clamp(lo as i128, hi as i128) as i64;
+        let nl = [0, 1, 2].map(|k| clampn(t.pstart[k]));
+        let nr = [0, 1, 2].map(|k| clampn(t.pstart[k] + s.normal[k].gx as i128 * len as i128));
+        let slot = &mut self.slots.s[t.slot as usize];
+        slot.na = dp.normalize_exact(nl)?;
+        slot.nb = if len > 0 { dp.normalize_exact(nr)? } else { slot.na };
+        let plan = znorm::plan(dp, cx.fr, slot.na, slot.nb, len)?;
+        slot.plan = plan;
+        let [cn, cl, cnode] = self.clocks;
+        self.phases[0] = Phase { clock: cn, count: if len > 0 { 2 } else { 1 }, chain: false };
+        let level_ops = match plan.fallback {
+            Some(Fallback::SinglePixel) => 0,
+            Some(Fallback::Antiparallel) => 1,
+            Some(Fallback::DepthLimit) => 1 + znorm::max_levels(len),
+            None => 1 + plan.levels,
+        };
+        self.phases[1] = Phase { clock: cl, count: level_ops, chain: true };
+        self.nphases = 2;
+        if plan.fallback.is_some() || plan.levels == 0 {
+            return Ok(());
+        }
+        // Nodes this lane needs: its pixels' pieces and their ancestors.
+        let k = plan.levels;
+        let n = 1usize << k;
+        let ub = f.formats.znorm_u.frac();
+        let (j0, _, _) = znorm::param((t.xl - t.pxl) as u32, len, k, ub);
+        let (j1, rem1, _) = znorm::param((t.xr - t.pxl) as u32, len, k, ub);
+        let j1 = j1 as usize + (rem1 > 0) as usize;
+        slot.gen = slot.gen.wrapping_add(1).max(1);
+        let gen = slot.gen;
+        fn need(mark: &mut [u32], gen: u32, pos: usize, n: usize) {
+            if pos == 0 || pos == n || mark[pos] == gen {
+                return;
+            }
+            mark[pos] = gen;
+            let step = 1usize << pos.trailing_zeros();
+            need(mark, gen, pos - step, n);
+            need(mark, gen, pos + step, n);
+        }
+        for pos in j0 as usize..=j1.min(n) {
+            need(&mut slot.mark, gen, pos, n);
+        }
+        slot.nodes[0] = slot.na;
+        slot.nodes[n] = slot.nb;
+        for level in 1..=k {
+            let step = 1usize << (k - level);
+            let w = plan.recips[level as usize];
+            let mut pos = step;
+            let mut count = 0;
+            while pos < n {
+                if slot.mark[pos] == gen {
+                    slot.nodes[pos] = znorm::node(dp, slot.nodes[pos - step], slot.nodes[pos + step], w)?;
+                    count += 1;
+                }
+                pos += 2 * step;
+            }
+            self.phases[self.nphases] = Phase { clock: cnode, count, chain: false };
+            self.nphases += 1;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,161 @@
+//! The front end: the host feeding the triangle FIFO, the vertex-lighting unit and the setup &
+//! classify unit (both shared by all lanes).
+//!
+//! - `vertex_light`: lights the vertices a triangle's method needs (three for Gouraud and
+//!   adaptive, the face normal for flat, none for Phong), one per interval; the result after
+//!   (ops − 1)·interval + latency. Ports `tri_in` (triangle FIFO), `tri_out`.
+//! - `setup`: the plane setup and the M2 classifier ([`crate::shade::setup::setup`]), one
+//!   triangle per interval, result after the latency. Ports `tri_in`, `setup_out` (to dispatch).
+
+use super::fifo::{Fifo, Pipe};
+use super::{Clock, Ctx, ST_BUSY, ST_IDLE, ST_OUT_FULL};
+use crate::fixed::OverflowError;
+use crate::scene::screen::ScreenTri;
+use crate::shade::datapath::Datapath;
+use crate::shade::setup::{setup, SetupCounters, TriSetup};
+use crate::shade::plane::{Plane, TriGeom};
+use crate::shade::{Class, Method};
+
+/// A set-up triangle as a pipeline token.
+#[derive(Debug, Clone, Copy)]
+pub struct SetupTok(pub TriSetup);
+
+impl Default for SetupTok {
+    fn default() -> Self {
+        SetupTok(blank_setup())
+    }
+}
+
+/// An empty set-up record (unused slots).
+pub fn blank_setup() -> TriSetup {
+    let geom = TriGeom { v: [(0, 0); 3], sub_bits: 1, area2: 0, anchor: (0, 0) };
+    TriSetup {
+        geom,
+        class: Class::Flat,
+        decision: None,
+        depth: Plane::default(),
+        color: [Plane::default(); 3],
+        normal: [Plane::default(); 3],
+        flat: [0; 3],
+    }
+}
+
+/// The vertex-lighting unit.
+#[derive(Debug, Clone)]
+pub struct VertexLight {
+    /// Clock index.
+    pub clock: usize,
+    /// Statistics slot.
+    pub stat: usize,
+    /// Triangles (input indices) to setup.
+    pub pipe: Pipe<u32>,
+    /// Vertex lighting operations.
+    pub ops: u64,
+}
+
+impl VertexLight {
+    /// A unit with its pipeline.
+    pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> VertexLight {
+        VertexLight { clock, stat, pipe: Pipe::new(Pipe::<u32>::regs(lat, ii)), ops: 0 }
+    }
+
+    /// One cycle.
+    pub fn tick(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<u32>) {
+        let now = cx.now;
+        let clk = &mut clocks[self.clock];
+        if !clk.free(now) {
+            cx.wake(clk.next_issue);
+            cx.set(self.stat, ST_BUSY);
+            return;
+        }
+        if input.is_empty() {
+            cx.set(self.stat, ST_IDLE);
+            return;
+        }
+        if self.pipe.is_full() {
+            cx.set(self.stat, ST_OUT_FULL);
+            return;
+        }
+        let t = input.pop();
+        let ops: u32 = match cx.cfg.method {
+            Method::Gouraud | Method::Adaptive => 3,
+            Method::Flat => 1,
+            Method::Phong => 0,
+        };
+        cx.fire(self.stat);
+        if ops == 0 {
+            self.pipe.push(now, t);
+            cx.set(self.stat, ST_IDLE);
+            return;
+        }
+        self.ops += ops as u64;
+        let ready = clk.issue_n(now, self.stat as u16, ops);
+        self.pipe.push(ready, t);
+        cx.set(self.stat, ST_BUSY);
+    }
+}
+
+/// The setup & classify unit.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// Clock index.
+    pub clock: usize,
+    /// Statistics slot.
+    pub stat: usize,
+    /// Set-up triangles to dispatch.
+    pub pipe: Pipe<SetupTok>,
+    /// Its datapath (vertex lighting and classifier dot products, plane divisions).
+    pub dp: Datapath,
+    /// Division counters.
+    pub sc: SetupCounters,
+    /// Triangles per class: flat, Gouraud, Phong.
+    pub classes: [u64; 3],
+}
+
+impl Setup {
+    /// A unit with its pipeline and datapath.
+    pub fn new(clock: usize, stat: usize, lat: u32, ii: u32, dp: Datapath) -> Setup {
+        Setup { clock, stat, pipe: Pipe::new(Pipe::<SetupTok>::regs(lat, ii)), dp, sc: SetupCounters::default(), classes: [0; 3] }
+    }
+
+    /// One cycle.
+    pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<u32>,
+        tris: &[ScreenTri],
+        sub_bits: u32,
+    ) -> Result<(), OverflowError> {
+        let now = cx.now;
+        let clk = &mut clocks[self.clock];
+        if !clk.free(now) {
+            cx.wake(clk.next_issue);
+            cx.set(self.stat, ST_BUSY);
+            return Ok(());
+        }
+        let Some(&i) = input.ready(now) else {
+            if let Some(w) = input.pending(now) {
+                cx.wake(w);
+            }
+            cx.set(self.stat, ST_IDLE);
+            return Ok(());
+        };
+        if self.pipe.is_full() {
+            cx.set(self.stat, ST_OUT_FULL);
+            return Ok(());
+        }
+        input.pop();
+        let s = setup(&mut self.dp, cx.fr, &tris[i as usize], sub_bits, &cx.cfg, &mut self.sc)?;
+        self.classes[match s.class {
+            Class::Flat => 0,
+            Class::Gouraud => 1,
+            Class::Phong => 2,
+        }] += 1;
+        let ready = clk.issue(now, self.stat as u16);
+        self.pipe.push(ready, SetupTok(s));
+        cx.fire(self.stat);
+        cx.set(self.stat, ST_BUSY);
+        Ok(())
+    }
+}
