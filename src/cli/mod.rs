@@ -1,7 +1,10 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod common;
 pub mod compare;
+pub mod render;
 pub mod units;
+pub mod scenes;
 
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {

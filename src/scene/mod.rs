@@ -4,12 +4,18 @@
 //! parameter has its value. [`screen::project`] turns it into snapped screen-space triangles,
 //! which every renderer (ideal, reference, device) consumes.
 
+pub mod builtin;
+pub mod file;
 pub mod load;
 pub mod mesh;
 pub mod normals;
 pub mod obj;
 pub mod ply;
 pub mod tds;
+pub mod primitives;
+pub mod screen;
+pub mod teapot;
+
 
 pub use mesh::Mesh;
 
@@ -103,4 +109,4 @@ pub struct Scene {
     /// Background colour.
     pub background: [u8; 3],
 }
-pub mod screen;
+
