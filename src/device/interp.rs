@@ -184,7 +184,7 @@ impl Interp {
                     let sl = &slots.s[t.slot as usize];
                     let len = (t.pxr - t.pxl) as u32;
                     match sl.plan.fallback {
-                        Some(Fallback::SinglePixel) => p.n = sl.na,
+                        Some(Fallback::EndsOnly) => p.n = if self.x == t.pxl { sl.na } else { sl.nb },
                         Some(_) => {
                             if self.x == t.pxl {
                                 p.n = sl.na;

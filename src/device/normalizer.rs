@@ -230,14 +230,19 @@ impl ZnormSeq {
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase { clock: cn, count: if len > 0 { 2 } else { 1 }, chain: false };
         let level_ops = match plan.fallback {
-            Some(Fallback::SinglePixel) => 0,
+            Some(Fallback::EndsOnly) => 0,
             Some(Fallback::Antiparallel) => 1,
             Some(Fallback::DepthLimit) => 1 + znorm::max_levels(len),
             None => 1 + plan.levels,
         };
         self.phases[1] = Phase { clock: cl, count: level_ops, chain: true };
         self.nphases = 2;
-        if plan.fallback.is_some() || plan.levels == 0 {
+        if plan.fallback.is_some() {
+            return Ok(());
+        }
+        slot.nodes[0] = slot.na;
+        slot.nodes[1usize << plan.levels] = slot.nb;
+        if plan.levels == 0 {
             return Ok(());
         }
         // Nodes this lane needs: its pixels' pieces and their ancestors.
@@ -261,8 +266,6 @@ impl ZnormSeq {
         for pos in j0 as usize..=j1.min(n) {
             need(&mut slot.mark, gen, pos, n);
         }
-        slot.nodes[0] = slot.na;
-        slot.nodes[n] = slot.nb;
         for level in 1..=k {
             let step = 1usize << (k - level);
             let w = plan.recips[level as usize];
