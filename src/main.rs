@@ -21,6 +21,10 @@ enum Cmd {
     Compare(cli::compare::CompareArgs),
     /// Self-test every arithmetic unit: error in output LSBs against exact oracles.
     Units(cli::units::UnitsArgs),
+    /// Run a scene through the cycle-level device and report its statistics.
+    Simulate(Box<cli::simulate::SimulateArgs>),
+    /// Check the device against the reference, bit for bit, for every method.
+    Verify(cli::verify::VerifyArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
 }
@@ -32,6 +36,8 @@ fn main() {
         Cmd::Compare(a) => cli::compare::run(&a),
         Cmd::Units(a) => cli::units::run(&a),
         Cmd::Scenes(a) => cli::scenes::run(&a),
+        Cmd::Simulate(a) => cli::simulate::run(&a),
+        Cmd::Verify(a) => cli::verify::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

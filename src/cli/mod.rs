@@ -5,6 +5,8 @@ pub mod compare;
 pub mod render;
 pub mod units;
 pub mod scenes;
+pub mod simulate;
+pub mod verify;
 
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {

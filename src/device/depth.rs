@@ -2,11 +2,14 @@
 //! framebuffer ports.
 //!
 //! Order (SPEC §5): triangles may overlap, lanes run ahead of one another. Every dispatched
-//! triangle holds a scoreboard entry (its clipped pixel bounding box, items still walking,
-//! fragments still in flight) until its last fragment has left a write port. A fragment of
-//! triangle t may enter a port only when no older, unfinished triangle's box contains its
-//! pixel; otherwise it waits at the head of its lane's pixel FIFO (stall reason `order`).
-//! Boxes are conservative: the cost, in cycles, of not storing coverage.
+//! triangle holds a scoreboard entry (its clipped pixel bounding box, its snapped vertices,
+//! items still walking, fragments still in flight) until its last fragment has left a write
+//! port. A fragment of triangle t may enter a port only when no older, unfinished triangle
+//! covers its pixel (box test, then the three edge functions at the pixel centre); otherwise
+//! it waits at the head of its lane's pixel FIFO (stall reason `order`). A fragment may thus
+//! wait for an older fragment that has not even been interpolated yet: the cost of keeping
+//! order shows as `order` stalls. (A box-only test was tried first: neighbouring triangles'
+//! boxes overlap, and the default scene took 81,928 cycles against 66,406 with the edge test.)
 //!
 //! Unit `depth_test`: `write_ports` ports, each with the file's latency and interval; ports
 //! `pix_in[lane]` (pixel FIFOs) and the framebuffer. Each lane's FIFO has one read port, so a
@@ -108,13 +111,29 @@ impl Scoreboard {
         let mut s = self.head;
         while s < seq {
             let e = self.slot(s);
-            if !e.finished() && x >= e.bbox.0 && x <= e.bbox.1 && y >= e.bbox.2 && y <= e.bbox.3 {
+            if !e.finished() && x >= e.bbox.0 && x <= e.bbox.1 && y >= e.bbox.2 && y <= e.bbox.3 && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x, y) {
                 return true;
             }
             s += 1;
         }
         false
     }
+}
+
+/// The scoreboard's coverage test of an older triangle at a pixel centre: the three edge
+/// functions with the top-left rule (the same rule the edge walker's DDAs implement).
+#[inline]
+fn covers(v: &[(i64, i64); 3], bits: u32, px: i64, py: i64) -> bool {
+    let one = 1i64 << bits;
+    let (cx, cy) = (px * one + (one >> 1), py * one + (one >> 1));
+    for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let e = dx * (cy - a.1) - dy * (cx - a.0);
+        if e < 0 || (e == 0 && !(dy < 0 || (dy == 0 && dx > 0))) {
+            return false;
+        }
+    }
+    true
 }
 
 /// The framebuffer with its depth buffer and per-pixel writer record.
@@ -174,7 +193,8 @@ impl DepthUnit {
             cx.progress();
         }
         let n = fifos.len();
-        let mut taken: u32 = 0; // lanes already read this cycle (bit mask; lanes ≤ 16)
+        let mut taken: u32 = 0; // lanes already read or found blocked this cycle (lanes ≤ 16)
+        let mut waiting = false;
         for port in 0..self.clocks.len() {
             let stat = self.stats[port];
             let clk = &mut clocks[self.clocks[port]];
@@ -188,7 +208,6 @@ impl DepthUnit {
                 continue;
             }
             let mut pick = None;
-            let mut waiting = false;
             for i in 0..n {
                 let l = (self.rr + i) % n;
                 if taken & (1 << l) != 0 || fifos[l].is_empty() {
@@ -197,6 +216,7 @@ impl DepthUnit {
                 let f = fifos[l].front();
                 if cx.sb.blocked(f.seq, f.x, f.y) {
                     waiting = true;
+                    taken |= 1 << l;
                     continue;
                 }
                 pick = Some(l);

@@ -1,0 +1,144 @@
+//! `shadesim verify`: the device against the reference, bit for bit, for every method.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use clap::Args;
+use rayon::prelude::*;
+
+use shadesim::device::{self, RunOptions};
+use shadesim::hw::DeviceFile;
+use shadesim::raster::reference;
+use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
+
+use super::common::{parse_size, screen_of};
+
+/// Arguments of `verify`.
+#[derive(Args, Debug)]
+pub struct VerifyArgs {
+    /// Scenes to check (repeatable; default: the default scene).
+    #[arg(long)]
+    scene: Vec<String>,
+    /// Check every built-in scene.
+    #[arg(long)]
+    suite: bool,
+    /// Device files (repeatable; default: every shipped device).
+    #[arg(long)]
+    hw: Vec<PathBuf>,
+    /// Image size WxH overriding each scene's.
+    #[arg(long, value_name = "WxH")]
+    size: Option<String>,
+}
+
+/// The shipped device files, built in.
+pub fn shipped() -> Vec<DeviceFile> {
+    let files = [
+        ("hw/baseline.json", include_str!("../../hw/baseline.json")),
+        ("hw/midline4.json", include_str!("../../hw/midline4.json")),
+        ("hw/parallel4.json", include_str!("../../hw/parallel4.json")),
+        ("hw/iterative.json", include_str!("../../hw/iterative.json")),
+        ("hw/pipelined.json", include_str!("../../hw/pipelined.json")),
+    ];
+    files.iter().map(|(p, t)| DeviceFile::parse(t, p).expect("shipped device files are valid")).collect()
+}
+
+/// Every method verify checks.
+pub fn methods() -> Vec<ShadeConfig> {
+    let c = |method, normalize, classifier| ShadeConfig { method, normalize, classifier };
+    vec![
+        c(Method::Flat, Normalize::Exact, ClassifierKind::Thesis),
+        c(Method::Gouraud, Normalize::Exact, ClassifierKind::Thesis),
+        c(Method::Phong, Normalize::Exact, ClassifierKind::Thesis),
+        c(Method::Phong, Normalize::Znorm, ClassifierKind::Thesis),
+        c(Method::Adaptive, Normalize::Exact, ClassifierKind::Thesis),
+        c(Method::Adaptive, Normalize::Znorm, ClassifierKind::Thesis),
+        c(Method::Adaptive, Normalize::Exact, ClassifierKind::Cone),
+    ]
+}
+
+/// Runs `verify`; exit code 1 on the first mismatch.
+pub fn run(a: &VerifyArgs) -> Result<i32> {
+    let mut names: Vec<String> = if a.suite {
+        shadesim::scene::file::builtin_names().iter().map(|(n, _)| n.to_string()).collect()
+    } else {
+        a.scene.clone()
+    };
+    if names.is_empty() {
+        names.push("teapot".into());
+    }
+    let devs: Vec<DeviceFile> = if a.hw.is_empty() {
+        shipped()
+    } else {
+        a.hw.iter().map(|p| DeviceFile::load(p)).collect::<Result<_, _>>()?
+    };
+    let size = a.size.as_deref().map(parse_size).transpose()?;
+    let mut scenes = Vec::new();
+    for n in &names {
+        let (mut s, _) = shadesim::scene::file::resolve(n)?;
+        if let Some((w, h)) = size {
+            s.width = w;
+            s.height = h;
+        }
+        scenes.push(s);
+    }
+    let mut jobs = Vec::new();
+    for (si, _) in scenes.iter().enumerate() {
+        for (di, _) in devs.iter().enumerate() {
+            for cfg in methods() {
+                jobs.push((si, di, cfg));
+            }
+        }
+    }
+    let results: Vec<Result<Option<String>>> = jobs
+        .par_iter()
+        .map(|&(si, di, cfg)| {
+            let (s, d) = (&scenes[si], &devs[di]);
+            let screen = screen_of(s, d);
+            let r = reference::render(s, &screen, &d.functional, &cfg)?;
+            let out = device::run(s, &screen, d, &cfg, &mut RunOptions::default())?;
+            let w = s.width as usize;
+            let first = r.image.pixels.iter().zip(&out.image.pixels).position(|(x, y)| x != y);
+            Ok(match first {
+                Some(i) => Some(format!(
+                    "{} on {}, {}: first differing pixel ({},{}): reference {:?}, device {:?}, written by lane {} at cycle {}",
+                    s.name,
+                    d.name,
+                    cfg.label(),
+                    i % w,
+                    i / w,
+                    r.image.pixels[i],
+                    out.image.pixels[i],
+                    if out.writer_lane[i] == u8::MAX { "none".to_string() } else { out.writer_lane[i].to_string() },
+                    out.writer_cycle[i]
+                )),
+                None => {
+                    println!(
+                        "ok  {:<14} {:<10} {:<24} {:>10} cycles {:>6.3} px/cycle",
+                        s.name,
+                        d.name,
+                        cfg.label(),
+                        out.stats.cycles,
+                        out.stats.pixels_per_cycle
+                    );
+                    None
+                }
+            })
+        })
+        .collect();
+    let mut bad = 0;
+    for r in results {
+        if let Some(m) = r? {
+            println!("MISMATCH {m}");
+            bad += 1;
+        }
+    }
+    if bad > 0 {
+        println!("{bad} of {} runs differ from the reference", jobs.len());
+        return Ok(1);
+    }
+    println!("all {} runs bit-exact", jobs.len());
+    if scenes.is_empty() {
+        bail!("no scene to verify");
+    }
+    Ok(0)
+}
