@@ -8,11 +8,20 @@ use shadesim::scene::screen::{project, ProjectConfig};
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
 fn hw(name: &str) -> DeviceFile {
-    DeviceFile::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("hw").join(format!("{name}.json"))).unwrap()
+    DeviceFile::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("hw")
+            .join(format!("{name}.json")),
+    )
+    .unwrap()
 }
 
 pub fn methods() -> Vec<ShadeConfig> {
-    let c = |method, normalize, classifier| ShadeConfig { method, normalize, classifier };
+    let c = |method, normalize, classifier| ShadeConfig {
+        method,
+        normalize,
+        classifier,
+    };
     vec![
         c(Method::Flat, Normalize::Exact, ClassifierKind::Thesis),
         c(Method::Gouraud, Normalize::Exact, ClassifierKind::Thesis),
@@ -30,7 +39,13 @@ fn check(scene: &str, size: u32, dev: &str) {
     s.height = size;
     let d = hw(dev);
     let f = &d.functional;
-    let sm = project(&s, &ProjectConfig { subpixel_bits: f.subpixel_bits, guard_band_px: f.guard_band_px });
+    let sm = project(
+        &s,
+        &ProjectConfig {
+            subpixel_bits: f.subpixel_bits,
+            guard_band_px: f.guard_band_px,
+        },
+    );
     for cfg in methods() {
         let r = reference::render(&s, &sm, f, &cfg).unwrap();
         let out = device::run(&s, &sm, &d, &cfg, &mut RunOptions::default()).unwrap();
@@ -47,9 +62,24 @@ fn check(scene: &str, size: u32, dev: &str) {
             );
         }
         assert_eq!(r.depth, out.depth, "{scene} {dev} {}: depth buffers", cfg.label());
-        assert_eq!(r.stats.pixels, out.stats.pixels, "{scene} {dev} {}: fragments", cfg.label());
-        assert_eq!(r.stats.writes, out.stats.writes, "{scene} {dev} {}: writes", cfg.label());
-        eprintln!("{scene:>10} {dev:>10} {:<24} cycles {:>9} px/cycle {:.3}", cfg.label(), out.stats.cycles, out.stats.pixels_per_cycle);
+        assert_eq!(
+            r.stats.pixels,
+            out.stats.pixels,
+            "{scene} {dev} {}: fragments",
+            cfg.label()
+        );
+        assert_eq!(
+            r.stats.writes,
+            out.stats.writes,
+            "{scene} {dev} {}: writes",
+            cfg.label()
+        );
+        eprintln!(
+            "{scene:>10} {dev:>10} {:<24} cycles {:>9} px/cycle {:.3}",
+            cfg.label(),
+            out.stats.cycles,
+            out.stats.pixels_per_cycle
+        );
     }
 }
 

@@ -16,7 +16,12 @@ use shadesim::scene::Scene;
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
 fn hw(name: &str) -> DeviceFile {
-    DeviceFile::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("hw").join(format!("{name}.json"))).unwrap()
+    DeviceFile::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("hw")
+            .join(format!("{name}.json")),
+    )
+    .unwrap()
 }
 
 fn scene(name: &str, size: u32) -> (Scene, ScreenMesh) {
@@ -24,16 +29,36 @@ fn scene(name: &str, size: u32) -> (Scene, ScreenMesh) {
     s.width = size;
     s.height = size;
     let f = DeviceFile::builtin_default().functional;
-    let sm = project(&s, &ProjectConfig { subpixel_bits: f.subpixel_bits, guard_band_px: f.guard_band_px });
+    let sm = project(
+        &s,
+        &ProjectConfig {
+            subpixel_bits: f.subpixel_bits,
+            guard_band_px: f.guard_band_px,
+        },
+    );
     (s, sm)
 }
 
 fn cfg(method: Method, normalize: Normalize) -> ShadeConfig {
-    ShadeConfig { method, normalize, classifier: ClassifierKind::Thesis }
+    ShadeConfig {
+        method,
+        normalize,
+        classifier: ClassifierKind::Thesis,
+    }
 }
 
 fn run(s: &Scene, sm: &ScreenMesh, d: &DeviceFile, c: &ShadeConfig, no_ff: bool) -> DeviceOutput {
-    device::run(s, sm, d, c, &mut RunOptions { no_fast_forward: no_ff, ..Default::default() }).unwrap()
+    device::run(
+        s,
+        sm,
+        d,
+        c,
+        &mut RunOptions {
+            no_fast_forward: no_ff,
+            ..Default::default()
+        },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -56,7 +81,10 @@ fn busy_stalled_idle_add_up_and_fast_forward_is_identical() {
             assert_eq!(st.pixels, st.lanes.iter().map(|l| l.pixels).sum::<u64>());
             assert_eq!(st.unit_ops["depth_test"], st.pixels, "pixels out = pixels shaded");
         }
-        eprintln!("{dev}: {} cycles, {} skipped by fast-forward", a.stats.cycles, a.stats.cycles_skipped);
+        eprintln!(
+            "{dev}: {} cycles, {} skipped by fast-forward",
+            a.stats.cycles, a.stats.cycles_skipped
+        );
     }
 }
 
@@ -99,7 +127,17 @@ fn an_edge_walker_off_by_one_is_caught() {
     let r = reference::render(&s, &sm, &d.functional, &c).unwrap();
     let good = run(&s, &sm, &d, &c, false);
     assert_eq!(good.image, r.image);
-    let bad = device::run(&s, &sm, &d, &c, &mut RunOptions { fault: Some(Fault::EdgeWalkerOffByOne), ..Default::default() }).unwrap();
+    let bad = device::run(
+        &s,
+        &sm,
+        &d,
+        &c,
+        &mut RunOptions {
+            fault: Some(Fault::EdgeWalkerOffByOne),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_ne!(bad.image, r.image, "the injected fault must change the image");
 }
 
@@ -154,7 +192,17 @@ fn vcd_handshakes_equal_the_statistics_and_show_lane_activity() {
     let mut vcd = VcdProbe::new(Vec::new(), 0, u64::MAX);
     let out = {
         let probes: Vec<&mut dyn Probe> = vec![&mut vcd];
-        device::run(&s, &sm, &d, &c, &mut RunOptions { probes, ..Default::default() }).unwrap()
+        device::run(
+            &s,
+            &sm,
+            &d,
+            &c,
+            &mut RunOptions {
+                probes,
+                ..Default::default()
+            },
+        )
+        .unwrap()
     };
     let text = String::from_utf8(vcd.into_inner()).unwrap();
     assert!(text.contains("$enddefinitions"));
@@ -235,7 +283,11 @@ proptest! {
 }
 
 fn shadesim_methods() -> Vec<ShadeConfig> {
-    let c = |method, normalize, classifier| ShadeConfig { method, normalize, classifier };
+    let c = |method, normalize, classifier| ShadeConfig {
+        method,
+        normalize,
+        classifier,
+    };
     vec![
         c(Method::Flat, Normalize::Exact, ClassifierKind::Thesis),
         c(Method::Gouraud, Normalize::Exact, ClassifierKind::Thesis),

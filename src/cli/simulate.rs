@@ -54,16 +54,32 @@ pub struct SimulateArgs {
 
 /// Parses `X,Y`.
 pub fn parse_xy(s: &str) -> Result<(u32, u32)> {
-    let (x, y) = s.split_once(',').with_context(|| format!("--debug-pixel {s}: expected X,Y"))?;
-    let x = x.trim().parse().with_context(|| format!("--debug-pixel {s}: X is not a whole number"))?;
-    let y = y.trim().parse().with_context(|| format!("--debug-pixel {s}: Y is not a whole number"))?;
+    let (x, y) = s
+        .split_once(',')
+        .with_context(|| format!("--debug-pixel {s}: expected X,Y"))?;
+    let x = x
+        .trim()
+        .parse()
+        .with_context(|| format!("--debug-pixel {s}: X is not a whole number"))?;
+    let y = y
+        .trim()
+        .parse()
+        .with_context(|| format!("--debug-pixel {s}: Y is not a whole number"))?;
     Ok((x, y))
 }
 
 fn parse_window(s: &str) -> Result<(u64, u64)> {
-    let (a, b) = s.split_once("..").with_context(|| format!("--vcd-window {s}: expected FROM..TO"))?;
-    let a: u64 = a.trim().parse().with_context(|| format!("--vcd-window {s}: FROM is not a whole number"))?;
-    let b: u64 = b.trim().parse().with_context(|| format!("--vcd-window {s}: TO is not a whole number"))?;
+    let (a, b) = s
+        .split_once("..")
+        .with_context(|| format!("--vcd-window {s}: expected FROM..TO"))?;
+    let a: u64 = a
+        .trim()
+        .parse()
+        .with_context(|| format!("--vcd-window {s}: FROM is not a whole number"))?;
+    let b: u64 = b
+        .trim()
+        .parse()
+        .with_context(|| format!("--vcd-window {s}: TO is not a whole number"))?;
     if b <= a {
         bail!("--vcd-window {s}: TO must be greater than FROM");
     }
@@ -75,11 +91,19 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
     let scene = load_scene(&a.scene)?;
     let dev = load_device(a.hw.as_ref())?;
     let screen = screen_of(&scene, &dev);
-    let cfg = ShadeConfig { method: a.method, normalize: a.normalize, classifier: a.classifier };
+    let cfg = ShadeConfig {
+        method: a.method,
+        normalize: a.normalize,
+        classifier: a.classifier,
+    };
     let debug = a.debug_pixel.as_deref().map(parse_xy).transpose()?;
     if let Some((x, y)) = debug {
         if x >= scene.width || y >= scene.height {
-            bail!("--debug-pixel {x},{y} lies outside the {}x{} image", scene.width, scene.height);
+            bail!(
+                "--debug-pixel {x},{y} lies outside the {}x{} image",
+                scene.width,
+                scene.height
+            );
         }
     }
     let (from, to) = parse_window(&a.vcd_window)?;
@@ -98,7 +122,13 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
     if debug.is_some() {
         probes.push(&mut trace);
     }
-    let mut opts = RunOptions { no_fast_forward: a.no_fast_forward, watchdog: a.watchdog, probes, debug_pixel: debug, fault: None };
+    let mut opts = RunOptions {
+        no_fast_forward: a.no_fast_forward,
+        watchdog: a.watchdog,
+        probes,
+        debug_pixel: debug,
+        fault: None,
+    };
     let out = device::run(&scene, &screen, &dev, &cfg, &mut opts)?;
     drop(opts);
     if let Some(v) = vcd {
@@ -107,7 +137,9 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
         }
     }
     if let Some(p) = &a.out {
-        out.image.save_png(p).with_context(|| format!("cannot write {}", p.display()))?;
+        out.image
+            .save_png(p)
+            .with_context(|| format!("cannot write {}", p.display()))?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out.stats.json(&scene.name))?);
@@ -151,12 +183,25 @@ pub fn print_summary(scene: &str, w: u32, h: u32, s: &DeviceStats) {
         if u.stalled_order > 0 {
             why.push(format!("order {}", u.stalled_order));
         }
-        let why = if why.is_empty() { String::new() } else { format!("  ({})", why.join(", ")) };
-        println!("    {n:<22} {:>9} {:>9} {:>9}  {:>5.1}%{why}", u.busy, u.stalled, u.idle, 100.0 * u.utilisation);
+        let why = if why.is_empty() {
+            String::new()
+        } else {
+            format!("  ({})", why.join(", "))
+        };
+        println!(
+            "    {n:<22} {:>9} {:>9} {:>9}  {:>5.1}%{why}",
+            u.busy,
+            u.stalled,
+            u.idle,
+            100.0 * u.utilisation
+        );
     }
     println!("  lanes (items, pixels, balance):");
     for (i, l) in s.lanes.iter().enumerate() {
-        println!("    lane{i}: {} items, {} pixels, balance {:.2}, znorm spans {}", l.items, l.pixels, l.balance, l.znorm_spans);
+        println!(
+            "    lane{i}: {} items, {} pixels, balance {:.2}, znorm spans {}",
+            l.items, l.pixels, l.balance, l.znorm_spans
+        );
     }
     println!(
         "  saturations {}; pow skipped {}; scoreboard max {} triangles in flight",

@@ -39,12 +39,19 @@ pub fn shipped() -> Vec<DeviceFile> {
         ("hw/iterative.json", include_str!("../../hw/iterative.json")),
         ("hw/pipelined.json", include_str!("../../hw/pipelined.json")),
     ];
-    files.iter().map(|(p, t)| DeviceFile::parse(t, p).expect("shipped device files are valid")).collect()
+    files
+        .iter()
+        .map(|(p, t)| DeviceFile::parse(t, p).expect("shipped device files are valid"))
+        .collect()
 }
 
 /// Every method verify checks.
 pub fn methods() -> Vec<ShadeConfig> {
-    let c = |method, normalize, classifier| ShadeConfig { method, normalize, classifier };
+    let c = |method, normalize, classifier| ShadeConfig {
+        method,
+        normalize,
+        classifier,
+    };
     vec![
         c(Method::Flat, Normalize::Exact, ClassifierKind::Thesis),
         c(Method::Gouraud, Normalize::Exact, ClassifierKind::Thesis),
@@ -59,7 +66,10 @@ pub fn methods() -> Vec<ShadeConfig> {
 /// Runs `verify`; exit code 1 on the first mismatch.
 pub fn run(a: &VerifyArgs) -> Result<i32> {
     let mut names: Vec<String> = if a.suite {
-        shadesim::scene::file::builtin_names().iter().map(|(n, _)| n.to_string()).collect()
+        shadesim::scene::file::builtin_names()
+            .iter()
+            .map(|(n, _)| n.to_string())
+            .collect()
     } else {
         a.scene.clone()
     };

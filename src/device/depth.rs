@@ -56,8 +56,19 @@ pub struct Scoreboard {
 impl Scoreboard {
     /// A scoreboard of `cap` entries.
     pub fn new(cap: usize, blank: TriSetup) -> Scoreboard {
-        let s = SbSlot { setup: blank, bbox: (1, 0, 1, 0), items: 0, frags: 0, dispatched: false };
-        Scoreboard { slots: vec![s; cap], head: 0, tail: 0, max_used: 0 }
+        let s = SbSlot {
+            setup: blank,
+            bbox: (1, 0, 1, 0),
+            items: 0,
+            frags: 0,
+            dispatched: false,
+        };
+        Scoreboard {
+            slots: vec![s; cap],
+            head: 0,
+            tail: 0,
+            max_used: 0,
+        }
     }
 
     /// Entry of `seq`.
@@ -88,7 +99,13 @@ impl Scoreboard {
     /// Takes an entry for a new triangle; returns its sequence number.
     pub fn alloc(&mut self, setup: TriSetup, bbox: (i64, i64, i64, i64)) -> u32 {
         let seq = self.tail;
-        *self.slot_mut(seq) = SbSlot { setup, bbox, items: 0, frags: 0, dispatched: false };
+        *self.slot_mut(seq) = SbSlot {
+            setup,
+            bbox,
+            items: 0,
+            frags: 0,
+            dispatched: false,
+        };
         self.tail += 1;
         self.max_used = self.max_used.max(self.used());
         seq
@@ -111,7 +128,13 @@ impl Scoreboard {
         let mut s = self.head;
         while s < seq {
             let e = self.slot(s);
-            if !e.finished() && x >= e.bbox.0 && x <= e.bbox.1 && y >= e.bbox.2 && y <= e.bbox.3 && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x, y) {
+            if !e.finished()
+                && x >= e.bbox.0
+                && x <= e.bbox.1
+                && y >= e.bbox.2
+                && y <= e.bbox.3
+                && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x, y)
+            {
                 return true;
             }
             s += 1;
@@ -173,7 +196,15 @@ impl DepthUnit {
     /// `ports` ports with their clocks and statistics slots.
     pub fn new(clocks: Vec<usize>, stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
         let pipes = clocks.iter().map(|_| Pipe::new(Pipe::<Pix>::regs(lat, ii))).collect();
-        DepthUnit { clocks, stats, pipes, rr: 0, tested: 0, writes: 0, order_waits: 0 }
+        DepthUnit {
+            clocks,
+            stats,
+            pipes,
+            rr: 0,
+            tested: 0,
+            writes: 0,
+            order_waits: 0,
+        }
     }
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
@@ -245,7 +276,13 @@ impl DepthUnit {
             }
             if cx.debug_hit(p.x, p.y) {
                 let c = p.color;
-                cx.event("depth_test", l as u16, &p, [p.z as i64, pass as i64, c[0] as i64, ((c[1] as i64) << 8) | c[2] as i64], "z, written, r, g<<8|b");
+                cx.event(
+                    "depth_test",
+                    l as u16,
+                    &p,
+                    [p.z as i64, pass as i64, c[0] as i64, ((c[1] as i64) << 8) | c[2] as i64],
+                    "z, written, r, g<<8|b",
+                );
             }
             self.pipes[port].push(ready, p);
             cx.fire(stat);

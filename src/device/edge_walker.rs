@@ -44,15 +44,36 @@ impl EdgeDda {
         let k = -dy * one;
         let c = dx * (cy - a.1) - dy * (half - a.0) + bias;
         if k == 0 {
-            EdgeDda { kind: 2, q: c, r: 0, k: 1, sq: dx * one, sr: 0 }
+            EdgeDda {
+                kind: 2,
+                q: c,
+                r: 0,
+                k: 1,
+                sq: dx * one,
+                sr: 0,
+            }
         } else if k > 0 {
             let n = -c + k - 1;
             let s = -dx * one;
-            EdgeDda { kind: 0, q: n.div_euclid(k), r: n.rem_euclid(k), k, sq: s.div_euclid(k), sr: s.rem_euclid(k) }
+            EdgeDda {
+                kind: 0,
+                q: n.div_euclid(k),
+                r: n.rem_euclid(k),
+                k,
+                sq: s.div_euclid(k),
+                sr: s.rem_euclid(k),
+            }
         } else {
             let kk = -k;
             let s = dx * one;
-            EdgeDda { kind: 1, q: c.div_euclid(kk), r: c.rem_euclid(kk), k: kk, sq: s.div_euclid(kk), sr: s.rem_euclid(kk) }
+            EdgeDda {
+                kind: 1,
+                q: c.div_euclid(kk),
+                r: c.rem_euclid(kk),
+                k: kk,
+                sq: s.div_euclid(kk),
+                sr: s.rem_euclid(kk),
+            }
         }
     }
 
@@ -102,7 +123,13 @@ impl TriWalk {
             EdgeDda::new(v[1], v[2], bits, y),
             EdgeDda::new(v[2], v[0], bits, y),
         ];
-        TriWalk { e, y, y_end: bounds.3, x_lo: bounds.0, x_hi: bounds.1 }
+        TriWalk {
+            e,
+            y,
+            y_end: bounds.3,
+            x_lo: bounds.0,
+            x_hi: bounds.1,
+        }
     }
 
     /// The current row's covered pixels `lo..=hi` (empty when lo > hi).
@@ -192,7 +219,14 @@ pub struct EdgeWalker {
 impl EdgeWalker {
     /// A walker using clock `clock`, statistics slot `stat`.
     pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> EdgeWalker {
-        EdgeWalker { cur: None, clock, stat, out: Pipe::new(Pipe::<SpanTok>::regs(lat, ii)), items: 0, rows: 0 }
+        EdgeWalker {
+            cur: None,
+            clock,
+            stat,
+            out: Pipe::new(Pipe::<SpanTok>::regs(lat, ii)),
+            items: 0,
+            rows: 0,
+        }
     }
 
     /// True when it holds an item.
@@ -275,7 +309,12 @@ impl EdgeWalker {
         let last = c.walk.y >= c.walk.y_end;
         let y = c.walk.y;
         if lo <= hi || (last) {
-            let mut t = SpanTok { seq: c.item.seq, y: y as u32, last, ..Default::default() };
+            let mut t = SpanTok {
+                seq: c.item.seq,
+                y: y as u32,
+                last,
+                ..Default::default()
+            };
             if lo <= hi {
                 for i in 0..c.nattr {
                     c.acc[i] += c.gx[i] as i128 * (lo - c.xref) as i128;

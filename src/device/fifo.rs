@@ -11,7 +11,11 @@ pub struct Fifo<T: Copy + Default> {
 impl<T: Copy + Default> Fifo<T> {
     /// An empty FIFO of `cap` ≥ 1 entries.
     pub fn new(cap: usize) -> Fifo<T> {
-        Fifo { buf: vec![T::default(); cap.max(1)], head: 0, len: 0 }
+        Fifo {
+            buf: vec![T::default(); cap.max(1)],
+            head: 0,
+            len: 0,
+        }
     }
 
     /// Capacity in entries.

@@ -130,7 +130,13 @@ impl Interp {
         let ready = clk.issue(now, self.stat as u16);
         let p = self.pixel(cx, &t, slots, dp)?;
         if cx.debug_hit(p.x, p.y) {
-            cx.event("interpolator", lane, &p, [p.z as i64, p.n[0], p.n[1], p.n[2]], "depth, normal (raw)");
+            cx.event(
+                "interpolator",
+                lane,
+                &p,
+                [p.z as i64, p.n[0], p.n[1], p.n[2]],
+                "depth, normal (raw)",
+            );
         }
         self.pipe.push(ready, p);
         self.pixels += 1;
@@ -158,10 +164,21 @@ impl Interp {
         let f = &dp.func;
         let g = f.gradient_extra_bits;
         let ri = f.rounding.interp;
-        let (cfrac, nmin, nmax, ub) = (f.formats.color.frac(), f.formats.normal.min_raw(), f.formats.normal.max_raw(), f.formats.znorm_u.frac());
+        let (cfrac, nmin, nmax, ub) = (
+            f.formats.color.frac(),
+            f.formats.normal.min_raw(),
+            f.formats.normal.max_raw(),
+            f.formats.znorm_u.frac(),
+        );
         let zmax = f.formats.depth.max_raw();
         let z = self.rc(self.vals[0], g, ri, 0, zmax) as u32;
-        let mut p = Pix { seq: t.seq, x: self.x as u32, y: t.y, z, ..Default::default() };
+        let mut p = Pix {
+            seq: t.seq,
+            x: self.x as u32,
+            y: t.y,
+            z,
+            ..Default::default()
+        };
         match self.class {
             Class::Flat => p.color = self.flat,
             Class::Gouraud => {
@@ -172,10 +189,8 @@ impl Interp {
             }
             Class::Phong => {
                 let (lo, hi) = (nmin, nmax);
-                let mut n = [0i64; 3];
-                for k in 0..3 {
-                    n[k] = self.rc(self.vals[1 + k], g, ri, lo, hi);
-                }
+                let v = self.vals;
+                let n = [0, 1, 2].map(|k| self.rc(v[1 + k], g, ri, lo, hi));
                 p.flags = F_LIGHT;
                 if cx.cfg.normalize != Normalize::Znorm {
                     p.n = n;

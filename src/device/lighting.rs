@@ -44,7 +44,14 @@ pub struct PixStage {
 impl PixStage {
     /// A stage whose pipeline suits latency `lat` and interval `ii`.
     pub fn new(kind: Kind, clock: usize, lerp_clock: usize, stat: usize, lat: u32, ii: u32) -> PixStage {
-        PixStage { kind, clock, lerp_clock, stat, pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)), ops: 0 }
+        PixStage {
+            kind,
+            clock,
+            lerp_clock,
+            stat,
+            pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
+            ops: 0,
+        }
     }
 
     fn needs(&self, p: &Pix) -> bool {
@@ -91,7 +98,11 @@ impl PixStage {
             cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
             return Ok(());
         }
-        let ci = if self.kind == Kind::Norm && p.flags & F_LERP != 0 { self.lerp_clock } else { self.clock };
+        let ci = if self.kind == Kind::Norm && p.flags & F_LERP != 0 {
+            self.lerp_clock
+        } else {
+            self.clock
+        };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
             cx.wake(clk.next_issue);

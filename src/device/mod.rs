@@ -154,7 +154,12 @@ pub struct Clock {
 
 impl Clock {
     fn new(t: UnitTiming) -> Clock {
-        Clock { latency: t.latency, interval: t.interval, next_issue: 0, owner: u16::MAX }
+        Clock {
+            latency: t.latency,
+            interval: t.interval,
+            next_issue: 0,
+            owner: u16::MAX,
+        }
     }
 
     /// True when it can accept at `now`.
@@ -345,7 +350,13 @@ pub enum DeviceError {
 }
 
 /// State names, indexed by the ST_* constants.
-pub const STATE_NAMES: [&str; N_STATES] = ["idle", "busy", "stalled_output_full", "stalled_resource", "stalled_order"];
+pub const STATE_NAMES: [&str; N_STATES] = [
+    "idle",
+    "busy",
+    "stalled_output_full",
+    "stalled_resource",
+    "stalled_order",
+];
 
 /// Runs the device on `screen` and returns its framebuffer and statistics.
 pub fn run(
@@ -397,11 +408,28 @@ impl<'s> Device<'s> {
             names.len() - 1
         };
         let c_vl = clock(u.vertex_light);
-        let vlight = VertexLight::new(c_vl, stat("vertex_light".into()), u.vertex_light.latency, u.vertex_light.interval);
+        let vlight = VertexLight::new(
+            c_vl,
+            stat("vertex_light".into()),
+            u.vertex_light.latency,
+            u.vertex_light.interval,
+        );
         let c_su = clock(u.setup);
-        let setup = Setup::new(c_su, stat("setup".into()), u.setup.latency, u.setup.interval, dp.clone());
+        let setup = Setup::new(
+            c_su,
+            stat("setup".into()),
+            u.setup.latency,
+            u.setup.interval,
+            dp.clone(),
+        );
         let dispatch = Dispatcher::new(t.dispatch, t.midline_levels, stat("dispatch".into()));
-        let shared = |ut: UnitTiming, clock: &mut dyn FnMut(UnitTiming) -> usize| if ut.per_lane { None } else { Some(clock(ut)) };
+        let shared = |ut: UnitTiming, clock: &mut dyn FnMut(UnitTiming) -> usize| {
+            if ut.per_lane {
+                None
+            } else {
+                Some(clock(ut))
+            }
+        };
         let s_ew = shared(u.edge_walker, &mut clock);
         let s_in = shared(u.interpolator, &mut clock);
         let s_no = shared(u.normalizer, &mut clock);
@@ -409,7 +437,11 @@ impl<'s> Device<'s> {
         let s_zn = shared(u.znorm_node, &mut clock);
         let s_li = shared(u.lighting, &mut clock);
         let s_po = shared(u.pow, &mut clock);
-        let lerp_t = UnitTiming { latency: u.znorm_node.latency, interval: 1, per_lane: true };
+        let lerp_t = UnitTiming {
+            latency: u.znorm_node.latency,
+            interval: 1,
+            per_lane: true,
+        };
         let mut lanes = Vec::new();
         let mut pix_fifos = Vec::new();
         for l in 0..t.lanes {
@@ -422,15 +454,53 @@ impl<'s> Device<'s> {
             let li = pick(s_li, u.lighting);
             let po = pick(s_po, u.pow);
             let le = clock(lerp_t);
-            let walker = EdgeWalker::new(ew, stat(format!("lane{l}.edge_walker")), u.edge_walker.latency, u.edge_walker.interval);
+            let walker = EdgeWalker::new(
+                ew,
+                stat(format!("lane{l}.edge_walker")),
+                u.edge_walker.latency,
+                u.edge_walker.interval,
+            );
             let seq = ZnormSeq::new([no, zl, zn], stat(format!("lane{l}.znorm_seq")), screen.width);
-            let interp = Interp::new(inn, stat(format!("lane{l}.interpolator")), u.interpolator.latency, u.interpolator.interval);
+            let interp = Interp::new(
+                inn,
+                stat(format!("lane{l}.interpolator")),
+                u.interpolator.latency,
+                u.interpolator.interval,
+            );
             let stages = [
-                PixStage::new(Kind::Norm, no, le, stat(format!("lane{l}.normalizer")), u.normalizer.latency.max(u.znorm_node.latency), 1),
-                PixStage::new(Kind::Light, li, li, stat(format!("lane{l}.lighting")), u.lighting.latency, u.lighting.interval),
-                PixStage::new(Kind::Pow, po, po, stat(format!("lane{l}.pow")), u.pow.latency, u.pow.interval),
+                PixStage::new(
+                    Kind::Norm,
+                    no,
+                    le,
+                    stat(format!("lane{l}.normalizer")),
+                    u.normalizer.latency.max(u.znorm_node.latency),
+                    1,
+                ),
+                PixStage::new(
+                    Kind::Light,
+                    li,
+                    li,
+                    stat(format!("lane{l}.lighting")),
+                    u.lighting.latency,
+                    u.lighting.interval,
+                ),
+                PixStage::new(
+                    Kind::Pow,
+                    po,
+                    po,
+                    stat(format!("lane{l}.pow")),
+                    u.pow.latency,
+                    u.pow.interval,
+                ),
             ];
-            lanes.push(Lane { fifo: Fifo::new(t.fifos.lane as usize), walker, seq, interp, stages, dp: dp.clone() });
+            lanes.push(Lane {
+                fifo: Fifo::new(t.fifos.lane as usize),
+                walker,
+                seq,
+                interp,
+                stages,
+                dp: dp.clone(),
+            });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
         let mut pc = Vec::new();
@@ -526,7 +596,8 @@ impl<'s> Device<'s> {
             };
             let ov = |e: OverflowError| DeviceError::Overflow { cycle: now, source: e };
             // Downstream first, so a slot freed this cycle is refilled next cycle.
-            self.depth.tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
+            self.depth
+                .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
             // Rotate lane priority for shared units.
             for k in 0..nl {
                 let l = (k + now as usize) % nl;
@@ -546,18 +617,38 @@ impl<'s> Device<'s> {
                     }
                 }
                 let [s0, s1, s2] = &mut lane.stages;
-                s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu).map_err(ov)?;
-                s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu).map_err(ov)?;
-                s0.tick(&mut cx, &mut self.clocks, &mut lane.interp.pipe, &mut lane.dp, lu).map_err(ov)?;
-                lane.interp
-                    .tick(&mut cx, &mut self.clocks, &mut lane.seq.out, &mut lane.seq.slots, &mut lane.dp, lu)
+                s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
                     .map_err(ov)?;
-                lane.seq.tick(&mut cx, &mut self.clocks, &mut lane.walker.out, &mut lane.dp).map_err(ov)?;
+                s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
+                    .map_err(ov)?;
+                s0.tick(&mut cx, &mut self.clocks, &mut lane.interp.pipe, &mut lane.dp, lu)
+                    .map_err(ov)?;
+                lane.interp
+                    .tick(
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut lane.seq.out,
+                        &mut lane.seq.slots,
+                        &mut lane.dp,
+                        lu,
+                    )
+                    .map_err(ov)?;
+                lane.seq
+                    .tick(&mut cx, &mut self.clocks, &mut lane.walker.out, &mut lane.dp)
+                    .map_err(ov)?;
                 lane.walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo, lu);
             }
             let mut ports = LaneFifos { lanes: &mut self.lanes };
             self.dispatch.tick(&mut cx, &mut self.setup.pipe, &mut ports);
-            self.setup.tick(&mut cx, &mut self.clocks, &mut self.vlight.pipe, &self.screen.tris, sub_bits).map_err(ov)?;
+            self.setup
+                .tick(
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut self.vlight.pipe,
+                    &self.screen.tris,
+                    sub_bits,
+                )
+                .map_err(ov)?;
             self.vlight.tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
                 self.tri_fifo.push(self.next_tri as u32);
@@ -581,7 +672,14 @@ impl<'s> Device<'s> {
             } else {
                 wake_at - now
             };
-            let view = CycleView { cycle: now, repeat, states: &states, fired: &fired, fifo_levels: &levels, lane_active: &lane_active };
+            let view = CycleView {
+                cycle: now,
+                repeat,
+                states: &states,
+                fired: &fired,
+                fifo_levels: &levels,
+                lane_active: &lane_active,
+            };
             st.cycle(&view);
             for p in opts.probes.iter_mut() {
                 p.cycle(&view);
@@ -603,7 +701,11 @@ impl<'s> Device<'s> {
                     .map(|(n, &s)| format!("{n}={}", STATE_NAMES[s as usize]))
                     .collect::<Vec<_>>()
                     .join(", ");
-                return Err(DeviceError::Deadlock { cycle: now, idle: now - last_progress, units });
+                return Err(DeviceError::Deadlock {
+                    cycle: now,
+                    idle: now - last_progress,
+                    units,
+                });
             }
         }
         let host = t0.elapsed().as_secs_f64();
@@ -611,7 +713,11 @@ impl<'s> Device<'s> {
             p.finish(now);
         }
         let stats = stats::collect(self, st, now, host, spec_skipped, ff);
-        let image = Image { width: w, height: h, pixels: std::mem::take(&mut self.fb.color) };
+        let image = Image {
+            width: w,
+            height: h,
+            pixels: std::mem::take(&mut self.fb.color),
+        };
         Ok(DeviceOutput {
             image,
             depth: std::mem::take(&mut self.fb.depth),

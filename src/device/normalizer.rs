@@ -52,12 +52,20 @@ impl Slots {
         let slot = SpanSlot {
             na: [0; 3],
             nb: [0; 3],
-            plan: ZPlan { levels: 0, fallback: None, recips: [0; MAX_LEVELS + 1] },
+            plan: ZPlan {
+                levels: 0,
+                fallback: None,
+                recips: [0; MAX_LEVELS + 1],
+            },
             nodes: vec![[0; 3]; max_nodes],
             mark: vec![0; max_nodes],
             gen: 0,
         };
-        Slots { s: vec![slot; SLOTS], head: 0, len: 0 }
+        Slots {
+            s: vec![slot; SLOTS],
+            head: 0,
+            len: 0,
+        }
     }
 
     /// Frees the oldest slot (the interpolator finished its span).
@@ -228,14 +236,22 @@ impl ZnormSeq {
         let plan = znorm::plan(dp, cx.fr, slot.na, slot.nb, len)?;
         slot.plan = plan;
         let [cn, cl, cnode] = self.clocks;
-        self.phases[0] = Phase { clock: cn, count: if len > 0 { 2 } else { 1 }, chain: false };
+        self.phases[0] = Phase {
+            clock: cn,
+            count: if len > 0 { 2 } else { 1 },
+            chain: false,
+        };
         let level_ops = match plan.fallback {
             Some(Fallback::EndsOnly) => 0,
             Some(Fallback::Antiparallel) => 1,
             Some(Fallback::DepthLimit) => 1 + znorm::max_levels(len),
             None => 1 + plan.levels,
         };
-        self.phases[1] = Phase { clock: cl, count: level_ops, chain: true };
+        self.phases[1] = Phase {
+            clock: cl,
+            count: level_ops,
+            chain: true,
+        };
         self.nphases = 2;
         if plan.fallback.is_some() {
             return Ok(());
@@ -278,7 +294,11 @@ impl ZnormSeq {
                 }
                 pos += 2 * step;
             }
-            self.phases[self.nphases] = Phase { clock: cnode, count, chain: false };
+            self.phases[self.nphases] = Phase {
+                clock: cnode,
+                count,
+                chain: false,
+            };
             self.nphases += 1;
         }
         Ok(())

@@ -76,7 +76,17 @@ impl PixelTrace {
                 let vals: Vec<String> = e.values.iter().map(|v| format!("{v} (0x{v:x})")).collect();
                 format!(
                     "cycle {:>8}  {:<13} lane {}  tri {:>6}  ({},{})  [{}] = {}  rgb ({},{},{})",
-                    e.cycle, e.unit, e.lane, e.triangle, e.x, e.y, e.labels, vals.join(", "), e.color[0], e.color[1], e.color[2]
+                    e.cycle,
+                    e.unit,
+                    e.lane,
+                    e.triangle,
+                    e.x,
+                    e.y,
+                    e.labels,
+                    vals.join(", "),
+                    e.color[0],
+                    e.color[1],
+                    e.color[2]
                 )
             })
             .collect()

@@ -12,8 +12,8 @@ use super::{Clock, Ctx, ST_BUSY, ST_IDLE, ST_OUT_FULL};
 use crate::fixed::OverflowError;
 use crate::scene::screen::ScreenTri;
 use crate::shade::datapath::Datapath;
-use crate::shade::setup::{setup, SetupCounters, TriSetup};
 use crate::shade::plane::{Plane, TriGeom};
+use crate::shade::setup::{setup, SetupCounters, TriSetup};
 use crate::shade::{Class, Method};
 
 /// A set-up triangle as a pipeline token.
@@ -28,7 +28,12 @@ impl Default for SetupTok {
 
 /// An empty set-up record (unused slots).
 pub fn blank_setup() -> TriSetup {
-    let geom = TriGeom { v: [(0, 0); 3], sub_bits: 1, area2: 0, anchor: (0, 0) };
+    let geom = TriGeom {
+        v: [(0, 0); 3],
+        sub_bits: 1,
+        area2: 0,
+        anchor: (0, 0),
+    };
     TriSetup {
         geom,
         class: Class::Flat,
@@ -56,7 +61,12 @@ pub struct VertexLight {
 impl VertexLight {
     /// A unit with its pipeline.
     pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> VertexLight {
-        VertexLight { clock, stat, pipe: Pipe::new(Pipe::<u32>::regs(lat, ii)), ops: 0 }
+        VertexLight {
+            clock,
+            stat,
+            pipe: Pipe::new(Pipe::<u32>::regs(lat, ii)),
+            ops: 0,
+        }
     }
 
     /// One cycle.
@@ -115,7 +125,14 @@ pub struct Setup {
 impl Setup {
     /// A unit with its pipeline and datapath.
     pub fn new(clock: usize, stat: usize, lat: u32, ii: u32, dp: Datapath) -> Setup {
-        Setup { clock, stat, pipe: Pipe::new(Pipe::<SetupTok>::regs(lat, ii)), dp, sc: SetupCounters::default(), classes: [0; 3] }
+        Setup {
+            clock,
+            stat,
+            pipe: Pipe::new(Pipe::<SetupTok>::regs(lat, ii)),
+            dp,
+            sc: SetupCounters::default(),
+            classes: [0; 3],
+        }
     }
 
     /// One cycle.

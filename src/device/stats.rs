@@ -224,7 +224,11 @@ pub const SCHEMA_VERSION: u32 = 1;
 impl DeviceStats {
     /// The serialisable form.
     pub fn json<'a>(&'a self, scene: &'a str) -> StatsJson<'a> {
-        StatsJson { schema_version: SCHEMA_VERSION, scene, stats: self }
+        StatsJson {
+            schema_version: SCHEMA_VERSION,
+            scene,
+            stats: self,
+        }
     }
 }
 
@@ -276,8 +280,19 @@ pub(super) fn collect(d: &Device, st: StatsProbe, cycles: u64, host: f64, spec_s
         .iter()
         .enumerate()
         .map(|(i, n)| {
-            let mean = if cycles > 0 { st.occ_sum[i] as f64 / cycles as f64 } else { 0.0 };
-            (n.clone(), FifoStats { depth: depths[i], mean, max: st.occ_max[i] })
+            let mean = if cycles > 0 {
+                st.occ_sum[i] as f64 / cycles as f64
+            } else {
+                0.0
+            };
+            (
+                n.clone(),
+                FifoStats {
+                    depth: depths[i],
+                    mean,
+                    max: st.occ_max[i],
+                },
+            )
         })
         .collect();
     let mut ops: BTreeMap<String, Counters> = BTreeMap::new();
@@ -324,7 +339,11 @@ pub(super) fn collect(d: &Device, st: StatsProbe, cycles: u64, host: f64, spec_s
         pixels_per_cycle: if cycles > 0 { pixels as f64 / cycles as f64 } else { 0.0 },
         clock_mhz: clock,
         frames_per_second: if cycles > 0 { clock * 1e6 / cycles as f64 } else { 0.0 },
-        mpixels_per_second: if cycles > 0 { pixels as f64 / cycles as f64 * clock } else { 0.0 },
+        mpixels_per_second: if cycles > 0 {
+            pixels as f64 / cycles as f64 * clock
+        } else {
+            0.0
+        },
         host_seconds: host,
         sim_cycles_per_second: cps,
         sim_pixels_per_second: if host > 0.0 { pixels as f64 / host } else { 0.0 },

@@ -38,7 +38,9 @@ fn id(i: usize) -> String {
 }
 
 fn clean(n: &str) -> String {
-    n.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect()
+    n.chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
+        .collect()
 }
 
 impl<W: Write> VcdProbe<W> {
@@ -78,7 +80,9 @@ impl<W: Write> Probe for VcdProbe<W> {
     fn start(&mut self, units: &[String], fifos: &[String], lanes: usize) {
         self.n_units = units.len();
         self.n_fifos = fifos.len();
-        self.w(format_args!("$date shadesim $end\n$version shadesim device model $end\n$timescale 1ns $end\n"));
+        self.w(format_args!(
+            "$date shadesim $end\n$version shadesim device model $end\n$timescale 1ns $end\n"
+        ));
         self.w(format_args!("$scope module device $end\n"));
         for (i, u) in units.iter().enumerate() {
             let n = clean(u);
@@ -87,7 +91,11 @@ impl<W: Write> Probe for VcdProbe<W> {
         }
         let base = 2 * units.len();
         for (i, f) in fifos.iter().enumerate() {
-            self.w(format_args!("$var wire 16 {} fifo_{}_level $end\n", id(base + i), clean(f)));
+            self.w(format_args!(
+                "$var wire 16 {} fifo_{}_level $end\n",
+                id(base + i),
+                clean(f)
+            ));
         }
         let base2 = base + fifos.len();
         for l in 0..lanes {
