@@ -17,23 +17,46 @@ fn every_model_loads_and_renders() {
     let mut n = 0;
     for entry in std::fs::read_dir(models_dir()).unwrap() {
         let p = entry.unwrap().path();
-        let ext = p.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+        let ext = p
+            .extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default();
         if !["obj", "3ds", "ply"].contains(&ext.as_str()) {
             continue;
         }
-        let (mut s, warnings) = resolve(p.to_str().unwrap()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let (mut s, warnings) =
+            resolve(p.to_str().unwrap()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         s.width = 160;
         s.height = 120;
-        let sm = project(&s, &ProjectConfig { subpixel_bits: f.subpixel_bits, guard_band_px: f.guard_band_px });
+        let sm = project(
+            &s,
+            &ProjectConfig {
+                subpixel_bits: f.subpixel_bits,
+                guard_band_px: f.guard_band_px,
+            },
+        );
         assert!(!sm.tris.is_empty(), "{}: nothing on screen", p.display());
         for m in [Method::Flat, Method::Gouraud, Method::Phong] {
-            let cfg = ShadeConfig { method: m, normalize: Normalize::Exact, classifier: ClassifierKind::Thesis };
+            let cfg = ShadeConfig {
+                method: m,
+                normalize: Normalize::Exact,
+                classifier: ClassifierKind::Thesis,
+            };
             let (img, _) = ideal::render(&s, &sm, &cfg).unwrap();
             let r = reference::render(&s, &sm, &f, &cfg).unwrap();
-            let painted = r.image.pixels.iter().filter(|&&c| c != s.background).count();
+            let painted = r
+                .image
+                .pixels
+                .iter()
+                .filter(|&&c| c != s.background)
+                .count();
             assert!(r.stats.writes > 0, "{}: {m:?} wrote no pixel", p.display());
             assert_eq!(img.pixels.len(), r.image.pixels.len());
-            println!("{} {m:?}: {} triangles on screen, {painted} lit pixels, warnings {warnings:?}", p.display(), sm.tris.len());
+            println!(
+                "{} {m:?}: {} triangles on screen, {painted} lit pixels, warnings {warnings:?}",
+                p.display(),
+                sm.tris.len()
+            );
         }
         n += 1;
     }
@@ -44,8 +67,13 @@ fn every_model_loads_and_renders() {
 fn every_invalid_model_is_refused_by_name() {
     for entry in std::fs::read_dir(models_dir().join("invalid")).unwrap() {
         let p = entry.unwrap().path();
-        let e = resolve(p.to_str().unwrap()).err().unwrap_or_else(|| panic!("{} was accepted", p.display()));
+        let e = resolve(p.to_str().unwrap())
+            .err()
+            .unwrap_or_else(|| panic!("{} was accepted", p.display()));
         let name = p.file_name().unwrap().to_string_lossy().to_string();
-        assert!(e.to_string().contains(&name), "message `{e}` does not name {name}");
+        assert!(
+            e.to_string().contains(&name),
+            "message `{e}` does not name {name}"
+        );
     }
 }

@@ -4,7 +4,9 @@ pub mod common;
 pub mod compare;
 pub mod render;
 pub mod scenes;
+pub mod simulate;
 pub mod units;
+pub mod verify;
 
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {

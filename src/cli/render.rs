@@ -111,8 +111,37 @@ fn render_device(
     dev: &shadesim::hw::DeviceFile,
     cfg: &shadesim::shade::ShadeConfig,
 ) -> Result<(shadesim::metrics::Image, RenderStats)> {
-    let _ = (scene, screen, dev, cfg);
-    anyhow::bail!("the cycle-level device model is not part of this build yet; use --model reference or --model ideal")
+    let out = shadesim::device::run(
+        scene,
+        screen,
+        dev,
+        cfg,
+        &mut shadesim::device::RunOptions::default(),
+    )?;
+    let d = &out.stats;
+    eprintln!(
+        "device {}: {} cycles, {:.3} pixels/cycle, {:.1} frames/s at {} MHz (shadesim simulate for the full statistics)",
+        dev.name, d.cycles, d.pixels_per_cycle, d.frames_per_second, d.clock_mhz
+    );
+    let t = &d.triangles;
+    let stats = RenderStats {
+        triangles: shadesim::raster::TriangleCounts {
+            input: t.input,
+            culled_backface: t.culled_backface,
+            culled_offscreen: t.culled_offscreen,
+            culled_zero_area: t.culled_zero_area,
+            clipped: screen.cull.clipped,
+            shaded_flat: t.shaded_flat,
+            shaded_gouraud: t.shaded_gouraud,
+            shaded_phong: t.shaded_phong,
+        },
+        pixels: d.pixels,
+        writes: d.writes,
+        specular_skipped: d.specular_skipped,
+        saturations: d.saturations,
+        ..RenderStats::default()
+    };
+    Ok((out.image, stats))
 }
 
 /// Prints the human summary of a render.
@@ -135,10 +164,14 @@ pub fn print_summary(
         "  shaded: {} flat, {} Gouraud, {} Phong",
         t.shaded_flat, t.shaded_gouraud, t.shaded_phong
     );
-    println!(
-        "  fragments: {} shaded ({} flat, {} Gouraud, {} Phong), {} written",
-        s.pixels, s.pixels_flat, s.pixels_gouraud, s.pixels_phong, s.writes
-    );
+    if s.pixels_flat + s.pixels_gouraud + s.pixels_phong == s.pixels {
+        println!(
+            "  fragments: {} shaded ({} flat, {} Gouraud, {} Phong), {} written",
+            s.pixels, s.pixels_flat, s.pixels_gouraud, s.pixels_phong, s.writes
+        );
+    } else {
+        println!("  fragments: {} shaded, {} written", s.pixels, s.writes);
+    }
     println!(
         "  skipped: {} pow evaluations (specular rounds to 0), {} triangles kept off Phong, {} flat triangles without interpolators",
         s.specular_skipped, s.phong_skipped_triangles, s.interp_skipped_triangles
