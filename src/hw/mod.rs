@@ -281,6 +281,47 @@ impl Functional {
                 ));
             }
         }
+        // The units whose exact arithmetic has width limits: refuse formats they cannot take
+        // here, with the field's name, rather than at the first pixel.
+        let unit = |field: &str, r: Result<(), crate::fixed::FormatError>| {
+            r.map_err(|e| bad(&format!("formats.{field}"), format!("cannot be used: {e}")))
+        };
+        let rn = self.rounding.normalize;
+        let o = self.overflow;
+        unit(
+            "rsqrt",
+            crate::fixed::RsqrtUnit::new(f.len2, f.rsqrt, rn, o).map(|_| ()),
+        )?;
+        let zin = Format::new(false, 3, f.znorm_z.frac());
+        let zin = zin.map_err(|e| bad("formats.znorm_z", format!("cannot be used: {e}")))?;
+        unit(
+            "znorm_z",
+            crate::fixed::SqrtUnit::new(zin, f.znorm_z, rn, o).map(|_| ()),
+        )?;
+        unit(
+            "znorm_recip",
+            crate::fixed::RecipUnit::new(f.znorm_z, f.znorm_recip, rn, o).map(|_| ()),
+        )?;
+        if f.normal.width() >= crate::fixed::MAX_WIDTH {
+            return Err(bad(
+                "formats.normal",
+                format!(
+                    "is {}; sums of two normals need one more bit than 62 allows",
+                    f.normal
+                ),
+            ));
+        }
+        if let PowConfig::Table { table_bits } = self.pow {
+            if table_bits > f.dot.frac() {
+                return Err(bad(
+                    "pow.table_bits",
+                    format!(
+                        "is {table_bits}; it cannot exceed the dot format's {} fraction bits",
+                        f.dot.frac()
+                    ),
+                ));
+            }
+        }
         if !(self.znorm.target_lsb > 0.0 && self.znorm.target_lsb <= 64.0) {
             return Err(bad("znorm.target_lsb", "must be in (0, 64]".into()));
         }
