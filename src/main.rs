@@ -23,6 +23,8 @@ enum Cmd {
     Units(cli::units::UnitsArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
+    /// Time the reference rasterizer alone on one thread (fragments per second).
+    Throughput(cli::throughput::ThroughputArgs),
 }
 
 fn main() {
@@ -32,6 +34,7 @@ fn main() {
         Cmd::Compare(a) => cli::compare::run(&a),
         Cmd::Units(a) => cli::units::run(&a),
         Cmd::Scenes(a) => cli::scenes::run(&a),
+        Cmd::Throughput(a) => cli::throughput::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),
