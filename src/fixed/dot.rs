@@ -43,6 +43,9 @@ impl Dot3Unit {
     #[inline]
     pub fn dot(&mut self, x: [i64; 3], y: [i64; 3]) -> Result<i64, OverflowError> {
         debug_assert!(x.iter().all(|&v| self.a.contains(v)) && y.iter().all(|&v| self.b.contains(v)));
+        if self.fits64 {
+            return self.out.finish64(x[0] * y[0] + x[1] * y[1] + x[2] * y[2], self.f);
+        }
         self.out.finish(Self::exact(x, y), self.f)
     }
 

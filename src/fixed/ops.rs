@@ -50,6 +50,8 @@ pub struct AddUnit {
     sa: u32,
     sb: u32,
     f: u32,
+    /// The aligned sum fits an i64.
+    fits64: bool,
     out: OutStage,
 }
 
@@ -63,6 +65,7 @@ impl AddUnit {
             sa: f - a.frac(),
             sb: f - b.frac(),
             f,
+            fits64: (a.width() + f - a.frac()).max(b.width() + f - b.frac()) + 1 <= 63,
             out: OutStage::new("add", out, r, o),
         }
     }
@@ -76,6 +79,9 @@ impl AddUnit {
     #[inline]
     pub fn add(&mut self, x: i64, y: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.a.contains(x) && self.b.contains(y));
+        if self.fits64 {
+            return self.out.finish64((x << self.sa) + (y << self.sb), self.f);
+        }
         let v = ((x as i128) << self.sa) + ((y as i128) << self.sb);
         self.out.finish(v, self.f)
     }
@@ -84,6 +90,9 @@ impl AddUnit {
     #[inline]
     pub fn sub(&mut self, x: i64, y: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.a.contains(x) && self.b.contains(y));
+        if self.fits64 {
+            return self.out.finish64((x << self.sa) - (y << self.sb), self.f);
+        }
         let v = ((x as i128) << self.sa) - ((y as i128) << self.sb);
         self.out.finish(v, self.f)
     }
@@ -136,6 +145,9 @@ impl MulUnit {
     #[inline]
     pub fn mul(&mut self, x: i64, y: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.a.contains(x) && self.b.contains(y));
+        if self.fits64 {
+            return self.out.finish64(x * y, self.f);
+        }
         self.out.finish(x as i128 * y as i128, self.f)
     }
 

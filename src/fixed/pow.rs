@@ -340,10 +340,34 @@ impl PowSquareMultiply {
         if self.n == 0 {
             return self.out.finish(1i128 << w, w);
         }
+        let top = 31 - self.n.leading_zeros();
+        if w <= 30 {
+            // y ≤ 2^W (x ≤ 1, and each rounded product of values ≤ 1 stays ≤ 1), so every
+            // product is below 2^62: the same steps in i64.
+            let xw = (a as i64) << (w - self.inp.frac());
+            let mask = (1i64 << w) - 1;
+            let mut y = xw;
+            let mut inexact = false;
+            for bit in (0..top).rev() {
+                let p = y * y;
+                inexact |= p & mask != 0;
+                y = super::round::round_shift_i64(p, w, r);
+                if (self.n >> bit) & 1 != 0 {
+                    let p = y * xw;
+                    inexact |= p & mask != 0;
+                    y = super::round::round_shift_i64(p, w, r);
+                }
+            }
+            let before = self.out.counters.inexact;
+            let res = self.out.finish64(y, w)?;
+            if inexact && self.out.counters.inexact == before {
+                self.out.counters.inexact += 1;
+            }
+            return Ok(res);
+        }
         let xw = (a as i128) << (w - self.inp.frac());
         let mut y = xw;
         let mut inexact = false;
-        let top = 31 - self.n.leading_zeros();
         for bit in (0..top).rev() {
             let p = y * y;
             inexact |= p & ((1i128 << w) - 1) != 0;

@@ -227,10 +227,46 @@ impl OutStage {
         Ok(q)
     }
 
+    /// [`OutStage::finish`] for an exact value that fits an i64: the same result, events and
+    /// counts, without i128 arithmetic when the output keeps at most as many fraction bits
+    /// (a right shift of at most 63 bits) and the result is in range. Anything else (left
+    /// shifts, out-of-range results: saturation or error) goes through [`OutStage::finish`].
+    #[inline(always)]
+    pub fn finish64(&mut self, v: i64, from_frac: u32) -> Result<i64, OverflowError> {
+        let to_frac = self.fmt.frac();
+        if from_frac < to_frac || from_frac - to_frac > 63 {
+            return self.finish(v as i128, from_frac);
+        }
+        let s = from_frac - to_frac;
+        let (q, inexact) = if s == 0 {
+            (v, false)
+        } else {
+            (round_shift_i64(v, s, self.r), (v as u64) & ((1u64 << s) - 1) != 0)
+        };
+        if q > self.fmt.max_raw() || q < self.fmt.min_raw() {
+            return self.finish_slow(v, from_frac);
+        }
+        self.counters.ops += 1;
+        self.counters.inexact += inexact as u64;
+        Ok(q)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn finish_slow(&mut self, v: i64, from_frac: u32) -> Result<i64, OverflowError> {
+        self.finish(v as i128, from_frac)
+    }
+
     /// Takes a result already rounded to the output's fraction (`inexact`: that rounding
     /// discarded something), range-checks it and counts it.
     #[inline]
     pub fn finish_rounded(&mut self, q: i128, inexact: bool) -> Result<i64, OverflowError> {
+        if q <= self.fmt.max_raw() as i128 && q >= self.fmt.min_raw() as i128 {
+            // In range: exactly what `finish(q, frac)` records (no shift, no event).
+            self.counters.ops += 1;
+            self.counters.inexact += inexact as u64;
+            return Ok(q as i64);
+        }
         let frac = self.fmt.frac();
         let res = self.finish(q, frac)?;
         self.counters.inexact += inexact as u64;

@@ -34,6 +34,28 @@ pub fn isqrt_u128(m: u128) -> u128 {
     q
 }
 
+/// Largest `e` for which [`rsqrt_floor_seeded`] applies: the root is below 2^40, so the f64
+/// seed is within one unit of it and every product of the fix-up fits a u128.
+const RSQRT_SEED_MAX_E: u32 = 80;
+
+/// `(q, sticky)` with `q = floor(sqrt(n / a))` and `sticky` = "q² · a ≠ n" (the root is not
+/// exact), for `n = 2^e`, e ≤ [`RSQRT_SEED_MAX_E`], `a ≥ 1`: the same pair as
+/// `isqrt(floor(n/a))` with its remainder test, since floor(sqrt(floor(y))) = floor(sqrt(y))
+/// and q² = floor(n/a) with no remainder exactly when q²·a = n. IEEE division and square root
+/// (correctly rounded, hence deterministic) give a seed within one unit; exact integer
+/// comparisons then fix it, so the result never depends on the seed's accuracy.
+#[inline]
+fn rsqrt_floor_seeded(n: u128, a: u128) -> (u128, bool) {
+    let mut q = ((n as f64) / (a as f64)).sqrt() as u128;
+    while q > 0 && q * q * a > n {
+        q -= 1;
+    }
+    while (q + 1) * (q + 1) * a <= n {
+        q += 1;
+    }
+    (q, q * q * a != n)
+}
+
 /// Square-root unit `sqrt(x): inp → out`.
 ///
 /// Negative inputs saturate to 0 (counted) or error, per the overflow policy.
@@ -142,10 +164,14 @@ impl RsqrtUnit {
         }
         let a = x as u128;
         let n = 1u128 << self.e;
-        let m = n / a;
-        let exact_m = n % a == 0;
-        let q = isqrt_u128(m);
-        let sticky = !(exact_m && q * q == m);
+        let (q, sticky) = if self.e <= RSQRT_SEED_MAX_E {
+            rsqrt_floor_seeded(n, a)
+        } else {
+            let m = n / a;
+            let exact_m = n % a == 0;
+            let q = isqrt_u128(m);
+            (q, !(exact_m && q * q == m))
+        };
         let v = round_shift_sticky(q as i128, 1, sticky, self.out.r);
         self.out.finish_rounded(v, sticky || q & 1 != 0)
     }

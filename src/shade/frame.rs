@@ -108,8 +108,45 @@ impl Frame {
 }
 
 /// The largest pow input x such that `round(ks_ii_max · pow(x'))` is 0 for every x' ≤ x,
-/// found by scanning upward with a copy of the configured pow unit (so nothing is counted).
+/// found with a copy of the configured pow unit (so nothing is counted).
+///
+/// Binary search is exact because the predicate "the specular product is non-zero at x" is
+/// monotone in x: `spec_product` is a monotone rounding of `ks_ii_max · p` with
+/// `ks_ii_max ≥ 0`, and every pow unit is monotone non-decreasing on [0, 1]:
+/// - exact: x ↦ x^n is non-decreasing for x ≥ 0 and correct rounding is monotone;
+/// - square-and-multiply: each step rounds (monotonically) a product of non-negative values
+///   that are themselves non-decreasing functions of x, so by induction every intermediate,
+///   and the final rounding into the output, is non-decreasing in x;
+/// - table: the entries are correctly rounded values of a non-decreasing function, hence
+///   non-decreasing, and linear interpolation `e_i·2^s + (e_(i+1) − e_i)·rem` with
+///   `e_(i+1) ≥ e_i` grows with `rem` and meets `e_(i+1)·2^s` at the next entry; the final
+///   rounding is monotone.
+///
+/// `pow_units_are_monotone` checks this exhaustively for the default formats.
 fn skip_threshold(dp: &Datapath, ks_ii_max: i64) -> i64 {
+    let one = dp.pow_one();
+    if ks_ii_max == 0 {
+        return one;
+    }
+    let mut pow = dp.pow.clone();
+    let mut nonzero = |x: i64| dp.spec_product(ks_ii_max, pow.pow(x)) != 0;
+    // Invariant: every x ≤ lo gives zero (lo = −1: none known), hi gives non-zero
+    // (hi = one + 1: none known).
+    let (mut lo, mut hi) = (-1i64, one + 1);
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if nonzero(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
+}
+
+/// The linear scan that [`skip_threshold`]'s binary search replaces (tests).
+#[cfg(test)]
+fn skip_threshold_scan(dp: &Datapath, ks_ii_max: i64) -> i64 {
     let mut pow = dp.pow.clone();
     let one = dp.pow_one();
     let mut last_zero = -1i64;
@@ -135,4 +172,48 @@ pub fn build_pow(func: &Functional, n: u32) -> PowUnit {
 /// Whether a pow configuration is the table unit (reports).
 pub fn is_table(p: PowConfig) -> bool {
     matches!(p, PowConfig::Table { .. })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn units(n: u32) -> Vec<(String, Datapath)> {
+        let base = Functional::default();
+        [PowConfig::Exact, PowConfig::SquareMultiply, PowConfig::Table { table_bits: 8 }, PowConfig::Table { table_bits: 12 }]
+            .into_iter()
+            .map(|p| {
+                let mut f = base.clone();
+                f.pow = p;
+                (format!("{p:?} n={n}"), Datapath::new(&f, n))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn pow_units_are_monotone() {
+        // Every input of the default pow input format u1.16 in [0, 1], every pow kind.
+        for n in [1, 2, 7, 40, 100, 1000] {
+            for (name, dp) in units(n) {
+                let mut pow = dp.pow.clone();
+                let mut last = pow.pow(0);
+                for x in 1..=dp.pow_one() {
+                    let p = pow.pow(x);
+                    assert!(p >= last, "{name}: pow({x}) = {p} < pow({}) = {last}", x - 1);
+                    last = p;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn binary_search_threshold_equals_the_scan() {
+        for n in [1, 2, 7, 40, 100, 1000] {
+            for (name, dp) in units(n) {
+                for ks in [0, 1, 2, 3, 17, 200, 1 << 8, 100 << 8, (255 << 8) + 255] {
+                    assert_eq!(skip_threshold(&dp, ks), skip_threshold_scan(&dp, ks), "{name} ks={ks}");
+                }
+            }
+        }
+    }
 }
