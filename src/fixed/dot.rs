@@ -49,6 +49,16 @@ impl Dot3Unit {
         self.out.finish(Self::exact(x, y), self.f)
     }
 
+    /// `x·y` as `(raw, inexact)` when the checked [`Dot3Unit::dot`] would return it without
+    /// saturating, nothing counted; `None` otherwise (then call `dot`).
+    #[inline(always)]
+    pub fn dot_try(&self, x: [i64; 3], y: [i64; 3]) -> Option<(i64, bool)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.try64(x[0] * y[0] + x[1] * y[1] + x[2] * y[2], self.f)
+    }
+
     /// `x·y` on a proven-safe path (no counters, no range check; i64 when it fits).
     #[inline(always)]
     pub fn dot_fast<R: RoundMode>(&self, x: [i64; 3], y: [i64; 3]) -> i64 {

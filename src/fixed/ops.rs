@@ -29,6 +29,10 @@ macro_rules! unit_common {
             pub fn add_fast_ops(&mut self, n: u64) {
                 self.out.counters.ops += n;
             }
+            /// Adds the counts of operations done on a fast path (the `*_try` methods).
+            pub fn add_fast_counts(&mut self, c: &Counters) {
+                self.out.counters.merge(c);
+            }
             /// The output format.
             pub fn out_format(&self) -> Format {
                 self.out.fmt
@@ -97,6 +101,16 @@ impl AddUnit {
         self.out.finish(v, self.f)
     }
 
+    /// `x + y` as `(raw, inexact)` when the checked [`AddUnit::add`] would return it without
+    /// saturating, nothing counted; `None` otherwise (then call `add`).
+    #[inline(always)]
+    pub fn add_try(&self, x: i64, y: i64) -> Option<(i64, bool)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.try64((x << self.sa) + (y << self.sb), self.f)
+    }
+
     /// `x + y` on a proven-safe path: no counters, no range check; the aligned operands must
     /// fit 63 bits (true for formats of up to 61 bits with equal fractions).
     #[inline(always)]
@@ -149,6 +163,16 @@ impl MulUnit {
             return self.out.finish64(x * y, self.f);
         }
         self.out.finish(x as i128 * y as i128, self.f)
+    }
+
+    /// `x · y` as `(raw, inexact)` when the checked [`MulUnit::mul`] would return it without
+    /// saturating, nothing counted; `None` otherwise (then call `mul`).
+    #[inline(always)]
+    pub fn mul_try(&self, x: i64, y: i64) -> Option<(i64, bool)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.try64(x * y, self.f)
     }
 
     /// `x · y` on a proven-safe path: no counters, no range check, i64 arithmetic when the

@@ -386,6 +386,39 @@ impl PowSquareMultiply {
         Ok(res)
     }
 
+    /// x^n as `(raw, inexact)` exactly as the checked [`PowSquareMultiply::pow`] counts it,
+    /// for x in [0, 1] and W ≤ 30 (i64 steps) with an in-range result; nothing counted.
+    /// `None` otherwise (then call `pow`).
+    #[inline(always)]
+    pub fn pow_try(&self, x: i64) -> Option<(i64, bool)> {
+        let w = self.w;
+        if w > 30 || !(0..=self.one).contains(&x) {
+            return None;
+        }
+        if self.n == 0 {
+            return self.out.try64(1i64 << w, w);
+        }
+        let r = self.out.r;
+        let top = 31 - self.n.leading_zeros();
+        // As in `pow`: y ≤ 2^W, every product below 2^62.
+        let xw = x << (w - self.inp.frac());
+        let mask = (1i64 << w) - 1;
+        let mut y = xw;
+        let mut inexact = false;
+        for bit in (0..top).rev() {
+            let p = y * y;
+            inexact |= p & mask != 0;
+            y = super::round::round_shift_i64(p, w, r);
+            if (self.n >> bit) & 1 != 0 {
+                let p = y * xw;
+                inexact |= p & mask != 0;
+                y = super::round::round_shift_i64(p, w, r);
+            }
+        }
+        let (q, last) = self.out.try64(y, w)?;
+        Some((q, inexact || last))
+    }
+
     /// Documented bound in output LSBs: (n − 1)·δ·2^(out.frac − W) + δ, δ the mode's step bound
     /// (the final δ only when W > out.frac).
     pub fn bound_lsb(&self) -> f64 {
@@ -489,6 +522,24 @@ impl PowTable {
             (e0 << s) + (self.table[i + 1] as i128 - e0) * rem
         };
         self.out.finish(v, self.we + s)
+    }
+
+    /// x^n as `(raw, inexact)` exactly as the checked [`PowTable::pow`] counts it, for x in
+    /// [0, 1] when the interpolation fits an i64 and the result is in range; nothing counted.
+    /// `None` otherwise (then call `pow`).
+    #[inline(always)]
+    pub fn pow_try(&self, x: i64) -> Option<(i64, bool)> {
+        let s = self.inp.frac() - self.t;
+        if self.we + s > 60 || !(0..=self.one).contains(&x) {
+            return None;
+        }
+        let a = x as u64;
+        let i = (a >> s) as usize;
+        let rem = (a & ((1u64 << s) - 1)) as i64;
+        let e0 = self.table[i] as i64;
+        // Entries are ≤ 2^we (x ≤ 1), so the sum stays below 2^(we + s + 1).
+        let v = if rem == 0 { e0 << s } else { (e0 << s) + (self.table[i + 1] as i64 - e0) * rem };
+        self.out.try64(v, self.we + s)
     }
 
     /// Documented bound in output LSBs: n(n−1)/8·2^(−2T)·2^out.frac (interpolation of a

@@ -233,9 +233,24 @@ impl OutStage {
     /// shifts, out-of-range results: saturation or error) goes through [`OutStage::finish`].
     #[inline(always)]
     pub fn finish64(&mut self, v: i64, from_frac: u32) -> Result<i64, OverflowError> {
+        match self.try64(v, from_frac) {
+            Some((q, inexact)) => {
+                self.counters.ops += 1;
+                self.counters.inexact += inexact as u64;
+                Ok(q)
+            }
+            None => self.finish_slow(v, from_frac),
+        }
+    }
+
+    /// What [`OutStage::finish`] would return for `v` when that is an in-range result reached
+    /// by a right shift of at most 63 bits: `(raw, inexact)`, nothing counted. `None` in every
+    /// other case (the caller then takes the checked path, which counts).
+    #[inline(always)]
+    pub fn try64(&self, v: i64, from_frac: u32) -> Option<(i64, bool)> {
         let to_frac = self.fmt.frac();
         if from_frac < to_frac || from_frac - to_frac > 63 {
-            return self.finish(v as i128, from_frac);
+            return None;
         }
         let s = from_frac - to_frac;
         let (q, inexact) = if s == 0 {
@@ -244,11 +259,9 @@ impl OutStage {
             (round_shift_i64(v, s, self.r), (v as u64) & ((1u64 << s) - 1) != 0)
         };
         if q > self.fmt.max_raw() || q < self.fmt.min_raw() {
-            return self.finish_slow(v, from_frac);
+            return None;
         }
-        self.counters.ops += 1;
-        self.counters.inexact += inexact as u64;
-        Ok(q)
+        Some((q, inexact))
     }
 
     #[cold]

@@ -34,26 +34,33 @@ pub fn isqrt_u128(m: u128) -> u128 {
     q
 }
 
-/// Largest `e` for which [`rsqrt_floor_seeded`] applies: the root is below 2^40, so the f64
-/// seed is within one unit of it and every product of the fix-up fits a u128.
-const RSQRT_SEED_MAX_E: u32 = 80;
+/// Largest `e` for which [`rsqrt_floor_seeded`] applies: 2^e fits a u64, the root is at most
+/// 2^31, so (q + 1)² fits a u64 and q²·a a u128.
+const RSQRT_SEED_MAX_E: u32 = 62;
 
-/// `(q, sticky)` with `q = floor(sqrt(n / a))` and `sticky` = "q² · a ≠ n" (the root is not
-/// exact), for `n = 2^e`, e ≤ [`RSQRT_SEED_MAX_E`], `a ≥ 1`: the same pair as
-/// `isqrt(floor(n/a))` with its remainder test, since floor(sqrt(floor(y))) = floor(sqrt(y))
-/// and q² = floor(n/a) with no remainder exactly when q²·a = n. IEEE division and square root
-/// (correctly rounded, hence deterministic) give a seed within one unit; exact integer
-/// comparisons then fix it, so the result never depends on the seed's accuracy.
-#[inline]
-fn rsqrt_floor_seeded(n: u128, a: u128) -> (u128, bool) {
-    let mut q = ((n as f64) / (a as f64)).sqrt() as u128;
-    while q > 0 && q * q * a > n {
+/// `(q, sticky)` with `q = floor(sqrt(2^e / a))` and `sticky` = "q² · a ≠ 2^e" (the root is
+/// not exact), for e ≤ [`RSQRT_SEED_MAX_E`], `a ≥ 1`: the same pair as `isqrt(floor(2^e/a))`
+/// with its remainder test, since floor(sqrt(floor(y))) = floor(sqrt(y)) and q² = floor(2^e/a)
+/// with no remainder exactly when q²·a = 2^e.
+///
+/// IEEE division and square root (correctly rounded, hence deterministic) give a seed with a
+/// relative error below 2^−52, i.e. below 2^−21 absolute at q ≤ 2^31, so its floor is within
+/// one of q: one conditional step each way fixes it, with exact integer comparisons. The
+/// loops after them never iterate on that argument; they keep the result exact regardless.
+#[inline(always)]
+fn rsqrt_floor_seeded(e: u32, a: u64) -> (u64, bool) {
+    let n = 1u64 << e;
+    let sq_a = |q: u64| (q * q) as u128 * a as u128;
+    let mut q = ((n as f64) / (a as f64)).sqrt() as u64;
+    q -= (sq_a(q) > n as u128) as u64;
+    q += (sq_a(q + 1) <= n as u128) as u64;
+    while q > 0 && sq_a(q) > n as u128 {
         q -= 1;
     }
-    while (q + 1) * (q + 1) * a <= n {
+    while sq_a(q + 1) <= n as u128 {
         q += 1;
     }
-    (q, q * q * a != n)
+    (q, sq_a(q) != n as u128)
 }
 
 /// Square-root unit `sqrt(x): inp → out`.
@@ -165,7 +172,8 @@ impl RsqrtUnit {
         let a = x as u128;
         let n = 1u128 << self.e;
         let (q, sticky) = if self.e <= RSQRT_SEED_MAX_E {
-            rsqrt_floor_seeded(n, a)
+            let (q, sticky) = rsqrt_floor_seeded(self.e, x as u64);
+            (q as u128, sticky)
         } else {
             let m = n / a;
             let exact_m = n % a == 0;
@@ -176,5 +184,26 @@ impl RsqrtUnit {
         self.out.finish_rounded(v, sticky || q & 1 != 0)
     }
 
+    /// `1/sqrt(x)` as `(raw, inexact)` when the checked [`RsqrtUnit::rsqrt`] would return it
+    /// without a special case or saturation, nothing counted; `None` otherwise.
+    #[inline(always)]
+    pub fn rsqrt_try(&self, x: i64) -> Option<(i64, bool)> {
+        if x <= 0 || self.e > RSQRT_SEED_MAX_E {
+            return None;
+        }
+        let (q, sticky) = rsqrt_floor_seeded(self.e, x as u64);
+        // q ≤ 2^31: the guard-bit rounding of `round_shift_sticky` in i64.
+        let q = q as i64;
+        let up = match self.out.r {
+            Rounding::Truncate => false,
+            Rounding::HalfUp => q & 1 != 0,
+            Rounding::HalfEven => q & 1 != 0 && (sticky || q & 2 != 0),
+        };
+        let v = (q >> 1) + up as i64;
+        if v > self.out.fmt.max_raw() || v < self.out.fmt.min_raw() {
+            return None;
+        }
+        Some((v, sticky || q & 1 != 0))
+    }
 }
 unit_common!(RsqrtUnit);

@@ -6,13 +6,14 @@
 //! consumer's format). Depth test LESS. It knows nothing of lanes, subdivision or cycles; the
 //! device must reproduce its framebuffer bit for bit.
 
+use crate::fixed::mode::RoundMode;
 use crate::fixed::round::round_shift;
 use crate::fixed::{Counters, OverflowError};
 use crate::hw::Functional;
 use crate::metrics::Image;
 use crate::scene::screen::ScreenMesh;
 use crate::scene::Scene;
-use crate::shade::datapath::Datapath;
+use crate::shade::datapath::{Datapath, FastCounts};
 use crate::shade::frame::Frame;
 use crate::shade::plane::{Plane, TriGeom};
 use crate::shade::setup::{setup, SetupCounters, TriSetup};
@@ -45,6 +46,23 @@ struct Interp {
 }
 
 impl Interp {
+    /// [`Interp::apply`] for a value that fits an i64 (`shift` ≤ 63): the same rounding
+    /// (`round_shift_i64` is `round_shift` on i64 inputs), the same clamp and saturation
+    /// count; the caller adds the operation count.
+    #[inline(always)]
+    fn apply64<R: RoundMode>(&self, v: i64, c: &mut Counters) -> i64 {
+        let q = R::rs64(v, self.shift);
+        if q < self.lo {
+            c.saturations += 1;
+            self.lo
+        } else if q > self.hi {
+            c.saturations += 1;
+            self.hi
+        } else {
+            q
+        }
+    }
+
     #[inline]
     fn apply(&self, v: i128, r: crate::fixed::Rounding, c: &mut Counters) -> i64 {
         let q = round_shift(v, self.shift, r);
@@ -88,6 +106,9 @@ pub fn render(
     let zi = Interp { shift: g, lo: 0, hi: fm.depth.max_raw() };
     let ci = Interp { shift: g + fm.color.frac(), lo: 0, hi: 255 };
     let ni = Interp { shift: g, lo: fm.normal.min_raw(), hi: fm.normal.max_raw() };
+    // Every consumer rounding is a right shift of at most 63 bits: the i64 fast path applies.
+    let shifts_fit = zi.shift <= 63 && ci.shift <= 63 && ni.shift <= 63;
+    let mut fc = FastCounts::default();
     let mut nodes: Vec<[i64; 3]> = Vec::new();
     let mut row_normals: Vec<[i64; 3]> = Vec::new();
     for t in &screen.tris {
@@ -105,6 +126,17 @@ pub fn render(
         }
         let TriSetup { geom, .. } = s;
         let a = geom.anchor;
+        // The per-triangle proof that every plane this class evaluates fits an i64 at every
+        // pixel a covered centre can lie in (and the one after a span's end, where a walk
+        // stops): then the i64 walk below gives the direct form's exact value.
+        let (dx, dy) = pixel_extent(&geom);
+        let fast = shifts_fit
+            && s.depth.fits_i64(dx, dy)
+            && match s.class {
+                Class::Flat => true,
+                Class::Gouraud => s.color.iter().all(|p| p.fits_i64(dx, dy)),
+                Class::Phong => s.normal.iter().all(|p| p.fits_i64(dx, dy)),
+            };
         let mut err: Option<OverflowError> = None;
         for_each_span(&geom.v, geom.sub_bits, w, h, |y, x0, x1| {
             if err.is_some() {
@@ -114,7 +146,18 @@ pub fn render(
             stats.pixels += n;
             let row = y as usize * w as usize;
             let (yy, xs, xe) = (y as i64, x0 as i64, x1 as i64);
+            let span = row + x0 as usize..row + x1 as usize;
             match s.class {
+                Class::Flat if fast => {
+                    stats.pixels_flat += n;
+                    let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
+                    stats.writes += crate::with_rounding!(ri, R => flat_span::<R>(&s.depth, a, yy, xs, &zi, s.flat, d, px, &mut interp_c));
+                }
+                Class::Gouraud if fast => {
+                    stats.pixels_gouraud += n;
+                    let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
+                    stats.writes += crate::with_rounding!(ri, R => gouraud_span::<R>(&s.depth, &s.color, a, yy, xs, &zi, &ci, d, px, &mut interp_c));
+                }
                 Class::Flat => {
                     stats.pixels_flat += n;
                     for x in xs..xe {
@@ -140,21 +183,37 @@ pub fn render(
                         }
                     }
                 }
+                Class::Phong if fast && matches!(cfg.normalize, Normalize::Exact | Normalize::Slerp) => {
+                    stats.pixels_phong += n;
+                    let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
+                    let p = PhongSpan { np: &s.normal, zp: &s.depth, a, y: yy, xs, ni: &ni, zi: &zi };
+                    let res = crate::with_rounding!(ri, R => phong_exact_span::<R>(&mut dp, &fr, &p, d, px, &mut interp_c, &mut fc, &mut stats));
+                    if let Err(e) = res {
+                        err = Some(e);
+                    }
+                }
                 Class::Phong => {
                     stats.pixels_phong += n;
-                    let normal_at = |x: i64, c: &mut Counters| {
-                        [0, 1, 2].map(|k| ni.apply(s.normal[k].eval(a, x, yy), ri, c))
-                    };
                     // The span's normals, per pixel, from their planes.
                     row_normals.clear();
-                    for x in xs..xe {
-                        row_normals.push(normal_at(x, &mut interp_c));
+                    if fast {
+                        crate::with_rounding!(ri, R => normal_span::<R>(&s.normal, a, yy, xs, xe, &ni, &mut row_normals, &mut interp_c));
+                    } else {
+                        for x in xs..xe {
+                            row_normals.push([0, 1, 2].map(|k| ni.apply(s.normal[k].eval(a, x, yy), ri, &mut interp_c)));
+                        }
                     }
+                    let zrow = if fast { s.depth.eval_i64(a, xs, yy) } else { 0 };
                     let res = shade_phong_span(
-                        &mut dp, &fr, cfg.normalize, &row_normals, &mut nodes, &mut stats,
+                        &mut dp, &fr, cfg.normalize, &row_normals, &mut nodes, &mut stats, &mut fc,
                         |i, color| {
                             let x = xs + i as i64;
-                            let z = zi.apply(s.depth.eval(a, x, yy), ri, &mut interp_c) as u32;
+                            let z = if fast {
+                                interp_c.ops += 1;
+                                zi.apply64_dyn(zrow + s.depth.gx * i as i64, ri, &mut interp_c) as u32
+                            } else {
+                                zi.apply(s.depth.eval(a, x, yy), ri, &mut interp_c) as u32
+                            };
                             let idx = row + x as usize;
                             if z < depth[idx] {
                                 depth[idx] = z;
@@ -174,9 +233,8 @@ pub fn render(
         if let Some(e) = err {
             return Err(e);
         }
-        let _ = TriGeom::new;
-        let _ = Plane::default;
     }
+    dp.add_fast_counts(&fc);
     stats.roots = dp.roots;
     let mut units = dp.unit_counters();
     units.push(("setup_div", sc.div));
@@ -185,9 +243,191 @@ pub fn render(
     Ok(RefOutput { image, depth, stats, units })
 }
 
+impl Interp {
+    /// [`Interp::apply64`] with the rounding chosen at run time (one call per pixel).
+    #[inline(always)]
+    fn apply64_dyn(&self, v: i64, r: crate::fixed::Rounding, c: &mut Counters) -> i64 {
+        crate::with_rounding!(r, R => self.apply64::<R>(v, c))
+    }
+}
+
+/// Largest |x − ax| and |y − ay| over the pixels whose centres can lie in the triangle, plus
+/// one pixel on each side (a walk's last step lands one pixel past a span's end).
+fn pixel_extent(g: &TriGeom) -> (i64, i64) {
+    let s = g.sub_bits;
+    let (xs, ys) = (g.v.map(|p| p.0), g.v.map(|p| p.1));
+    let (x_lo, x_hi) = ((xs.iter().min().copied().unwrap_or(0) >> s) - 1, (xs.iter().max().copied().unwrap_or(0) >> s) + 2);
+    let (y_lo, y_hi) = ((ys.iter().min().copied().unwrap_or(0) >> s) - 1, (ys.iter().max().copied().unwrap_or(0) >> s) + 2);
+    let (ax, ay) = g.anchor;
+    ((ax - x_lo).max(x_hi - ax), (ay - y_lo).max(y_hi - ay))
+}
+
+/// A flat span on the i64 path: depth walked from the span start, early depth test, the
+/// triangle's constant colour. Returns the writes.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn flat_span<R: RoundMode>(
+    zp: &Plane,
+    a: (i64, i64),
+    y: i64,
+    xs: i64,
+    zi: &Interp,
+    color: [u8; 3],
+    depth: &mut [u32],
+    px: &mut [[u8; 3]],
+    c: &mut Counters,
+) -> u64 {
+    let mut v = zp.eval_i64(a, xs, y);
+    let mut writes = 0;
+    for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
+        let z = zi.apply64::<R>(v, c) as u32;
+        if z < *d {
+            *d = z;
+            *p = color;
+            writes += 1;
+        }
+        v += zp.gx;
+    }
+    c.ops += depth.len() as u64;
+    writes
+}
+
+/// A Gouraud span on the i64 path: depth and the three intensities walked from the span
+/// start; a fragment that fails the depth test cannot change the image, so its intensities
+/// are not rounded (exactly what the checked loop counts). Returns the writes.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn gouraud_span<R: RoundMode>(
+    zp: &Plane,
+    cp: &[Plane; 3],
+    a: (i64, i64),
+    y: i64,
+    xs: i64,
+    zi: &Interp,
+    ci: &Interp,
+    depth: &mut [u32],
+    px: &mut [[u8; 3]],
+    c: &mut Counters,
+) -> u64 {
+    let mut v = zp.eval_i64(a, xs, y);
+    let mut cv = [cp[0].eval_i64(a, xs, y), cp[1].eval_i64(a, xs, y), cp[2].eval_i64(a, xs, y)];
+    let cg = [cp[0].gx, cp[1].gx, cp[2].gx];
+    let mut writes = 0u64;
+    for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
+        let z = zi.apply64::<R>(v, c) as u32;
+        if z < *d {
+            *d = z;
+            // Written out: `[_; 3].map` with a closure is not inlined here.
+            *p = [ci.apply64::<R>(cv[0], c) as u8, ci.apply64::<R>(cv[1], c) as u8, ci.apply64::<R>(cv[2], c) as u8];
+            writes += 1;
+        }
+        v += zp.gx;
+        for k in 0..3 {
+            cv[k] += cg[k];
+        }
+    }
+    c.ops += depth.len() as u64 + 3 * writes;
+    writes
+}
+
+/// The interpolated normals of a Phong span on the i64 path.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn normal_span<R: RoundMode>(
+    np: &[Plane; 3],
+    a: (i64, i64),
+    y: i64,
+    xs: i64,
+    xe: i64,
+    ni: &Interp,
+    out: &mut Vec<[i64; 3]>,
+    c: &mut Counters,
+) {
+    let mut nv = [np[0].eval_i64(a, xs, y), np[1].eval_i64(a, xs, y), np[2].eval_i64(a, xs, y)];
+    let ng = [np[0].gx, np[1].gx, np[2].gx];
+    for _ in xs..xe {
+        out.push([ni.apply64::<R>(nv[0], c), ni.apply64::<R>(nv[1], c), ni.apply64::<R>(nv[2], c)]);
+        for k in 0..3 {
+            nv[k] += ng[k];
+        }
+    }
+    c.ops += 3 * (xe - xs) as u64;
+}
+
+/// A Phong span's planes and position, for [`phong_exact_span`].
+struct PhongSpan<'a> {
+    np: &'a [Plane; 3],
+    zp: &'a Plane,
+    a: (i64, i64),
+    y: i64,
+    xs: i64,
+    ni: &'a Interp,
+    zi: &'a Interp,
+}
+
+/// A Phong span with exact normalisation on the i64 path: per pixel, the normals and depth
+/// walked from the span start, the fast normaliser and lighting kernels (the checked ones
+/// wherever those cannot prove their result), then the depth test. Every fragment is lit,
+/// as in the checked loop, so the units' counts are the same.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn phong_exact_span<R: RoundMode>(
+    dp: &mut Datapath,
+    fr: &Frame,
+    p: &PhongSpan,
+    depth: &mut [u32],
+    px: &mut [[u8; 3]],
+    ic: &mut Counters,
+    fc: &mut FastCounts,
+    stats: &mut RenderStats,
+) -> Result<(), OverflowError> {
+    let (np, a, y, xs) = (p.np, p.a, p.y, p.xs);
+    let mut nv = [np[0].eval_i64(a, xs, y), np[1].eval_i64(a, xs, y), np[2].eval_i64(a, xs, y)];
+    let ng = [np[0].gx, np[1].gx, np[2].gx];
+    let mut zv = p.zp.eval_i64(a, xs, y);
+    let (mut skipped, mut writes) = (0u64, 0u64);
+    for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
+        let nrm = [p.ni.apply64::<R>(nv[0], ic), p.ni.apply64::<R>(nv[1], ic), p.ni.apply64::<R>(nv[2], ic)];
+        let u = match dp.normalize_fast(nrm, fc) {
+            Some(u) => u,
+            None => dp.normalize_exact(nrm)?,
+        };
+        let (c, sk) = match dp.pixel_color_fast(u, fr, fc) {
+            Some(r) => r,
+            None => dp.pixel_color(u, fr)?,
+        };
+        skipped += sk as u64;
+        let z = p.zi.apply64::<R>(zv, ic) as u32;
+        if z < *d {
+            *d = z;
+            *px = c;
+            writes += 1;
+        }
+        for k in 0..3 {
+            nv[k] += ng[k];
+        }
+        zv += p.zp.gx;
+    }
+    ic.ops += 4 * depth.len() as u64;
+    stats.specular_skipped += skipped;
+    stats.writes += writes;
+    Ok(())
+}
+
+/// Exact normalisation: the fast kernel, or the checked one wherever the fast kernel cannot
+/// prove its result (same value, same counts either way).
+#[inline(always)]
+fn normalize(dp: &mut Datapath, n: [i64; 3], fc: &mut FastCounts) -> Result<[i64; 3], OverflowError> {
+    match dp.normalize_fast(n, fc) {
+        Some(u) => Ok(u),
+        None => dp.normalize_exact(n),
+    }
+}
+
 /// Shades one Phong span from its per-pixel interpolated normals (`normals[i]` is pixel
 /// `xl + i`), exact or by the z-recurrence, calling `write(i, colour)`, which does the depth
 /// test and returns whether it wrote.
+#[allow(clippy::too_many_arguments)]
 fn shade_phong_span(
     dp: &mut Datapath,
     fr: &Frame,
@@ -195,35 +435,40 @@ fn shade_phong_span(
     normals: &[[i64; 3]],
     nodes: &mut Vec<[i64; 3]>,
     stats: &mut RenderStats,
+    fc: &mut FastCounts,
     mut write: impl FnMut(usize, [u8; 3]) -> bool,
 ) -> Result<(), OverflowError> {
     let n = normals.len();
-    let mut emit = |dp: &mut Datapath, stats: &mut RenderStats, i: usize, nrm: [i64; 3]| -> Result<(), OverflowError> {
-        let (c, skipped) = dp.pixel_color(nrm, fr)?;
+    let mut emit = |dp: &mut Datapath, fc: &mut FastCounts, i: usize, nrm: [i64; 3]| -> Result<(), OverflowError> {
+        let (c, skipped) = match dp.pixel_color_fast(nrm, fr, fc) {
+            Some(r) => r,
+            None => dp.pixel_color(nrm, fr)?,
+        };
         stats.specular_skipped += skipped as u64;
         stats.writes += write(i, c) as u64;
         Ok(())
     };
-    let exact = |dp: &mut Datapath, stats: &mut RenderStats, emit: &mut dyn FnMut(&mut Datapath, &mut RenderStats, usize, [i64; 3]) -> Result<(), OverflowError>| {
-        for (i, &nv) in normals.iter().enumerate() {
-            let u = dp.normalize_exact(nv)?;
-            emit(dp, stats, i, u)?;
-        }
-        Ok::<(), OverflowError>(())
-    };
     match mode {
-        Normalize::Exact | Normalize::Slerp => exact(dp, stats, &mut emit),
+        Normalize::Exact | Normalize::Slerp => {
+            for (i, &nv) in normals.iter().enumerate() {
+                let u = normalize(dp, nv, fc)?;
+                emit(dp, fc, i, u)?;
+            }
+            Ok(())
+        }
         Normalize::Znorm => {
             let len = (n - 1) as u32;
-            let na = dp.normalize_exact(normals[0])?;
-            let nb = if n > 1 { dp.normalize_exact(normals[n - 1])? } else { na };
+            let na = normalize(dp, normals[0], fc)?;
+            let nb = if n > 1 { normalize(dp, normals[n - 1], fc)? } else { na };
+            // The plan's units are counted by the units themselves, in program order with the
+            // fast kernels' deferred counts: only totals are reported.
             let plan = znorm::plan(dp, fr, na, nb, len)?;
             match plan.fallback {
                 Some(Fallback::EndsOnly) => {
                     stats.znorm_spans_ends_only += 1;
-                    emit(dp, stats, 0, na)?;
+                    emit(dp, fc, 0, na)?;
                     if n > 1 {
-                        emit(dp, stats, 1, nb)?;
+                        emit(dp, fc, 1, nb)?;
                     }
                     Ok(())
                 }
@@ -233,12 +478,12 @@ fn shade_phong_span(
                         _ => stats.znorm_spans_depth_limit += 1,
                     }
                     // The ends are already normalised; the interior is normalised exactly.
-                    emit(dp, stats, 0, na)?;
+                    emit(dp, fc, 0, na)?;
                     for (i, &nv) in normals.iter().enumerate().take(n - 1).skip(1) {
-                        let u = dp.normalize_exact(nv)?;
-                        emit(dp, stats, i, u)?;
+                        let u = normalize(dp, nv, fc)?;
+                        emit(dp, fc, i, u)?;
                     }
-                    emit(dp, stats, n - 1, nb)
+                    emit(dp, fc, n - 1, nb)
                 }
                 None => {
                     stats.znorm_spans_recurrence += 1;
@@ -252,7 +497,7 @@ fn shade_phong_span(
                         } else {
                             znorm::lerp(dp, nodes[j as usize], nodes[j as usize + 1], u)?
                         };
-                        emit(dp, stats, i, nrm)?;
+                        emit(dp, fc, i, nrm)?;
                     }
                     Ok(())
                 }

@@ -58,6 +58,26 @@ impl PowUnit {
         r.unwrap_or(0)
     }
 
+    /// x^n as `(raw, inexact)` without counting, where the unit has an exact fast path
+    /// (square-and-multiply, table); `None` otherwise (the exact unit always: use `pow`).
+    #[inline(always)]
+    pub fn pow_try(&self, x: i64) -> Option<(i64, bool)> {
+        match self {
+            PowUnit::Exact(_) => None,
+            PowUnit::SquareMultiply(u) => u.pow_try(x),
+            PowUnit::Table(u) => u.pow_try(x),
+        }
+    }
+
+    /// Adds counts of fast-path evaluations.
+    pub fn add_fast_counts(&mut self, c: &Counters) {
+        match self {
+            PowUnit::Exact(u) => u.add_fast_counts(c),
+            PowUnit::SquareMultiply(u) => u.add_fast_counts(c),
+            PowUnit::Table(u) => u.add_fast_counts(c),
+        }
+    }
+
     /// The unit's counters.
     pub fn counters(&self) -> Counters {
         match self {
@@ -76,6 +96,42 @@ pub fn pow_in_format(func: &Functional) -> Format {
 /// A signed format one integer bit wider than `f` (sums and differences of two values).
 pub fn widen(f: Format) -> Format {
     Format::new(true, f.int_bits as u32 + 1, f.frac()).expect("formats validated narrow enough")
+}
+
+/// Counts of the fast kernels ([`Datapath::normalize_fast`], [`Datapath::pixel_color_fast`]),
+/// kept by the caller and added to the units by [`Datapath::add_fast_counts`], so that the
+/// units' counters end up exactly as if the checked kernels had run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FastCounts {
+    /// See [`Datapath::dot`].
+    pub dot: Counters,
+    /// See [`Datapath::len2`].
+    pub len2: Counters,
+    /// See [`Datapath::rsqrt`].
+    pub rsqrt: Counters,
+    /// See [`Datapath::scale`].
+    pub scale: Counters,
+    /// See [`Datapath::vr`].
+    pub vr: Counters,
+    /// See [`Datapath::pow`].
+    pub pow: Counters,
+    /// See [`Datapath::kd_mul`].
+    pub kd_mul: Counters,
+    /// See [`Datapath::ks_mul`].
+    pub ks_mul: Counters,
+    /// See [`Datapath::acc`].
+    pub acc: Counters,
+    /// See [`Datapath::convert`].
+    pub convert: Counters,
+    /// See [`Datapath::roots`].
+    pub roots: u64,
+}
+
+/// Adds one fast operation's count and rounding event.
+#[inline(always)]
+fn tally(c: &mut Counters, inexact: bool) {
+    c.ops += 1;
+    c.inexact += inexact as u64;
 }
 
 /// Every unit of the shading datapath, each with its own counters.
@@ -241,7 +297,8 @@ impl Datapath {
         let mut out = [0u8; 3];
         for c in 0..3 {
             let v = acc[c].clamp(0, fr.accum_255);
-            out[c] = crate::fixed::round::round_shift(v as i128, fa, r).clamp(0, 255) as u8;
+            // v ≥ 0 fits an i64 and fa ≤ 62: the i64 rounding is the same function.
+            out[c] = crate::fixed::round::round_shift_i64(v, fa, r).clamp(0, 255) as u8;
         }
         Ok((out, skipped))
     }
@@ -261,6 +318,113 @@ impl Datapath {
         let r = self.rsqrt.rsqrt(l2)?;
         self.roots += 1;
         Ok([self.scale.mul(n[0], r)?, self.scale.mul(n[1], r)?, self.scale.mul(n[2], r)?])
+    }
+}
+
+impl Datapath {
+    /// [`Datapath::normalize_exact`] without Results or per-unit counting: the same value
+    /// whenever every step stays in range on its i64 path (then the counts go to `fc`);
+    /// `None`, with nothing counted, otherwise — the caller then runs `normalize_exact`.
+    #[inline(always)]
+    pub fn normalize_fast(&self, n: [i64; 3], fc: &mut FastCounts) -> Option<[i64; 3]> {
+        let (l2, i0) = self.len2.dot_try(n, n)?;
+        let (r, i1) = self.rsqrt.rsqrt_try(l2)?;
+        let (a, i2) = self.scale.mul_try(n[0], r)?;
+        let (b, i3) = self.scale.mul_try(n[1], r)?;
+        let (c, i4) = self.scale.mul_try(n[2], r)?;
+        tally(&mut fc.len2, i0);
+        tally(&mut fc.rsqrt, i1);
+        tally(&mut fc.scale, i2);
+        tally(&mut fc.scale, i3);
+        tally(&mut fc.scale, i4);
+        fc.roots += 1;
+        Some([a, b, c])
+    }
+
+    /// [`Datapath::pixel_color`] without Results or per-unit counting: the same colour and
+    /// skip flag whenever every step stays in range on its i64 path (then the counts go to
+    /// `fc`); `None`, with nothing counted, otherwise — the caller then runs `pixel_color`.
+    #[inline(always)]
+    pub fn pixel_color_fast(&self, n: [i64; 3], fr: &Frame, fc: &mut FastCounts) -> Option<([u8; 3], bool)> {
+        // Rounding events are gathered in locals and committed to `fc` only once nothing can
+        // fail; operation counts follow from the path taken.
+        let (d, e_d) = self.dot.dot_try(n, fr.l)?;
+        let (s, e_s, vr_ev) = match fr.model {
+            SpecularModel::Blinn => {
+                let (s, e) = self.dot.dot_try(n, fr.h)?;
+                (s, e as u64, None)
+            }
+            SpecularModel::Phong => {
+                let (t, e) = self.vr.mul_try(d, n[2])?;
+                let fd = self.func.formats.dot.frac();
+                let fnm = self.func.formats.normal.frac();
+                let (v, from) = align_sub(2 * t as i128, fd, fr.l[2] as i128, fnm);
+                let (q, ev) = requantize("vr_sub", v, from, self.func.formats.dot, self.func.rounding.lighting, crate::fixed::Overflow::Saturate).ok()?;
+                (q, 0, Some((e, ev)))
+            }
+        };
+        let d = d.max(0);
+        let x = s.clamp(0, self.pow_one());
+        let skipped = matches!(fr.skip_below, Some(t) if x <= t);
+        let (p, e_p) = if skipped { (0, false) } else { self.pow.pow_try(x)? };
+        let (a0, ea0) = self.kd_mul.mul_try(fr.kd_ii[0], d)?;
+        let (a1, ea1) = self.kd_mul.mul_try(fr.kd_ii[1], d)?;
+        let (a2, ea2) = self.kd_mul.mul_try(fr.kd_ii[2], d)?;
+        let ((b0, eb0), (b1, eb1), (b2, eb2)) = if skipped {
+            ((0, false), (0, false), (0, false))
+        } else {
+            (self.ks_mul.mul_try(fr.ks_ii[0], p)?, self.ks_mul.mul_try(fr.ks_ii[1], p)?, self.ks_mul.mul_try(fr.ks_ii[2], p)?)
+        };
+        let (t0, et0) = self.acc.add_try(fr.amb[0], a0)?;
+        let (t1, et1) = self.acc.add_try(fr.amb[1], a1)?;
+        let (t2, et2) = self.acc.add_try(fr.amb[2], a2)?;
+        let (v0, ev0) = self.acc.add_try(t0, b0)?;
+        let (v1, ev1) = self.acc.add_try(t1, b1)?;
+        let (v2, ev2) = self.acc.add_try(t2, b2)?;
+        let fa = self.func.formats.accum.frac();
+        let r = self.func.rounding.output;
+        let out8 = |v: i64| crate::fixed::round::round_shift_i64(v.clamp(0, fr.accum_255), fa, r).clamp(0, 255) as u8;
+        let out = [out8(v0), out8(v1), out8(v2)];
+        fc.dot.ops += 1;
+        fc.dot.inexact += e_d as u64;
+        match vr_ev {
+            None => {
+                fc.dot.ops += 1;
+                fc.dot.inexact += e_s;
+            }
+            Some((e, ev)) => {
+                fc.vr.ops += 1;
+                fc.vr.inexact += e as u64;
+                // As in `light`: the conversion records its events, not an operation.
+                fc.convert.record(ev);
+            }
+        }
+        if !skipped {
+            fc.pow.ops += 1;
+            fc.pow.inexact += e_p as u64;
+            fc.ks_mul.ops += 3;
+            fc.ks_mul.inexact += eb0 as u64 + eb1 as u64 + eb2 as u64;
+        }
+        fc.kd_mul.ops += 3;
+        fc.kd_mul.inexact += ea0 as u64 + ea1 as u64 + ea2 as u64;
+        fc.acc.ops += 6;
+        fc.acc.inexact += et0 as u64 + et1 as u64 + et2 as u64 + ev0 as u64 + ev1 as u64 + ev2 as u64;
+        Some((out, skipped))
+    }
+
+    /// Adds the fast kernels' counts to the units (once, at the end of a frame or span).
+    pub fn add_fast_counts(&mut self, fc: &FastCounts) {
+        self.dot.add_fast_counts(&fc.dot);
+        self.len2.add_fast_counts(&fc.len2);
+        self.rsqrt.add_fast_counts(&fc.rsqrt);
+        self.scale.add_fast_counts(&fc.scale);
+        self.vr.add_fast_counts(&fc.vr);
+        self.pow.add_fast_counts(&fc.pow);
+        self.kd_mul.add_fast_counts(&fc.kd_mul);
+        self.ks_mul.add_fast_counts(&fc.ks_mul);
+        self.acc.add_fast_counts(&fc.acc);
+        self.convert.merge(&fc.convert);
+        self.roots += fc.roots;
     }
 }
 
