@@ -49,6 +49,15 @@ impl Dot3Unit {
         self.out.finish(Self::exact(x, y), self.f)
     }
 
+    /// The i64 output stage: `x·y` is `op.apply(x0·y0 + x1·y1 + x2·y2)`. `None` where the
+    /// i64 path does not apply.
+    pub fn fast_op(&self) -> Option<super::round::FastOp> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.fast_op(self.f)
+    }
+
     /// `x·y` as `(raw, inexact)` when the checked [`Dot3Unit::dot`] would return it without
     /// saturating, nothing counted; `None` otherwise (then call `dot`).
     #[inline(always)]

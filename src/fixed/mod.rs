@@ -27,11 +27,11 @@ pub use div::{DivUnit, RecipUnit};
 pub use dot::Dot3Unit;
 pub use format::{pow2, Format, FormatError, Overflow, Rounding, MAX_WIDTH};
 pub use ops::{AddUnit, ClampUnit, CmpUnit, MulUnit, ShiftUnit};
-pub use pow::{pow_exact_raw, PowExact, PowSquareMultiply, PowTable, MAX_N};
+pub use pow::{pow_exact_raw, PowExact, PowSmFast, PowSquareMultiply, PowTable, MAX_N};
 pub use round::{
-    div_round, is_inexact, mode, requantize, round_shift, round_shift_i64, round_shift_sticky, Event,
+    div_round, is_inexact, mode, requantize, FastOp, Rounder, round_shift, round_shift_i64, round_shift_sticky, Event,
     OutStage, OverflowError,
 };
 pub use selftest::{selftest, SelftestOptions, UnitFormats, UnitReport};
-pub use sqrt::{isqrt_u128, RsqrtUnit, SqrtUnit};
+pub use sqrt::{isqrt_u128, RsqrtFast, RsqrtUnit, SqrtUnit};
 pub use value::Fx;

@@ -101,6 +101,15 @@ impl AddUnit {
         self.out.finish(v, self.f)
     }
 
+    /// The i64 output stage and the operand alignments `(op, sa, sb)`: `x + y` is
+    /// `op.apply((x << sa) + (y << sb))`. `None` where the i64 path does not apply.
+    pub fn fast_op(&self) -> Option<(super::round::FastOp, u32, u32)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.fast_op(self.f).map(|op| (op, self.sa, self.sb))
+    }
+
     /// `x + y` as `(raw, inexact)` when the checked [`AddUnit::add`] would return it without
     /// saturating, nothing counted; `None` otherwise (then call `add`).
     #[inline(always)]
@@ -163,6 +172,15 @@ impl MulUnit {
             return self.out.finish64(x * y, self.f);
         }
         self.out.finish(x as i128 * y as i128, self.f)
+    }
+
+    /// The i64 output stage: `x · y` is `op.apply(x * y)`. `None` where the i64 path does not
+    /// apply.
+    pub fn fast_op(&self) -> Option<super::round::FastOp> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.fast_op(self.f)
     }
 
     /// `x · y` as `(raw, inexact)` when the checked [`MulUnit::mul`] would return it without

@@ -386,6 +386,21 @@ impl PowSquareMultiply {
         Ok(res)
     }
 
+    /// The unit's constants for fused kernels: W ≤ 30 and n ≥ 1 (`None` otherwise).
+    pub fn fast_op(&self) -> Option<PowSmFast> {
+        if self.w > 30 || self.n == 0 {
+            return None;
+        }
+        Some(PowSmFast {
+            n: self.n,
+            w: self.w,
+            in_shift: self.w - self.inp.frac(),
+            one: self.one,
+            step: super::round::Rounder::new(self.w, self.out.r),
+            out: self.out.fast_op(self.w)?,
+        })
+    }
+
     /// x^n as `(raw, inexact)` exactly as the checked [`PowSquareMultiply::pow`] counts it,
     /// for x in [0, 1] and W ≤ 30 (i64 steps) with an in-range result; nothing counted.
     /// `None` otherwise (then call `pow`).
@@ -429,6 +444,46 @@ impl PowSquareMultiply {
     }
 }
 unit_common!(PowSquareMultiply);
+
+/// [`PowSquareMultiply::pow`]'s i64 path for fused kernels.
+#[derive(Clone, Copy, Debug)]
+pub struct PowSmFast {
+    n: u32,
+    w: u32,
+    in_shift: u32,
+    one: i64,
+    step: super::round::Rounder,
+    out: super::round::FastOp,
+}
+
+impl PowSmFast {
+    /// x^n as the unit computes it; clears `ok` outside [0, 1] or where the result would not
+    /// fit; counts one rounding event into `inexact` when any step or the output rounded.
+    #[inline(always)]
+    pub fn apply(&self, x: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        *ok &= (0..=self.one).contains(&x);
+        let top = 31 - self.n.leading_zeros();
+        // y ≤ 2^W: every product is below 2^62 (see `PowSquareMultiply::pow`).
+        let xw = x.clamp(0, self.one) << self.in_shift;
+        let mut y = xw;
+        let mut dropped = false;
+        for bit in (0..top).rev() {
+            let (q, e) = self.step.round(y * y);
+            dropped |= e;
+            y = q;
+            if (self.n >> bit) & 1 != 0 {
+                let (q, e) = self.step.round(y * xw);
+                dropped |= e;
+                y = q;
+            }
+        }
+        let mut last = 0u64;
+        let q = self.out.apply(y, ok, &mut last);
+        *inexact += (dropped || last != 0) as u64;
+        let _ = self.w;
+        q
+    }
+}
 
 /// Table power unit: 2^T + 1 entries e_i = x_i^n at x_i = i/2^T, each correctly rounded to
 /// `entry_frac` fraction bits, built once per n; a lookup interpolates linearly between

@@ -191,6 +191,71 @@ fn saturate(
     }
 }
 
+/// A right shift by a fixed amount with a fixed rounding, branch-free:
+/// `q = (v >> s) + ((rem + bias + ((v >> s) & lsb)) >> s)` with `rem` the dropped bits,
+/// `bias`, `lsb` = (0, 0) for Truncate, (half, 0) for HalfUp, (half − 1, 1) for HalfEven
+/// (half = 2^(s−1); all 0 for s = 0). The carry out of `rem + bias (+ lsb)` is exactly the
+/// rounding increment: above half always, at half for HalfUp or an odd kept LSB for
+/// HalfEven. `rem < 2^s ≤ 2^63` and `bias < 2^62`, so the sum never overflows a u64.
+#[derive(Clone, Copy, Debug)]
+pub struct Rounder {
+    shift: u32,
+    mask: u64,
+    bias: u64,
+    lsb: u64,
+}
+
+impl Rounder {
+    /// The rounder for `v / 2^shift` with `r`, shift ≤ 63.
+    pub fn new(shift: u32, r: Rounding) -> Rounder {
+        assert!(shift <= 63, "Rounder shifts at most 63 bits");
+        let (mask, half) = if shift == 0 { (0, 0) } else { ((1u64 << shift) - 1, 1u64 << (shift - 1)) };
+        let (bias, lsb) = match (shift, r) {
+            (0, _) | (_, Rounding::Truncate) => (0, 0),
+            (_, Rounding::HalfUp) => (half, 0),
+            (_, Rounding::HalfEven) => (half - 1, 1),
+        };
+        Rounder { shift, mask, bias, lsb }
+    }
+
+    /// `(round(v / 2^shift), inexact)`: equal to `round_shift(v, shift, r)` and
+    /// `is_inexact(v, shift)` for every i64 `v`.
+    #[inline(always)]
+    pub fn round(&self, v: i64) -> (i64, bool) {
+        let q = v >> self.shift;
+        let rem = (v as u64) & self.mask;
+        let up = (rem + self.bias + ((q as u64) & self.lsb)) >> self.shift;
+        (q + up as i64, rem != 0)
+    }
+}
+
+/// The constants of one unit's output stage on the i64 path, for fused kernels that check
+/// ranges once per kernel instead of once per operation: `round(v / 2^shift)` into
+/// `[lo, hi]`.
+#[derive(Clone, Copy, Debug)]
+pub struct FastOp {
+    /// The rounding of the exact value into the output's fraction.
+    pub rounder: Rounder,
+    /// Output minimum (raw).
+    pub lo: i64,
+    /// Output maximum (raw).
+    pub hi: i64,
+}
+
+impl FastOp {
+    /// Rounds the exact value `v` as the unit's `finish` would, counting a rounding event into
+    /// `inexact` and clearing `ok` when the result is out of range (the kernel must then
+    /// discard everything and take the checked path, which saturates or errors).
+    #[inline(always)]
+    pub fn apply(&self, v: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        let (q, e) = self.rounder.round(v);
+        *inexact += e as u64;
+        // lo ≤ q ≤ hi as one unsigned comparison.
+        *ok &= (q.wrapping_sub(self.lo) as u64) <= (self.hi.wrapping_sub(self.lo) as u64);
+        q
+    }
+}
+
 /// An output stage shared by the units: format, rounding, policy and counters.
 #[derive(Clone, Debug)]
 pub struct OutStage {
@@ -241,6 +306,20 @@ impl OutStage {
             }
             None => self.finish_slow(v, from_frac),
         }
+    }
+
+    /// The stage's constants for exact values at `from_frac` fraction bits, when that is a
+    /// right shift of at most 63 bits (`None` otherwise).
+    pub fn fast_op(&self, from_frac: u32) -> Option<FastOp> {
+        let to_frac = self.fmt.frac();
+        if from_frac < to_frac || from_frac - to_frac > 63 {
+            return None;
+        }
+        Some(FastOp {
+            rounder: Rounder::new(from_frac - to_frac, self.r),
+            lo: self.fmt.min_raw(),
+            hi: self.fmt.max_raw(),
+        })
     }
 
     /// What [`OutStage::finish`] would return for `v` when that is an in-range result reached
@@ -402,4 +481,50 @@ macro_rules! with_rounding {
             }
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounder_equals_round_shift() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for r in Rounding::ALL {
+            for s in 0..=63u32 {
+                let ro = Rounder::new(s, r);
+                let mut check = |v: i64| {
+                    let (q, e) = ro.round(v);
+                    assert_eq!(q as i128, round_shift(v as i128, s, r), "{r} s={s} v={v}");
+                    assert_eq!(e, is_inexact(v as i128, s), "{r} s={s} v={v} inexact");
+                };
+                for v in -4096..=4096 {
+                    check(v);
+                }
+                for k in 0..64 {
+                    for d in [-1i64, 0, 1] {
+                        check((1i64 << k).wrapping_add(d));
+                        check((-(1i128 << k) as i64).wrapping_add(d));
+                        if s > 0 {
+                            // Ties and their neighbours.
+                            check(((3i64 << (s - 1)) << (k % 4)).wrapping_add(d));
+                        }
+                    }
+                }
+                for extreme in [i64::MIN, i64::MIN + 1, i64::MAX, i64::MAX - 1] {
+                    check(extreme);
+                }
+                for _ in 0..2000 {
+                    check(next() as i64);
+                    check((next() >> (next() % 64)) as i64);
+                }
+            }
+        }
+    }
 }

@@ -205,5 +205,44 @@ impl RsqrtUnit {
         }
         Some((v, sticky || q & 1 != 0))
     }
+
+    /// The unit's constants for fused kernels (`None` where the seeded path does not apply).
+    pub fn fast_op(&self) -> Option<RsqrtFast> {
+        (self.e <= RSQRT_SEED_MAX_E).then_some(RsqrtFast {
+            e: self.e,
+            lo: self.out.fmt.min_raw(),
+            hi: self.out.fmt.max_raw(),
+            r: self.out.r,
+        })
+    }
 }
 unit_common!(RsqrtUnit);
+
+/// [`RsqrtUnit::rsqrt`]'s seeded path for fused kernels.
+#[derive(Clone, Copy, Debug)]
+pub struct RsqrtFast {
+    e: u32,
+    lo: i64,
+    hi: i64,
+    r: Rounding,
+}
+
+impl RsqrtFast {
+    /// `1/sqrt(x)` as the unit computes it, counting a rounding event into `inexact`; clears
+    /// `ok` where the unit would take a special case (x ≤ 0) or saturate.
+    #[inline(always)]
+    pub fn apply(&self, x: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        *ok &= x > 0;
+        let (q, sticky) = rsqrt_floor_seeded(self.e, x.max(1) as u64);
+        let q = q as i64;
+        let up = match self.r {
+            Rounding::Truncate => false,
+            Rounding::HalfUp => q & 1 != 0,
+            Rounding::HalfEven => q & 1 != 0 && (sticky || q & 2 != 0),
+        };
+        let v = (q >> 1) + up as i64;
+        *ok &= (v.wrapping_sub(self.lo) as u64) <= (self.hi.wrapping_sub(self.lo) as u64);
+        *inexact += (sticky || q & 1 != 0) as u64;
+        v
+    }
+}

@@ -13,7 +13,7 @@ use crate::hw::Functional;
 use crate::metrics::Image;
 use crate::scene::screen::ScreenMesh;
 use crate::scene::Scene;
-use crate::shade::datapath::{Datapath, FastCounts};
+use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
 use crate::shade::frame::Frame;
 use crate::shade::plane::{Plane, TriGeom};
 use crate::shade::setup::{setup, SetupCounters, TriSetup};
@@ -109,6 +109,7 @@ pub fn render(
     // Every consumer rounding is a right shift of at most 63 bits: the i64 fast path applies.
     let shifts_fit = zi.shift <= 63 && ci.shift <= 63 && ni.shift <= 63;
     let mut fc = FastCounts::default();
+    let kernel = dp.pixel_kernel(&fr);
     let mut nodes: Vec<[i64; 3]> = Vec::new();
     let mut row_normals: Vec<[i64; 3]> = Vec::new();
     for t in &screen.tris {
@@ -187,7 +188,7 @@ pub fn render(
                     stats.pixels_phong += n;
                     let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
                     let p = PhongSpan { np: &s.normal, zp: &s.depth, a, y: yy, xs, ni: &ni, zi: &zi };
-                    let res = crate::with_rounding!(ri, R => phong_exact_span::<R>(&mut dp, &fr, &p, d, px, &mut interp_c, &mut fc, &mut stats));
+                    let res = crate::with_rounding!(ri, R => phong_exact_span::<R>(&mut dp, &fr, kernel.as_ref(), &p, d, px, &mut interp_c, &mut fc, &mut stats));
                     if let Err(e) = res {
                         err = Some(e);
                     }
@@ -374,6 +375,7 @@ struct PhongSpan<'a> {
 fn phong_exact_span<R: RoundMode>(
     dp: &mut Datapath,
     fr: &Frame,
+    kernel: Option<&PixelKernel>,
     p: &PhongSpan,
     depth: &mut [u32],
     px: &mut [[u8; 3]],
@@ -388,11 +390,21 @@ fn phong_exact_span<R: RoundMode>(
     let (mut skipped, mut writes) = (0u64, 0u64);
     for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
         let nrm = [p.ni.apply64::<R>(nv[0], ic), p.ni.apply64::<R>(nv[1], ic), p.ni.apply64::<R>(nv[2], ic)];
-        let u = match dp.normalize_fast(nrm, fc) {
+        // Fused kernel, else the per-unit fast kernels, else the checked ones: each returns
+        // the checked kernel's value and counts, or declines having counted nothing.
+        let u = match kernel {
+            Some(k) => k.normalize(nrm, fc),
+            None => dp.normalize_fast(nrm, fc),
+        };
+        let u = match u {
             Some(u) => u,
             None => dp.normalize_exact(nrm)?,
         };
-        let (c, sk) = match dp.pixel_color_fast(u, fr, fc) {
+        let c = match kernel {
+            Some(k) => k.color(u, fc),
+            None => dp.pixel_color_fast(u, fr, fc),
+        };
+        let (c, sk) = match c {
             Some(r) => r,
             None => dp.pixel_color(u, fr)?,
         };

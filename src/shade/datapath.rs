@@ -4,6 +4,7 @@
 //! Formats and rounding points are those of docs/pipeline.md; every kernel states them.
 
 use crate::fixed::round::requantize;
+use crate::fixed::{FastOp, PowSmFast, Rounder, RsqrtFast};
 use crate::fixed::{
     AddUnit, Counters, Dot3Unit, Format, MulUnit, OverflowError, PowExact, PowSquareMultiply,
     PowTable, RecipUnit, RsqrtUnit, SqrtUnit,
@@ -425,6 +426,156 @@ impl Datapath {
         self.acc.add_fast_counts(&fc.acc);
         self.convert.merge(&fc.convert);
         self.roots += fc.roots;
+    }
+}
+
+/// The per-pixel Phong kernels fused for one frame: every unit's i64 constants, with ranges
+/// checked once per kernel. Built by [`Datapath::pixel_kernel`] only where it applies:
+/// Blinn specular, square-and-multiply pow (W ≤ 30) and every unit on its i64 path.
+#[derive(Debug, Clone)]
+pub struct PixelKernel {
+    len2: FastOp,
+    rsqrt: RsqrtFast,
+    scale: FastOp,
+    dot: FastOp,
+    pow: PowSmFast,
+    kd: FastOp,
+    ks: FastOp,
+    acc: FastOp,
+    acc_sa: u32,
+    acc_sb: u32,
+    out: Rounder,
+    one: i64,
+    skip_below: Option<i64>,
+    accum_255: i64,
+    l: [i64; 3],
+    h: [i64; 3],
+    kd_ii: [i64; 3],
+    ks_ii: [i64; 3],
+    amb: [i64; 3],
+}
+
+impl Datapath {
+    /// The fused kernels for frame `fr`, or `None` where they do not apply (then use
+    /// [`Datapath::normalize_fast`] / [`Datapath::pixel_color_fast`] or the checked kernels).
+    pub fn pixel_kernel(&self, fr: &Frame) -> Option<PixelKernel> {
+        let rd = &self.func.rounding;
+        if fr.model != SpecularModel::Blinn {
+            return None;
+        }
+        let pow = match &self.pow {
+            PowUnit::SquareMultiply(u) => u.fast_op()?,
+            _ => return None,
+        };
+        let (acc, acc_sa, acc_sb) = self.acc.fast_op()?;
+        let out_shift = self.func.formats.accum.frac();
+        if out_shift > 62 {
+            return None;
+        }
+        Some(PixelKernel {
+            len2: self.len2.fast_op()?,
+            rsqrt: self.rsqrt.fast_op()?,
+            scale: self.scale.fast_op()?,
+            dot: self.dot.fast_op()?,
+            pow,
+            kd: self.kd_mul.fast_op()?,
+            ks: self.ks_mul.fast_op()?,
+            acc,
+            acc_sa,
+            acc_sb,
+            out: Rounder::new(out_shift, rd.output),
+            one: self.pow_one(),
+            skip_below: fr.skip_below,
+            accum_255: fr.accum_255,
+            l: fr.l,
+            h: fr.h,
+            kd_ii: fr.kd_ii,
+            ks_ii: fr.ks_ii,
+            amb: fr.amb,
+        })
+    }
+}
+
+/// x·y of two 3-vectors, plain i64 (the units' fits64 proves it exact for in-range inputs;
+/// wrapping keeps garbage from out-of-range inputs harmless, as `ok` is already false then).
+#[inline(always)]
+fn dot3(x: [i64; 3], y: [i64; 3]) -> i64 {
+    x[0].wrapping_mul(y[0]).wrapping_add(x[1].wrapping_mul(y[1])).wrapping_add(x[2].wrapping_mul(y[2]))
+}
+
+impl PixelKernel {
+    /// [`Datapath::normalize_exact`]: the same value when the kernel proves it (counts into
+    /// `fc`), else `None` with nothing counted.
+    #[inline(always)]
+    pub fn normalize(&self, n: [i64; 3], fc: &mut FastCounts) -> Option<[i64; 3]> {
+        let mut ok = true;
+        let mut ev = [0u64; 3];
+        let l2 = self.len2.apply(dot3(n, n), &mut ok, &mut ev[0]);
+        let r = self.rsqrt.apply(l2, &mut ok, &mut ev[1]);
+        let a = self.scale.apply(n[0].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let b = self.scale.apply(n[1].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let c = self.scale.apply(n[2].wrapping_mul(r), &mut ok, &mut ev[2]);
+        if !ok {
+            return None;
+        }
+        fc.len2.ops += 1;
+        fc.len2.inexact += ev[0];
+        fc.rsqrt.ops += 1;
+        fc.rsqrt.inexact += ev[1];
+        fc.scale.ops += 3;
+        fc.scale.inexact += ev[2];
+        fc.roots += 1;
+        Some([a, b, c])
+    }
+
+    /// [`Datapath::pixel_color`]: the same colour and skip flag when the kernel proves them
+    /// (counts into `fc`), else `None` with nothing counted.
+    #[inline(always)]
+    pub fn color(&self, n: [i64; 3], fc: &mut FastCounts) -> Option<([u8; 3], bool)> {
+        let mut ok = true;
+        // Rounding events: dot, pow, kd, ks, acc.
+        let mut ev = [0u64; 5];
+        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev[0]);
+        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev[0]);
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        let mut out = [0u8; 3];
+        let (sa, sb) = (self.acc_sa, self.acc_sb);
+        if skipped {
+            for c in 0..3 {
+                let a = self.kd.apply(self.kd_ii[c].wrapping_mul(d), &mut ok, &mut ev[2]);
+                let t = self.acc.apply((self.amb[c] << sa).wrapping_add(a << sb), &mut ok, &mut ev[4]);
+                // + 0: the adder still runs (and rounds) in the checked kernel.
+                let v = self.acc.apply(t << sa, &mut ok, &mut ev[4]);
+                out[c] = self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
+            }
+        } else {
+            let p = self.pow.apply(x, &mut ok, &mut ev[1]);
+            for c in 0..3 {
+                let a = self.kd.apply(self.kd_ii[c].wrapping_mul(d), &mut ok, &mut ev[2]);
+                let b = self.ks.apply(self.ks_ii[c].wrapping_mul(p), &mut ok, &mut ev[3]);
+                let t = self.acc.apply((self.amb[c] << sa).wrapping_add(a << sb), &mut ok, &mut ev[4]);
+                let v = self.acc.apply((t << sa).wrapping_add(b << sb), &mut ok, &mut ev[4]);
+                out[c] = self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
+            }
+        }
+        if !ok {
+            return None;
+        }
+        fc.dot.ops += 2;
+        fc.dot.inexact += ev[0];
+        if !skipped {
+            fc.pow.ops += 1;
+            fc.pow.inexact += ev[1];
+            fc.ks_mul.ops += 3;
+            fc.ks_mul.inexact += ev[3];
+        }
+        fc.kd_mul.ops += 3;
+        fc.kd_mul.inexact += ev[2];
+        fc.acc.ops += 6;
+        fc.acc.inexact += ev[4];
+        Some((out, skipped))
     }
 }
 
