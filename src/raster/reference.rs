@@ -6,8 +6,7 @@
 //! consumer's format). Depth test LESS. It knows nothing of lanes, subdivision or cycles; the
 //! device must reproduce its framebuffer bit for bit.
 
-use crate::fixed::mode::RoundMode;
-use crate::fixed::round::round_shift;
+use crate::fixed::round::{round_shift, Rounder};
 use crate::fixed::{Counters, OverflowError};
 use crate::hw::Functional;
 use crate::metrics::Image;
@@ -43,15 +42,17 @@ struct Interp {
     shift: u32,
     lo: i64,
     hi: i64,
+    /// The i64 rounding by `shift` (valid for shift ≤ 63, the fast path's precondition).
+    rounder: Rounder,
 }
 
 impl Interp {
-    /// [`Interp::apply`] for a value that fits an i64 (`shift` ≤ 63): the same rounding
-    /// (`round_shift_i64` is `round_shift` on i64 inputs), the same clamp and saturation
-    /// count; the caller adds the operation count.
+    /// [`Interp::apply`] for a value that fits an i64 (`shift` ≤ 63): the same rounding (a
+    /// branch-free [`Rounder`], equal to `round_shift`), the same clamp and saturation count;
+    /// the caller adds the operation count.
     #[inline(always)]
-    fn apply64<R: RoundMode>(&self, v: i64, c: &mut Counters) -> i64 {
-        let q = R::rs64(v, self.shift);
+    fn apply64(&self, v: i64, c: &mut Counters) -> i64 {
+        let (q, _) = self.rounder.round(v);
         if q < self.lo {
             c.saturations += 1;
             self.lo
@@ -103,9 +104,10 @@ pub fn render(
     let fm = func.formats;
     let g = func.gradient_extra_bits;
     let ri = func.rounding.interp;
-    let zi = Interp { shift: g, lo: 0, hi: fm.depth.max_raw() };
-    let ci = Interp { shift: g + fm.color.frac(), lo: 0, hi: 255 };
-    let ni = Interp { shift: g, lo: fm.normal.min_raw(), hi: fm.normal.max_raw() };
+    let interp = |shift: u32, lo: i64, hi: i64| Interp { shift, lo, hi, rounder: Rounder::new(shift.min(63), ri) };
+    let zi = interp(g, 0, fm.depth.max_raw());
+    let ci = interp(g + fm.color.frac(), 0, 255);
+    let ni = interp(g, fm.normal.min_raw(), fm.normal.max_raw());
     // Every consumer rounding is a right shift of at most 63 bits: the i64 fast path applies.
     let shifts_fit = zi.shift <= 63 && ci.shift <= 63 && ni.shift <= 63;
     let mut fc = FastCounts::default();
@@ -152,12 +154,12 @@ pub fn render(
                 Class::Flat if fast => {
                     stats.pixels_flat += n;
                     let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
-                    stats.writes += crate::with_rounding!(ri, R => flat_span::<R>(&s.depth, a, yy, xs, &zi, s.flat, d, px, &mut interp_c));
+                    stats.writes += flat_span(&s.depth, a, yy, xs, &zi, s.flat, d, px, &mut interp_c);
                 }
                 Class::Gouraud if fast => {
                     stats.pixels_gouraud += n;
                     let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
-                    stats.writes += crate::with_rounding!(ri, R => gouraud_span::<R>(&s.depth, &s.color, a, yy, xs, &zi, &ci, d, px, &mut interp_c));
+                    stats.writes += gouraud_span(&s.depth, &s.color, a, yy, xs, &zi, &ci, d, px, &mut interp_c);
                 }
                 Class::Flat => {
                     stats.pixels_flat += n;
@@ -188,7 +190,7 @@ pub fn render(
                     stats.pixels_phong += n;
                     let (d, px) = (&mut depth[span.clone()], &mut image.pixels[span]);
                     let p = PhongSpan { np: &s.normal, zp: &s.depth, a, y: yy, xs, ni: &ni, zi: &zi };
-                    let res = crate::with_rounding!(ri, R => phong_exact_span::<R>(&mut dp, &fr, kernel.as_ref(), &p, d, px, &mut interp_c, &mut fc, &mut stats));
+                    let res = phong_exact_span(&mut dp, &fr, kernel.as_ref(), &p, d, px, &mut interp_c, &mut fc, &mut stats);
                     if let Err(e) = res {
                         err = Some(e);
                     }
@@ -198,7 +200,7 @@ pub fn render(
                     // The span's normals, per pixel, from their planes.
                     row_normals.clear();
                     if fast {
-                        crate::with_rounding!(ri, R => normal_span::<R>(&s.normal, a, yy, xs, xe, &ni, &mut row_normals, &mut interp_c));
+                        normal_span(&s.normal, a, yy, xs, xe, &ni, &mut row_normals, &mut interp_c);
                     } else {
                         for x in xs..xe {
                             row_normals.push([0, 1, 2].map(|k| ni.apply(s.normal[k].eval(a, x, yy), ri, &mut interp_c)));
@@ -206,12 +208,12 @@ pub fn render(
                     }
                     let zrow = if fast { s.depth.eval_i64(a, xs, yy) } else { 0 };
                     let res = shade_phong_span(
-                        &mut dp, &fr, cfg.normalize, &row_normals, &mut nodes, &mut stats, &mut fc,
+                        &mut dp, &fr, cfg.normalize, &row_normals, &mut nodes, &mut stats, kernel.as_ref(), &mut fc,
                         |i, color| {
                             let x = xs + i as i64;
                             let z = if fast {
                                 interp_c.ops += 1;
-                                zi.apply64_dyn(zrow + s.depth.gx * i as i64, ri, &mut interp_c) as u32
+                                zi.apply64(zrow + s.depth.gx * i as i64, &mut interp_c) as u32
                             } else {
                                 zi.apply(s.depth.eval(a, x, yy), ri, &mut interp_c) as u32
                             };
@@ -244,14 +246,6 @@ pub fn render(
     Ok(RefOutput { image, depth, stats, units })
 }
 
-impl Interp {
-    /// [`Interp::apply64`] with the rounding chosen at run time (one call per pixel).
-    #[inline(always)]
-    fn apply64_dyn(&self, v: i64, r: crate::fixed::Rounding, c: &mut Counters) -> i64 {
-        crate::with_rounding!(r, R => self.apply64::<R>(v, c))
-    }
-}
-
 /// Largest |x − ax| and |y − ay| over the pixels whose centres can lie in the triangle, plus
 /// one pixel on each side (a walk's last step lands one pixel past a span's end).
 fn pixel_extent(g: &TriGeom) -> (i64, i64) {
@@ -267,7 +261,7 @@ fn pixel_extent(g: &TriGeom) -> (i64, i64) {
 /// triangle's constant colour. Returns the writes.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn flat_span<R: RoundMode>(
+fn flat_span(
     zp: &Plane,
     a: (i64, i64),
     y: i64,
@@ -281,7 +275,7 @@ fn flat_span<R: RoundMode>(
     let mut v = zp.eval_i64(a, xs, y);
     let mut writes = 0;
     for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
-        let z = zi.apply64::<R>(v, c) as u32;
+        let z = zi.apply64(v, c) as u32;
         if z < *d {
             *d = z;
             *p = color;
@@ -298,7 +292,7 @@ fn flat_span<R: RoundMode>(
 /// are not rounded (exactly what the checked loop counts). Returns the writes.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn gouraud_span<R: RoundMode>(
+fn gouraud_span(
     zp: &Plane,
     cp: &[Plane; 3],
     a: (i64, i64),
@@ -315,11 +309,11 @@ fn gouraud_span<R: RoundMode>(
     let cg = [cp[0].gx, cp[1].gx, cp[2].gx];
     let mut writes = 0u64;
     for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
-        let z = zi.apply64::<R>(v, c) as u32;
+        let z = zi.apply64(v, c) as u32;
         if z < *d {
             *d = z;
             // Written out: `[_; 3].map` with a closure is not inlined here.
-            *p = [ci.apply64::<R>(cv[0], c) as u8, ci.apply64::<R>(cv[1], c) as u8, ci.apply64::<R>(cv[2], c) as u8];
+            *p = [ci.apply64(cv[0], c) as u8, ci.apply64(cv[1], c) as u8, ci.apply64(cv[2], c) as u8];
             writes += 1;
         }
         v += zp.gx;
@@ -334,7 +328,7 @@ fn gouraud_span<R: RoundMode>(
 /// The interpolated normals of a Phong span on the i64 path.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn normal_span<R: RoundMode>(
+fn normal_span(
     np: &[Plane; 3],
     a: (i64, i64),
     y: i64,
@@ -347,7 +341,7 @@ fn normal_span<R: RoundMode>(
     let mut nv = [np[0].eval_i64(a, xs, y), np[1].eval_i64(a, xs, y), np[2].eval_i64(a, xs, y)];
     let ng = [np[0].gx, np[1].gx, np[2].gx];
     for _ in xs..xe {
-        out.push([ni.apply64::<R>(nv[0], c), ni.apply64::<R>(nv[1], c), ni.apply64::<R>(nv[2], c)]);
+        out.push([ni.apply64(nv[0], c), ni.apply64(nv[1], c), ni.apply64(nv[2], c)]);
         for k in 0..3 {
             nv[k] += ng[k];
         }
@@ -372,7 +366,7 @@ struct PhongSpan<'a> {
 /// as in the checked loop, so the units' counts are the same.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn phong_exact_span<R: RoundMode>(
+fn phong_exact_span(
     dp: &mut Datapath,
     fr: &Frame,
     kernel: Option<&PixelKernel>,
@@ -389,7 +383,7 @@ fn phong_exact_span<R: RoundMode>(
     let mut zv = p.zp.eval_i64(a, xs, y);
     let (mut skipped, mut writes) = (0u64, 0u64);
     for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
-        let nrm = [p.ni.apply64::<R>(nv[0], ic), p.ni.apply64::<R>(nv[1], ic), p.ni.apply64::<R>(nv[2], ic)];
+        let nrm = [p.ni.apply64(nv[0], ic), p.ni.apply64(nv[1], ic), p.ni.apply64(nv[2], ic)];
         // Fused kernel, else the per-unit fast kernels, else the checked ones: each returns
         // the checked kernel's value and counts, or declines having counted nothing.
         let u = match kernel {
@@ -409,7 +403,7 @@ fn phong_exact_span<R: RoundMode>(
             None => dp.pixel_color(u, fr)?,
         };
         skipped += sk as u64;
-        let z = p.zi.apply64::<R>(zv, ic) as u32;
+        let z = p.zi.apply64(zv, ic) as u32;
         if z < *d {
             *d = z;
             *px = c;
@@ -429,8 +423,12 @@ fn phong_exact_span<R: RoundMode>(
 /// Exact normalisation: the fast kernel, or the checked one wherever the fast kernel cannot
 /// prove its result (same value, same counts either way).
 #[inline(always)]
-fn normalize(dp: &mut Datapath, n: [i64; 3], fc: &mut FastCounts) -> Result<[i64; 3], OverflowError> {
-    match dp.normalize_fast(n, fc) {
+fn normalize(dp: &mut Datapath, k: Option<&PixelKernel>, n: [i64; 3], fc: &mut FastCounts) -> Result<[i64; 3], OverflowError> {
+    let fast = match k {
+        Some(k) => k.normalize(n, fc),
+        None => dp.normalize_fast(n, fc),
+    };
+    match fast {
         Some(u) => Ok(u),
         None => dp.normalize_exact(n),
     }
@@ -447,12 +445,17 @@ fn shade_phong_span(
     normals: &[[i64; 3]],
     nodes: &mut Vec<[i64; 3]>,
     stats: &mut RenderStats,
+    kernel: Option<&PixelKernel>,
     fc: &mut FastCounts,
     mut write: impl FnMut(usize, [u8; 3]) -> bool,
 ) -> Result<(), OverflowError> {
     let n = normals.len();
     let mut emit = |dp: &mut Datapath, fc: &mut FastCounts, i: usize, nrm: [i64; 3]| -> Result<(), OverflowError> {
-        let (c, skipped) = match dp.pixel_color_fast(nrm, fr, fc) {
+        let fast = match kernel {
+            Some(k) => k.color(nrm, fc),
+            None => dp.pixel_color_fast(nrm, fr, fc),
+        };
+        let (c, skipped) = match fast {
             Some(r) => r,
             None => dp.pixel_color(nrm, fr)?,
         };
@@ -463,15 +466,15 @@ fn shade_phong_span(
     match mode {
         Normalize::Exact | Normalize::Slerp => {
             for (i, &nv) in normals.iter().enumerate() {
-                let u = normalize(dp, nv, fc)?;
+                let u = normalize(dp, kernel, nv, fc)?;
                 emit(dp, fc, i, u)?;
             }
             Ok(())
         }
         Normalize::Znorm => {
             let len = (n - 1) as u32;
-            let na = normalize(dp, normals[0], fc)?;
-            let nb = if n > 1 { normalize(dp, normals[n - 1], fc)? } else { na };
+            let na = normalize(dp, kernel, normals[0], fc)?;
+            let nb = if n > 1 { normalize(dp, kernel, normals[n - 1], fc)? } else { na };
             // The plan's units are counted by the units themselves, in program order with the
             // fast kernels' deferred counts: only totals are reported.
             let plan = znorm::plan(dp, fr, na, nb, len)?;
@@ -492,7 +495,7 @@ fn shade_phong_span(
                     // The ends are already normalised; the interior is normalised exactly.
                     emit(dp, fc, 0, na)?;
                     for (i, &nv) in normals.iter().enumerate().take(n - 1).skip(1) {
-                        let u = normalize(dp, nv, fc)?;
+                        let u = normalize(dp, kernel, nv, fc)?;
                         emit(dp, fc, i, u)?;
                     }
                     emit(dp, fc, n - 1, nb)
