@@ -69,7 +69,7 @@ impl AddUnit {
             sa: f - a.frac(),
             sb: f - b.frac(),
             f,
-            fits64: (a.width() + f - a.frac()).max(b.width() + f - b.frac()) + 1 <= 63,
+            fits64: (a.width() + f - a.frac()).max(b.width() + f - b.frac()) < 63,
             out: OutStage::new("add", out, r, o),
         }
     }

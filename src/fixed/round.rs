@@ -499,7 +499,7 @@ mod tests {
         for r in Rounding::ALL {
             for s in 0..=63u32 {
                 let ro = Rounder::new(s, r);
-                let mut check = |v: i64| {
+                let check = |v: i64| {
                     let (q, e) = ro.round(v);
                     assert_eq!(q as i128, round_shift(v as i128, s, r), "{r} s={s} v={v}");
                     assert_eq!(e, is_inexact(v as i128, s), "{r} s={s} v={v} inexact");

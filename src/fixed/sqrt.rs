@@ -176,7 +176,7 @@ impl RsqrtUnit {
             (q as u128, sticky)
         } else {
             let m = n / a;
-            let exact_m = n % a == 0;
+            let exact_m = n.is_multiple_of(a);
             let q = isqrt_u128(m);
             (q, !(exact_m && q * q == m))
         };

@@ -543,21 +543,21 @@ impl PixelKernel {
         let mut out = [0u8; 3];
         let (sa, sb) = (self.acc_sa, self.acc_sb);
         if skipped {
-            for c in 0..3 {
+            for (c, o) in out.iter_mut().enumerate() {
                 let a = self.kd.apply(self.kd_ii[c].wrapping_mul(d), &mut ok, &mut ev[2]);
                 let t = self.acc.apply((self.amb[c] << sa).wrapping_add(a << sb), &mut ok, &mut ev[4]);
                 // + 0: the adder still runs (and rounds) in the checked kernel.
                 let v = self.acc.apply(t << sa, &mut ok, &mut ev[4]);
-                out[c] = self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
+                *o = self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
             }
         } else {
             let p = self.pow.apply(x, &mut ok, &mut ev[1]);
-            for c in 0..3 {
+            for (c, o) in out.iter_mut().enumerate() {
                 let a = self.kd.apply(self.kd_ii[c].wrapping_mul(d), &mut ok, &mut ev[2]);
                 let b = self.ks.apply(self.ks_ii[c].wrapping_mul(p), &mut ok, &mut ev[3]);
                 let t = self.acc.apply((self.amb[c] << sa).wrapping_add(a << sb), &mut ok, &mut ev[4]);
                 let v = self.acc.apply((t << sa).wrapping_add(b << sb), &mut ok, &mut ev[4]);
-                out[c] = self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
+                *o = self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
             }
         }
         if !ok {
