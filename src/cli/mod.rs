@@ -5,6 +5,7 @@ pub mod compare;
 pub mod render;
 pub mod scenes;
 pub mod simulate;
+pub mod throughput;
 pub mod units;
 pub mod verify;
 

@@ -29,6 +29,10 @@ macro_rules! unit_common {
             pub fn add_fast_ops(&mut self, n: u64) {
                 self.out.counters.ops += n;
             }
+            /// Adds the counts of operations done on a fast path (the `*_try` methods).
+            pub fn add_fast_counts(&mut self, c: &Counters) {
+                self.out.counters.merge(c);
+            }
             /// The output format.
             pub fn out_format(&self) -> Format {
                 self.out.fmt
@@ -50,6 +54,8 @@ pub struct AddUnit {
     sa: u32,
     sb: u32,
     f: u32,
+    /// The aligned sum fits an i64.
+    fits64: bool,
     out: OutStage,
 }
 
@@ -63,6 +69,7 @@ impl AddUnit {
             sa: f - a.frac(),
             sb: f - b.frac(),
             f,
+            fits64: (a.width() + f - a.frac()).max(b.width() + f - b.frac()) < 63,
             out: OutStage::new("add", out, r, o),
         }
     }
@@ -76,6 +83,9 @@ impl AddUnit {
     #[inline]
     pub fn add(&mut self, x: i64, y: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.a.contains(x) && self.b.contains(y));
+        if self.fits64 {
+            return self.out.finish64((x << self.sa) + (y << self.sb), self.f);
+        }
         let v = ((x as i128) << self.sa) + ((y as i128) << self.sb);
         self.out.finish(v, self.f)
     }
@@ -84,8 +94,30 @@ impl AddUnit {
     #[inline]
     pub fn sub(&mut self, x: i64, y: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.a.contains(x) && self.b.contains(y));
+        if self.fits64 {
+            return self.out.finish64((x << self.sa) - (y << self.sb), self.f);
+        }
         let v = ((x as i128) << self.sa) - ((y as i128) << self.sb);
         self.out.finish(v, self.f)
+    }
+
+    /// The i64 output stage and the operand alignments `(op, sa, sb)`: `x + y` is
+    /// `op.apply((x << sa) + (y << sb))`. `None` where the i64 path does not apply.
+    pub fn fast_op(&self) -> Option<(super::round::FastOp, u32, u32)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.fast_op(self.f).map(|op| (op, self.sa, self.sb))
+    }
+
+    /// `x + y` as `(raw, inexact)` when the checked [`AddUnit::add`] would return it without
+    /// saturating, nothing counted; `None` otherwise (then call `add`).
+    #[inline(always)]
+    pub fn add_try(&self, x: i64, y: i64) -> Option<(i64, bool)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.try64((x << self.sa) + (y << self.sb), self.f)
     }
 
     /// `x + y` on a proven-safe path: no counters, no range check; the aligned operands must
@@ -136,7 +168,29 @@ impl MulUnit {
     #[inline]
     pub fn mul(&mut self, x: i64, y: i64) -> Result<i64, OverflowError> {
         debug_assert!(self.a.contains(x) && self.b.contains(y));
+        if self.fits64 {
+            return self.out.finish64(x * y, self.f);
+        }
         self.out.finish(x as i128 * y as i128, self.f)
+    }
+
+    /// The i64 output stage: `x · y` is `op.apply(x * y)`. `None` where the i64 path does not
+    /// apply.
+    pub fn fast_op(&self) -> Option<super::round::FastOp> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.fast_op(self.f)
+    }
+
+    /// `x · y` as `(raw, inexact)` when the checked [`MulUnit::mul`] would return it without
+    /// saturating, nothing counted; `None` otherwise (then call `mul`).
+    #[inline(always)]
+    pub fn mul_try(&self, x: i64, y: i64) -> Option<(i64, bool)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.try64(x * y, self.f)
     }
 
     /// `x · y` on a proven-safe path: no counters, no range check, i64 arithmetic when the

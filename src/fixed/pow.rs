@@ -378,10 +378,34 @@ impl PowSquareMultiply {
         if self.n == 0 {
             return self.out.finish(1i128 << w, w);
         }
+        let top = 31 - self.n.leading_zeros();
+        if w <= 30 {
+            // y ≤ 2^W (x ≤ 1, and each rounded product of values ≤ 1 stays ≤ 1), so every
+            // product is below 2^62: the same steps in i64.
+            let xw = (a as i64) << (w - self.inp.frac());
+            let mask = (1i64 << w) - 1;
+            let mut y = xw;
+            let mut inexact = false;
+            for bit in (0..top).rev() {
+                let p = y * y;
+                inexact |= p & mask != 0;
+                y = super::round::round_shift_i64(p, w, r);
+                if (self.n >> bit) & 1 != 0 {
+                    let p = y * xw;
+                    inexact |= p & mask != 0;
+                    y = super::round::round_shift_i64(p, w, r);
+                }
+            }
+            let before = self.out.counters.inexact;
+            let res = self.out.finish64(y, w)?;
+            if inexact && self.out.counters.inexact == before {
+                self.out.counters.inexact += 1;
+            }
+            return Ok(res);
+        }
         let xw = (a as i128) << (w - self.inp.frac());
         let mut y = xw;
         let mut inexact = false;
-        let top = 31 - self.n.leading_zeros();
         for bit in (0..top).rev() {
             let p = y * y;
             inexact |= p & ((1i128 << w) - 1) != 0;
@@ -400,6 +424,54 @@ impl PowSquareMultiply {
         Ok(res)
     }
 
+    /// The unit's constants for fused kernels: W ≤ 30 and n ≥ 1 (`None` otherwise).
+    pub fn fast_op(&self) -> Option<PowSmFast> {
+        if self.w > 30 || self.n == 0 {
+            return None;
+        }
+        Some(PowSmFast {
+            n: self.n,
+            w: self.w,
+            in_shift: self.w - self.inp.frac(),
+            one: self.one,
+            step: super::round::Rounder::new(self.w, self.out.r),
+            out: self.out.fast_op(self.w)?,
+        })
+    }
+
+    /// x^n as `(raw, inexact)` exactly as the checked [`PowSquareMultiply::pow`] counts it,
+    /// for x in [0, 1] and W ≤ 30 (i64 steps) with an in-range result; nothing counted.
+    /// `None` otherwise (then call `pow`).
+    #[inline(always)]
+    pub fn pow_try(&self, x: i64) -> Option<(i64, bool)> {
+        let w = self.w;
+        if w > 30 || !(0..=self.one).contains(&x) {
+            return None;
+        }
+        if self.n == 0 {
+            return self.out.try64(1i64 << w, w);
+        }
+        let r = self.out.r;
+        let top = 31 - self.n.leading_zeros();
+        // As in `pow`: y ≤ 2^W, every product below 2^62.
+        let xw = x << (w - self.inp.frac());
+        let mask = (1i64 << w) - 1;
+        let mut y = xw;
+        let mut inexact = false;
+        for bit in (0..top).rev() {
+            let p = y * y;
+            inexact |= p & mask != 0;
+            y = super::round::round_shift_i64(p, w, r);
+            if (self.n >> bit) & 1 != 0 {
+                let p = y * xw;
+                inexact |= p & mask != 0;
+                y = super::round::round_shift_i64(p, w, r);
+            }
+        }
+        let (q, last) = self.out.try64(y, w)?;
+        Some((q, inexact || last))
+    }
+
     /// Documented bound in output LSBs: (n − 1)·δ·2^(out.frac − W) + δ, δ the mode's step bound
     /// (the final δ only when W > out.frac).
     pub fn bound_lsb(&self) -> f64 {
@@ -410,6 +482,46 @@ impl PowSquareMultiply {
     }
 }
 unit_common!(PowSquareMultiply);
+
+/// [`PowSquareMultiply::pow`]'s i64 path for fused kernels.
+#[derive(Clone, Copy, Debug)]
+pub struct PowSmFast {
+    n: u32,
+    w: u32,
+    in_shift: u32,
+    one: i64,
+    step: super::round::Rounder,
+    out: super::round::FastOp,
+}
+
+impl PowSmFast {
+    /// x^n as the unit computes it; clears `ok` outside [0, 1] or where the result would not
+    /// fit; counts one rounding event into `inexact` when any step or the output rounded.
+    #[inline(always)]
+    pub fn apply(&self, x: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        *ok &= (0..=self.one).contains(&x);
+        let top = 31 - self.n.leading_zeros();
+        // y ≤ 2^W: every product is below 2^62 (see `PowSquareMultiply::pow`).
+        let xw = x.clamp(0, self.one) << self.in_shift;
+        let mut y = xw;
+        let mut dropped = false;
+        for bit in (0..top).rev() {
+            let (q, e) = self.step.round(y * y);
+            dropped |= e;
+            y = q;
+            if (self.n >> bit) & 1 != 0 {
+                let (q, e) = self.step.round(y * xw);
+                dropped |= e;
+                y = q;
+            }
+        }
+        let mut last = 0u64;
+        let q = self.out.apply(y, ok, &mut last);
+        *inexact += (dropped || last != 0) as u64;
+        let _ = self.w;
+        q
+    }
+}
 
 /// Table power unit: 2^T + 1 entries e_i = x_i^n at x_i = i/2^T, each correctly rounded to
 /// `entry_frac` fraction bits, built once per n; a lookup interpolates linearly between
@@ -506,6 +618,28 @@ impl PowTable {
             (e0 << s) + (self.table[i + 1] as i128 - e0) * rem
         };
         self.out.finish(v, self.we + s)
+    }
+
+    /// x^n as `(raw, inexact)` exactly as the checked [`PowTable::pow`] counts it, for x in
+    /// [0, 1] when the interpolation fits an i64 and the result is in range; nothing counted.
+    /// `None` otherwise (then call `pow`).
+    #[inline(always)]
+    pub fn pow_try(&self, x: i64) -> Option<(i64, bool)> {
+        let s = self.inp.frac() - self.t;
+        if self.we + s > 60 || !(0..=self.one).contains(&x) {
+            return None;
+        }
+        let a = x as u64;
+        let i = (a >> s) as usize;
+        let rem = (a & ((1u64 << s) - 1)) as i64;
+        let e0 = self.table[i] as i64;
+        // Entries are ≤ 2^we (x ≤ 1), so the sum stays below 2^(we + s + 1).
+        let v = if rem == 0 {
+            e0 << s
+        } else {
+            (e0 << s) + (self.table[i + 1] as i64 - e0) * rem
+        };
+        self.out.try64(v, self.we + s)
     }
 
     /// Documented bound in output LSBs: n(n−1)/8·2^(−2T)·2^out.frac (interpolation of a
