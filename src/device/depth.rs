@@ -45,6 +45,8 @@ impl SbSlot {
 #[derive(Debug, Clone)]
 pub struct Scoreboard {
     slots: Vec<SbSlot>,
+    /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
+    mask: usize,
     /// Oldest unretired sequence number.
     pub head: u32,
     /// Next sequence number.
@@ -63,8 +65,10 @@ impl Scoreboard {
             frags: 0,
             dispatched: false,
         };
+        assert!(cap.is_power_of_two(), "scoreboard capacity must be a power of two");
         Scoreboard {
             slots: vec![s; cap],
+            mask: cap - 1,
             head: 0,
             tail: 0,
             max_used: 0,
@@ -74,14 +78,13 @@ impl Scoreboard {
     /// Entry of `seq`.
     #[inline]
     pub fn slot(&self, seq: u32) -> &SbSlot {
-        &self.slots[seq as usize % self.slots.len()]
+        &self.slots[seq as usize & self.mask]
     }
 
     /// Entry of `seq`, mutable.
     #[inline]
     pub fn slot_mut(&mut self, seq: u32) -> &mut SbSlot {
-        let n = self.slots.len();
-        &mut self.slots[seq as usize % n]
+        &mut self.slots[seq as usize & self.mask]
     }
 
     /// True when an entry is free.
@@ -124,8 +127,18 @@ impl Scoreboard {
     /// True while an older unfinished triangle's box holds pixel (x, y).
     #[inline]
     pub fn blocked(&self, seq: u32, x: u32, y: u32) -> bool {
+        self.blocker(seq, x, y, self.head).is_some()
+    }
+
+    /// The oldest unfinished triangle in `from..seq` that covers pixel (x, y), if any.
+    ///
+    /// Coverage is fixed and finishing is final, so a triangle found not to cover (or
+    /// finished) never blocks that pixel later: a waiting fragment resumes its search after
+    /// its last blocker instead of from the head.
+    #[inline]
+    pub fn blocker(&self, seq: u32, x: u32, y: u32, from: u32) -> Option<u32> {
         let (x, y) = (x as i64, y as i64);
-        let mut s = self.head;
+        let mut s = from.max(self.head);
         while s < seq {
             let e = self.slot(s);
             if !e.finished()
@@ -135,11 +148,17 @@ impl Scoreboard {
                 && y <= e.bbox.3
                 && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x, y)
             {
-                return true;
+                return Some(s);
             }
             s += 1;
         }
-        false
+        None
+    }
+
+    /// True while triangle `seq` (older than a waiting fragment's) still holds its entry.
+    #[inline]
+    fn unfinished(&self, seq: u32) -> bool {
+        seq >= self.head && seq < self.tail && !self.slot(seq).finished()
     }
 }
 
@@ -190,6 +209,8 @@ pub struct DepthUnit {
     pub writes: u64,
     /// Cycles a lane's head fragment waited on the scoreboard.
     pub order_waits: u64,
+    /// Per lane: the head fragment (seq, x, y) last found blocked, and by which triangle.
+    memo: Vec<((u32, u32, u32), u32)>,
 }
 
 impl DepthUnit {
@@ -207,6 +228,7 @@ impl DepthUnit {
             tested: 0,
             writes: 0,
             order_waits: 0,
+            memo: Vec::new(),
         }
     }
 
@@ -233,7 +255,15 @@ impl DepthUnit {
             cx.progress();
         }
         let n = fifos.len();
+        if self.memo.len() != n {
+            self.memo = vec![((u32::MAX, 0, 0), 0); n];
+        }
         let mut taken: u32 = 0; // lanes already read or found blocked this cycle (lanes ≤ 16)
+        let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
+        let mut nonempty: u32 = 0;
+        for (l, f) in fifos.iter().enumerate() {
+            nonempty |= (!f.is_empty() as u32) << l;
+        }
         let mut waiting = false;
         for port in 0..self.clocks.len() {
             let stat = self.stats[port];
@@ -248,13 +278,33 @@ impl DepthUnit {
                 continue;
             }
             let mut pick = None;
-            for i in 0..n {
-                let l = (self.rr + i) % n;
-                if taken & (1 << l) != 0 || fifos[l].is_empty() {
-                    continue;
-                }
+            // Lanes with a head fragment not yet read or found blocked, visited from `rr` on.
+            let avail = nonempty & !taken;
+            let rr = self.rr as u32;
+            let mut rot = if rr == 0 {
+                avail
+            } else {
+                ((avail >> rr) | (avail << (n as u32 - rr))) & full
+            };
+            while rot != 0 {
+                let i = rot.trailing_zeros() as usize;
+                rot &= rot - 1;
+                let l = if self.rr + i >= n { self.rr + i - n } else { self.rr + i };
                 let f = fifos[l].front();
-                if cx.sb.blocked(f.seq, f.x, f.y) {
+                let key = (f.seq, f.x, f.y);
+                let (mkey, mb) = self.memo[l];
+                let from = if mkey == key {
+                    if cx.sb.unfinished(mb) {
+                        waiting = true;
+                        taken |= 1 << l;
+                        continue;
+                    }
+                    mb + 1
+                } else {
+                    0
+                };
+                if let Some(b) = cx.sb.blocker(f.seq, f.x, f.y, from) {
+                    self.memo[l] = (key, b);
                     waiting = true;
                     taken |= 1 << l;
                     continue;
@@ -270,7 +320,7 @@ impl DepthUnit {
                 continue;
             };
             taken |= 1 << l;
-            self.rr = (l + 1) % n;
+            self.rr = if l + 1 == n { 0 } else { l + 1 };
             let p = fifos[l].pop();
             let ready = clk.issue(now, stat as u16);
             self.tested += 1;

@@ -201,10 +201,16 @@ pub struct Ctx<'a> {
     pub sb: &'a mut Scoreboard,
     /// Per-frame constants.
     pub fr: &'a Frame,
-    /// Unit states this cycle.
+    /// Unit states (held until a unit sets another).
     pub states: &'a mut [u8],
-    /// Handshakes this cycle.
-    pub fired: &'a mut [bool],
+    /// Per unit: the cycle its current state began (its earlier cycles are in `acc`).
+    pub since: &'a mut [u64],
+    /// Per unit: cycles spent in each state before `since`.
+    pub acc: &'a mut [[u64; N_STATES]],
+    /// Per unit: 1 + the last cycle it had a handshake (0: never).
+    pub fire_at: &'a mut [u64],
+    /// Per unit: cycles with a handshake.
+    pub fires: &'a mut [u64],
     /// Something moved this cycle.
     pub moved: bool,
     /// Earliest future cycle at which a latency or interval expires.
@@ -221,13 +227,25 @@ impl Ctx<'_> {
     /// Sets unit `i`'s state for this cycle.
     #[inline]
     pub fn set(&mut self, i: usize, s: u8) {
-        self.states[i] = s;
+        // Accounting on change only: a state held for many cycles (or over a fast-forward
+        // jump) costs one compare per cycle, and the per-cycle totals are unchanged.
+        let old = self.states[i];
+        if old != s {
+            self.acc[i][old as usize] += self.now - self.since[i];
+            self.since[i] = self.now;
+            self.states[i] = s;
+        }
     }
 
     /// Records a handshake on unit `i`'s input (and progress).
     #[inline]
     pub fn fire(&mut self, i: usize) {
-        self.fired[i] = true;
+        // A unit may fire twice in a cycle (take a span, emit a pixel): one handshake cycle.
+        let stamp = self.now + 1;
+        if self.fire_at[i] != stamp {
+            self.fire_at[i] = stamp;
+            self.fires[i] += 1;
+        }
         self.moved = true;
     }
 
@@ -574,12 +592,20 @@ impl<'s> Device<'s> {
         let nu = self.names.len();
         let nl = self.lanes.len();
         let mut states = vec![ST_IDLE; nu];
+        let mut since = vec![0u64; nu];
+        let mut acc = vec![[0u64; N_STATES]; nu];
+        let mut fire_at = vec![0u64; nu];
+        let mut fires = vec![0u64; nu];
+        // Only probes attached by the caller see per-cycle views; the statistics are kept in
+        // plain counters (on state change, per handshake cycle, per FIFO level).
+        let probing = !opts.probes.is_empty();
         let mut fired = vec![false; nu];
         let mut events: Vec<PixelEvent> = Vec::with_capacity(64);
         let fifo_names = self.fifo_names();
         let mut levels = vec![0u32; fifo_names.len()];
         let mut lane_active = vec![false; nl];
         let mut st = stats::StatsProbe::new(&self.names, &fifo_names);
+        st.lane_active = vec![0; nl];
         for p in opts.probes.iter_mut() {
             p.start(&self.names, &fifo_names, nl);
         }
@@ -603,7 +629,10 @@ impl<'s> Device<'s> {
                 sb: &mut self.sb,
                 fr: &self.fr,
                 states: &mut states,
-                fired: &mut fired,
+                since: &mut since,
+                acc: &mut acc,
+                fire_at: &mut fire_at,
+                fires: &mut fires,
                 moved: false,
                 wake_at: u64::MAX,
                 debug: opts.debug_pixel,
@@ -618,8 +647,9 @@ impl<'s> Device<'s> {
             self.depth
                 .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
             // Rotate lane priority for shared units.
+            let l0 = (now % nl as u64) as usize;
             for k in 0..nl {
-                let l = (k + now as usize) % nl;
+                let l = if l0 + k >= nl { l0 + k - nl } else { l0 + k };
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
                 {
@@ -694,12 +724,6 @@ impl<'s> Device<'s> {
             let wake_at = cx.wake_at;
             spec_skipped += cx.spec_skipped;
             // Observe.
-            levels[0] = self.tri_fifo.len() as u32;
-            for l in 0..nl {
-                levels[1 + l] = self.lanes[l].fifo.len() as u32;
-                levels[1 + nl + l] = self.pix_fifos[l].len() as u32;
-                lane_active[l] = self.lanes[l].active();
-            }
             let repeat = if moved || !ff {
                 1
             } else if wake_at == u64::MAX {
@@ -707,23 +731,48 @@ impl<'s> Device<'s> {
             } else {
                 wake_at - now
             };
-            let view = CycleView {
-                cycle: now,
-                repeat,
-                states: &states,
-                fired: &fired,
-                fifo_levels: &levels,
-                lane_active: &lane_active,
-            };
-            st.cycle(&view);
-            for p in opts.probes.iter_mut() {
-                p.cycle(&view);
-                for e in &events {
-                    p.pixel(e);
+            {
+                let mut obs = |i: usize, l: u32| {
+                    levels[i] = l;
+                    st.occ_sum[i] += l as u64 * repeat;
+                    if l > st.occ_max[i] {
+                        st.occ_max[i] = l;
+                    }
+                };
+                obs(0, self.tri_fifo.len() as u32);
+                for l in 0..nl {
+                    obs(1 + l, self.lanes[l].fifo.len() as u32);
+                    obs(1 + nl + l, self.pix_fifos[l].len() as u32);
+                }
+            }
+            for l in 0..nl {
+                let a = self.lanes[l].active();
+                lane_active[l] = a;
+                st.lane_active[l] += a as u64 * repeat;
+            }
+            st.cycles += repeat;
+            st.skipped += repeat - 1;
+            if probing {
+                let stamp = now + 1;
+                for (f, &t) in fired.iter_mut().zip(&fire_at) {
+                    *f = t == stamp;
+                }
+                let view = CycleView {
+                    cycle: now,
+                    repeat,
+                    states: &states,
+                    fired: &fired,
+                    fifo_levels: &levels,
+                    lane_active: &lane_active,
+                };
+                for p in opts.probes.iter_mut() {
+                    p.cycle(&view);
+                    for e in &events {
+                        p.pixel(e);
+                    }
                 }
             }
             events.clear();
-            fired.iter_mut().for_each(|f| *f = false);
             if moved {
                 last_progress = now;
             }
@@ -744,6 +793,11 @@ impl<'s> Device<'s> {
             }
         }
         let host = t0.elapsed().as_secs_f64();
+        for (i, &s) in states.iter().enumerate() {
+            acc[i][s as usize] += now - since[i];
+        }
+        st.states = acc;
+        st.fires = fires;
         for p in opts.probes.iter_mut() {
             p.finish(now);
         }
