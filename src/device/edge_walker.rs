@@ -247,7 +247,30 @@ impl EdgeWalker {
     }
 
     /// One cycle: start an item from `input` or walk one row of the current one.
+    #[inline]
     pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Fifo<WorkItem>,
+        lane: u16,
+    ) {
+        // Fast paths, the same outcomes as the full tick's: interval running, or no item.
+        let clk = &clocks[self.clock];
+        if !clk.free(cx.now) {
+            cx.set(self.stat, ST_BUSY);
+            cx.wake(clk.next_issue);
+            return;
+        }
+        if self.cur.is_none() && input.is_empty() {
+            cx.set(self.stat, ST_IDLE);
+            return;
+        }
+        self.tick_full(cx, clocks, input, lane)
+    }
+
+    #[inline(never)]
+    fn tick_full(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],

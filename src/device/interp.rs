@@ -75,7 +75,33 @@ impl Interp {
     }
 
     /// One cycle.
+    #[inline]
     pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<SpanTok>,
+        slots: &mut Slots,
+        dp: &mut Datapath,
+        lane: u16,
+    ) -> Result<(), OverflowError> {
+        // Fast paths, the same outcomes as the full tick's: interval running, or no span.
+        let now = cx.now;
+        let clk = &clocks[self.clock];
+        if !clk.free(now) {
+            cx.wake(clk.next_issue);
+            cx.set(self.stat, ST_BUSY);
+            return Ok(());
+        }
+        if self.cur.is_none() && input.is_empty() {
+            cx.set(self.stat, ST_IDLE);
+            return Ok(());
+        }
+        self.tick_full(cx, clocks, input, slots, dp, lane)
+    }
+
+    #[inline(never)]
+    fn tick_full(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],

@@ -72,7 +72,36 @@ impl PixStage {
     }
 
     /// One cycle: take the head of `input` if it is ready and this stage can accept it.
+    #[inline]
     pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<Pix>,
+        dp: &mut Datapath,
+        lane: u16,
+    ) -> Result<(), OverflowError> {
+        // Fast path, the same outcome as the full tick's: nothing ready at the input.
+        let now = cx.now;
+        let waiting = match input.head() {
+            None => None,
+            Some(&(r, _)) if r > now => Some(r),
+            Some(_) => return self.tick_full(cx, clocks, input, dp, lane),
+        };
+        let c = &clocks[self.clock];
+        let own_busy = !c.free(now) && c.owner == self.stat as u16;
+        if own_busy {
+            cx.wake(c.next_issue);
+        }
+        if let Some(r) = waiting {
+            cx.wake(r);
+        }
+        cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+        Ok(())
+    }
+
+    #[inline(never)]
+    fn tick_full(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],

@@ -131,7 +131,24 @@ impl ZnormSeq {
     }
 
     /// One cycle.
+    #[inline]
     pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<SpanTok>,
+        dp: &mut Datapath,
+    ) -> Result<(), OverflowError> {
+        // Fast path, the same outcome as the full tick's: no span held, none arriving.
+        if self.cur.is_none() && input.is_empty() {
+            cx.set(self.stat, ST_IDLE);
+            return Ok(());
+        }
+        self.tick_full(cx, clocks, input, dp)
+    }
+
+    #[inline(never)]
+    fn tick_full(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
