@@ -63,11 +63,12 @@ impl PixStage {
         }
     }
 
-    fn needs(&self, p: &Pix) -> bool {
+    #[inline]
+    fn needs(&self, flags: u8) -> bool {
         match self.kind {
-            Kind::Norm => p.flags & (F_EXACT | F_LERP) != 0,
-            Kind::Light => p.flags & F_LIGHT != 0,
-            Kind::Pow => p.flags & F_POW != 0,
+            Kind::Norm => flags & (F_EXACT | F_LERP) != 0,
+            Kind::Light => flags & F_LIGHT != 0,
+            Kind::Pow => flags & F_POW != 0,
         }
     }
 
@@ -118,7 +119,7 @@ impl PixStage {
         if own_busy {
             cx.wake(clocks[self.clock].next_issue);
         }
-        let Some(&p) = input.ready(now) else {
+        let Some(head) = input.ready(now) else {
             if let Some(t) = input.pending(now) {
                 cx.wake(t);
             }
@@ -129,14 +130,16 @@ impl PixStage {
             cx.set(self.stat, ST_OUT_FULL);
             return Ok(());
         }
-        if !self.needs(&p) {
-            input.pop();
+        // Only the flags are read before the token moves: one copy per stage, not three.
+        let flags = head.flags;
+        if !self.needs(flags) {
+            let p = input.pop();
             self.pipe.push(now, p);
             cx.fire(self.stat);
             cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
             return Ok(());
         }
-        let ci = if self.kind == Kind::Norm && p.flags & F_LERP != 0 {
+        let ci = if self.kind == Kind::Norm && flags & F_LERP != 0 {
             self.lerp_clock
         } else {
             self.clock
