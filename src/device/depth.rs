@@ -65,7 +65,10 @@ impl Scoreboard {
             frags: 0,
             dispatched: false,
         };
-        assert!(cap.is_power_of_two(), "scoreboard capacity must be a power of two");
+        assert!(
+            cap.is_power_of_two(),
+            "scoreboard capacity must be a power of two"
+        );
         Scoreboard {
             slots: vec![s; cap],
             mask: cap - 1,
@@ -289,7 +292,11 @@ impl DepthUnit {
             while rot != 0 {
                 let i = rot.trailing_zeros() as usize;
                 rot &= rot - 1;
-                let l = if self.rr + i >= n { self.rr + i - n } else { self.rr + i };
+                let l = if self.rr + i >= n {
+                    self.rr + i - n
+                } else {
+                    self.rr + i
+                };
                 let f = fifos[l].front();
                 let key = (f.seq, f.x, f.y);
                 let (mkey, mb) = self.memo[l];

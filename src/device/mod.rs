@@ -745,10 +745,14 @@ impl<'s> Device<'s> {
                     obs(1 + nl + l, self.pix_fifos[l].len() as u32);
                 }
             }
-            for l in 0..nl {
-                let a = self.lanes[l].active();
-                lane_active[l] = a;
-                st.lane_active[l] += a as u64 * repeat;
+            for ((la, sa), lane) in lane_active
+                .iter_mut()
+                .zip(st.lane_active.iter_mut())
+                .zip(&self.lanes)
+            {
+                let a = lane.active();
+                *la = a;
+                *sa += a as u64 * repeat;
             }
             st.cycles += repeat;
             st.skipped += repeat - 1;
