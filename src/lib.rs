@@ -15,3 +15,4 @@ pub mod scene;
 pub mod shade;
 pub mod util;
 pub mod hw;
+pub mod stress;

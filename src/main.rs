@@ -23,6 +23,8 @@ enum Cmd {
     Units(cli::units::UnitsArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
+    /// Numerical stress suite and bit-width search (docs/stress.md).
+    Stress(cli::stress::StressArgs),
 }
 
 fn main() {
@@ -32,6 +34,7 @@ fn main() {
         Cmd::Compare(a) => cli::compare::run(&a),
         Cmd::Units(a) => cli::units::run(&a),
         Cmd::Scenes(a) => cli::scenes::run(&a),
+        Cmd::Stress(a) => cli::stress::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -5,6 +5,7 @@ pub mod compare;
 pub mod render;
 pub mod units;
 pub mod scenes;
+pub mod stress;
 
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {
