@@ -113,3 +113,72 @@ pub fn probe_ideal(scene: &Scene, sm: &ScreenMesh) -> NanCount {
     }
     c
 }
+
+/// The exact counterpart of Phong+znorm *including its fallbacks*, in f64: per span, the same
+/// decisions as `shade::znorm::plan` taken on the f64 end normals — one or two pixels: the
+/// ends; cos ψ < fallback_cos, or ε not reached within ⌈log2 len⌉ levels: lerp then normalise
+/// (what the fallback computes exactly); otherwise slerp (what the recurrence approximates).
+/// The ideal renderer's `--normalize slerp` is this without the fallbacks, so on coarse
+/// meshes, where many spans fall back, it is not znorm's counterpart (docs/stress.md).
+pub fn ideal_znorm_with_fallbacks(scene: &Scene, sm: &ScreenMesh, fallback_cos: f64, eps: f64) -> crate::metrics::Image {
+    use crate::shade::ideal::to_u8;
+    let light = IdealLight::new(scene);
+    let (w, h) = (sm.width, sm.height);
+    let mut image = crate::metrics::Image::new(w, h, scene.background);
+    let mut depth = vec![f64::INFINITY; w as usize * h as usize];
+    let sb = sm.subpixel_bits;
+    for t in &sm.tris {
+        let v = [(t.v[0].x, t.v[0].y), (t.v[1].x, t.v[1].y), (t.v[2].x, t.v[2].y)];
+        let d = area2(&v) as f64;
+        let weights = |px: i64, py: i64| {
+            let (cx, cy) = ((px << sb) + (1 << (sb - 1)), (py << sb) + (1 << (sb - 1)));
+            let e = |a: (i64, i64), b: (i64, i64)| ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64;
+            [e(v[1], v[2]) / d, e(v[2], v[0]) / d, e(v[0], v[1]) / d]
+        };
+        for_each_span(&v, sb, w, h, |y, x0, x1| {
+            let nat = |x: u32| {
+                let b = weights(x as i64, y as i64);
+                t.v[0].normal * b[0] + t.v[1].normal * b[1] + t.v[2].normal * b[2]
+            };
+            let len = x1 - x0 - 1;
+            let (na, nb) = (nat(x0).normalize_or_zero(), nat(x1 - 1).normalize_or_zero());
+            let c = na.dot(nb);
+            let recur = len > 1 && c >= fallback_cos && {
+                let kmax = crate::shade::znorm::max_levels(len);
+                let mut z = (2.0 + 2.0 * c).max(0.0).sqrt();
+                let mut k = 0;
+                loop {
+                    if 2.0 - z <= 2.0 * eps {
+                        break true;
+                    }
+                    if k == kmax {
+                        break false;
+                    }
+                    k += 1;
+                    z = (2.0 + z).sqrt();
+                }
+            };
+            for x in x0..x1 {
+                let b = weights(x as i64, y as i64);
+                let z = t.v[0].z * b[0] + t.v[1].z * b[1] + t.v[2].z * b[2];
+                let idx = y as usize * w as usize + x as usize;
+                if z >= depth[idx] {
+                    continue;
+                }
+                let i = x - x0;
+                let n = if len == 0 || i == 0 {
+                    na
+                } else if i == len {
+                    nb
+                } else if recur {
+                    slerp_unit(na, nb, i as f64 / len as f64)
+                } else {
+                    nat(x).normalize_or_zero()
+                };
+                depth[idx] = z;
+                image.pixels[idx] = light.shade(n).map(to_u8);
+            }
+        });
+    }
+    image
+}

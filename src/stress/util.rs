@@ -11,6 +11,8 @@ use crate::scene::file::{assemble, Look};
 use crate::scene::primitives;
 use crate::scene::screen::{project, ProjectConfig, ScreenMesh, ScreenTri, ScreenVertex};
 use crate::scene::Scene;
+use crate::shade::datapath::Datapath;
+use crate::shade::frame::Frame;
 use crate::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
 /// SplitMix64: a tiny seeded generator, identical on every machine.
@@ -107,11 +109,17 @@ pub struct Comparison {
     pub writes: u64,
 }
 
-/// Renders with the reference and the ideal renderer and compares them.
+/// Renders with the reference and the exact counterpart (the ideal renderer; for Phong+znorm,
+/// [`super::probe::ideal_znorm_with_fallbacks`]) and compares them.
 pub fn compare(scene: &Scene, screen: &ScreenMesh, f: &Functional, c: &ShadeConfig) -> Result<Comparison, String> {
     let r = reference::render(scene, screen, f, c).map_err(|e| format!("reference: {e}"))?;
-    let ic = ShadeConfig { normalize: if c.normalize == Normalize::Znorm { Normalize::Slerp } else { c.normalize }, ..*c };
-    let (im, _) = ideal::render(scene, screen, &ic).map_err(|e| format!("ideal: {e}"))?;
+    let im = if c.normalize == Normalize::Znorm && c.method == Method::Phong {
+        let dp = Datapath::new(f, scene.material.n);
+        let fr = Frame::new(scene, f, &dp);
+        super::probe::ideal_znorm_with_fallbacks(scene, screen, f.znorm.fallback_cos, fr.znorm_eps)
+    } else {
+        ideal::render(scene, screen, c).map_err(|e| format!("ideal: {e}"))?.0
+    };
     Ok(Comparison { nmse: nmse(&im, &r.image), saturations: saturations(&r.units), writes: r.stats.writes })
 }
 

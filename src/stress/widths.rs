@@ -17,7 +17,11 @@ use crate::scene::screen::ScreenMesh;
 use crate::scene::{Mesh, Scene};
 use crate::shade::{Method, Normalize, ShadeConfig};
 
+use crate::shade::datapath::Datapath;
+use crate::shade::frame::Frame;
+
 use super::bounds::NMSE_MAX;
+use super::probe::ideal_znorm_with_fallbacks;
 use super::util::{cfg, screen_of};
 
 /// Image side of the search.
@@ -184,9 +188,13 @@ pub fn overlap_scene() -> Result<Scene, String> {
     assemble("overlap", m, &Look { resolution: [SIDE, SIDE], ..Look::default() })
 }
 
-fn ideal_of(sc: &Scene, sm: &ScreenMesh, c: &ShadeConfig) -> Image {
-    let ic = ShadeConfig { normalize: if c.normalize == Normalize::Znorm { Normalize::Slerp } else { c.normalize }, ..*c };
-    ideal::render(sc, sm, &ic).map(|r| r.0).unwrap_or_else(|_| Image::new(sm.width, sm.height, sc.background))
+fn ideal_of(sc: &Scene, sm: &ScreenMesh, c: &ShadeConfig, base: &Functional) -> Image {
+    if c.normalize == Normalize::Znorm {
+        let dp = Datapath::new(base, sc.material.n);
+        let fr = Frame::new(sc, base, &dp);
+        return ideal_znorm_with_fallbacks(sc, sm, base.znorm.fallback_cos, fr.znorm_eps);
+    }
+    ideal::render(sc, sm, c).map(|r| r.0).unwrap_or_else(|_| Image::new(sm.width, sm.height, sc.background))
 }
 
 fn scenes_for(base: &Functional) -> Result<Vec<TestScene>, String> {
@@ -206,7 +214,7 @@ fn scenes_for(base: &Functional) -> Result<Vec<TestScene>, String> {
     list.push(("overlap".into(), overlap_scene()?));
     for (name, scene) in list {
         let screen = screen_of(&scene, base);
-        let ideal = all.par_iter().map(|c| (*c, ideal_of(&scene, &screen, c))).collect();
+        let ideal = all.par_iter().map(|c| (*c, ideal_of(&scene, &screen, c, base))).collect();
         out.push(TestScene { name, scene, screen, ideal });
     }
     Ok(out)
