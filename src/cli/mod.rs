@@ -16,5 +16,7 @@ pub fn one_sentence(e: &anyhow::Error) -> String {
         }
         s.push_str(&cause.to_string());
     }
-    s
+    // One line even when a message quotes input holding control characters (a scene-file key
+    // with "\n" in it, found by fuzzing): escape them.
+    s.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
 }

@@ -44,17 +44,28 @@ pub fn run(a: &StressArgs) -> Result<i32> {
     let devices: Vec<DeviceFile> = if a.hw.is_empty() {
         stress::devices::shipped()?
     } else {
-        a.hw.iter().map(|p| DeviceFile::load(p)).collect::<Result<_, _>>()?
+        a.hw.iter()
+            .map(|p| DeviceFile::load(p))
+            .collect::<Result<_, _>>()?
     };
     let known: Vec<&str> = stress::suite().iter().map(|c| c.name).collect();
     if let Some(bad) = a.cases.iter().find(|c| !known.contains(&c.as_str())) {
-        bail!("--case {bad}: no such case; the cases are {}", known.join(", "));
+        bail!(
+            "--case {bad}: no such case; the cases are {}",
+            known.join(", ")
+        );
     }
-    let named: Vec<(String, shadesim::hw::Functional)> = devices.iter().map(|d| (d.name.clone(), d.functional.clone())).collect();
+    let named: Vec<(String, shadesim::hw::Functional)> = devices
+        .iter()
+        .map(|d| (d.name.clone(), d.functional.clone()))
+        .collect();
     let mut rows = Vec::new();
     if !a.widths {
         if !a.json {
-            println!("{:<20} {:<44} {:<6} {:>11} {:>11}  {:<18} detail", "case", "devices", "result", "worst", "threshold", "metric");
+            println!(
+                "{:<20} {:<44} {:<6} {:>11} {:>11}  {:<18} detail",
+                "case", "devices", "result", "worst", "threshold", "metric"
+            );
         }
         rows = stress::run_suite(&named, &a.cases, |r| {
             if !a.json {
@@ -79,13 +90,18 @@ pub fn run(a: &StressArgs) -> Result<i32> {
             let t = widths::search(&v.func).map_err(anyhow::Error::msg)?;
             if !a.json {
                 println!("\nsmallest safe fraction bits (NMSE ≤ 1e-4 against the exact counterpart, no new saturation), {}:", v.label);
-                println!("{:<20} {:>7} {:>12} {:>12}  one bit below", "datapath", "default", "smallest", "NMSE there");
+                println!(
+                    "{:<20} {:>7} {:>12} {:>12}  one bit below",
+                    "datapath", "default", "smallest", "NMSE there"
+                );
                 for r in &t {
                     println!(
                         "{:<20} {:>7} {:>12} {:>12}  {}",
                         r.field.name(),
                         r.default_bits,
-                        r.smallest_safe.map(|b| b.to_string()).unwrap_or("none".into()),
+                        r.smallest_safe
+                            .map(|b| b.to_string())
+                            .unwrap_or("none".into()),
                         fmt(r.nmse_at_safe),
                         r.broke
                     );
@@ -94,13 +110,30 @@ pub fn run(a: &StressArgs) -> Result<i32> {
             tables.push((v.label.clone(), t));
         }
     }
-    let failed = rows.iter().filter(|r| r.measured.outcome == Outcome::Fail).count();
+    let failed = rows
+        .iter()
+        .filter(|r| r.measured.outcome == Outcome::Fail)
+        .count();
     if a.json {
-        let j = StressJson { schema_version: 1, pass: failed == 0, cases: &rows, widths: &tables };
+        let j = StressJson {
+            schema_version: 1,
+            pass: failed == 0,
+            cases: &rows,
+            widths: &tables,
+        };
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else if !rows.is_empty() {
-        let limits = rows.iter().filter(|r| r.measured.outcome == Outcome::Limit).count();
-        println!("\n{} rows: {} pass, {} documented limits, {} fail", rows.len(), rows.len() - limits - failed, limits, failed);
+        let limits = rows
+            .iter()
+            .filter(|r| r.measured.outcome == Outcome::Limit)
+            .count();
+        println!(
+            "\n{} rows: {} pass, {} documented limits, {} fail",
+            rows.len(),
+            rows.len() - limits - failed,
+            limits,
+            failed
+        );
     }
     Ok(if failed > 0 { 1 } else { 0 })
 }

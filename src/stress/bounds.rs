@@ -21,7 +21,9 @@ fn lsb(bits: u32) -> f64 {
 pub fn e_exact(f: &Functional, len: f64) -> f64 {
     let fm = &f.formats;
     let s = 2.0 * step(f.rounding.normalize);
-    s * (lsb(fm.len2.frac() + 2) / (len * len) + lsb(fm.rsqrt.frac() + 1) * len + 3f64.sqrt() / 2.0 * lsb(fm.normal.frac()))
+    s * (lsb(fm.len2.frac() + 2) / (len * len)
+        + lsb(fm.rsqrt.frac() + 1) * len
+        + 3f64.sqrt() / 2.0 * lsb(fm.normal.frac()))
 }
 
 /// Whether exact normalisation of a raw normal of length `len` stays inside the len2 and rsqrt
@@ -62,9 +64,20 @@ impl ZBounds {
         let delta_c = sl * lsb(fm.dot.frac() + 1) + 2.0 * e_end;
         let z1min = (2.0 + 2.0 * f.znorm.fallback_cos).max(0.0).sqrt();
         let d = delta_c / z1min + sn * 1.3 * lsb(fm.znorm_z.frac());
-        let per_level = d / z1min + sn * lsb(fm.znorm_recip.frac()) + sn * 3f64.sqrt() * lsb(fm.normal.frac());
-        let pixel_extra = sn * 3f64.sqrt() / 2.0 * lsb(fm.normal.frac()) + 4.0 * eps * lsb(fm.znorm_u.frac()) + d / 2.0;
-        ZBounds { e_end, delta_c, z1min, d, per_level, eps, pixel_extra }
+        let per_level =
+            d / z1min + sn * lsb(fm.znorm_recip.frac()) + sn * 3f64.sqrt() * lsb(fm.normal.frac());
+        let pixel_extra = sn * 3f64.sqrt() / 2.0 * lsb(fm.normal.frac())
+            + 4.0 * eps * lsb(fm.znorm_u.frac())
+            + d / 2.0;
+        ZBounds {
+            e_end,
+            delta_c,
+            z1min,
+            d,
+            per_level,
+            eps,
+            pixel_extra,
+        }
     }
 
     /// B_node(k): a node at level k.
@@ -102,7 +115,13 @@ mod tests {
         let z = ZBounds::new(&f, 1.0 / (238.0 * 101.0));
         assert!((z.per_level - 8.6e-5).abs() < 0.3e-5, "{}", z.per_level);
         assert!((z.node(8) - 7.1e-4).abs() < 0.3e-4, "{}", z.node(8));
-        let f1 = Functional { znorm: crate::hw::Znorm { fallback_cos: -1.0, ..f.znorm }, ..f };
+        let f1 = Functional {
+            znorm: crate::hw::Znorm {
+                fallback_cos: -1.0,
+                ..f.znorm
+            },
+            ..f
+        };
         assert!(ZBounds::new(&f1, 1e-4).node(1).is_infinite());
     }
 }

@@ -14,5 +14,8 @@ pub const SHIPPED: &[(&str, &str)] = &[
 
 /// Parses every shipped device file.
 pub fn shipped() -> Result<Vec<DeviceFile>, HwError> {
-    SHIPPED.iter().map(|(p, t)| DeviceFile::parse(t, p)).collect()
+    SHIPPED
+        .iter()
+        .map(|(p, t)| DeviceFile::parse(t, p))
+        .collect()
 }

@@ -37,7 +37,10 @@ pub fn case(v: &Variant) -> Measured {
     let reset = reset_peak();
     let mesh = primitives::ico_sphere(LEVEL);
     let (nv, nt) = (mesh.positions.len() as u64, mesh.triangles.len() as u64);
-    let look = Look { resolution: [SIDE, SIDE], ..Look::default() };
+    let look = Look {
+        resolution: [SIDE, SIDE],
+        ..Look::default()
+    };
     let scene = match assemble("mesh_1m", mesh, &look) {
         Ok(s) => s,
         Err(e) => return Measured::judge(f64::INFINITY, 0.0, "bytes", vec![e], String::new()),
@@ -71,13 +74,22 @@ pub fn case(v: &Variant) -> Measured {
     match (base, peak, reset) {
         (Some(b), Some(p), true) => {
             let growth = p.saturating_sub(b);
-            Measured::judge(growth as f64, bound as f64, "bytes", problems, detail(&mib(growth)))
+            Measured::judge(
+                growth as f64,
+                bound as f64,
+                "bytes",
+                problems,
+                detail(&mib(growth)),
+            )
         }
         _ => {
             let mut m = Measured::judge(0.0, bound as f64, "bytes", problems, detail("unmeasured"));
             if m.outcome == Outcome::Pass {
                 m.outcome = Outcome::Limit;
-                m.detail = format!("no /proc/self/status or clear_refs on this system: memory not measured; {}", m.detail);
+                m.detail = format!(
+                    "no /proc/self/status or clear_refs on this system: memory not measured; {}",
+                    m.detail
+                );
             }
             m
         }

@@ -70,13 +70,25 @@ pub struct Measured {
 
 impl Measured {
     /// A verdict from `worst ≤ threshold` plus any hard failures listed in `problems`.
-    pub fn judge(worst: f64, threshold: f64, metric: &'static str, problems: Vec<String>, detail: String) -> Measured {
+    pub fn judge(
+        worst: f64,
+        threshold: f64,
+        metric: &'static str,
+        problems: Vec<String>,
+        detail: String,
+    ) -> Measured {
         let ok = problems.is_empty() && worst <= threshold && worst.is_finite();
         let mut d = detail;
         if !problems.is_empty() {
             d = format!("{}; {d}", problems.join("; "));
         }
-        Measured { outcome: if ok { Outcome::Pass } else { Outcome::Fail }, worst, threshold, metric, detail: d }
+        Measured {
+            outcome: if ok { Outcome::Pass } else { Outcome::Fail },
+            worst,
+            threshold,
+            metric,
+            detail: d,
+        }
     }
 }
 
@@ -150,17 +162,83 @@ pub struct CaseResult {
 pub fn suite() -> Vec<Case> {
     const R: &[Model] = &[Model::Reference];
     vec![
-        Case { name: "znorm_antiparallel", about: "z-recurrence and its fallbacks, cos ψ from 1 to −1", variants: Variants::Devices, models: R, reference: znorm::case },
-        Case { name: "span_walk", about: "spans of 1..8192 px: incremental walk = direct evaluation", variants: Variants::Devices, models: R, reference: walk::case },
-        Case { name: "pow_n", about: "pow units at n = 1..10000 against exact x^n", variants: Variants::DevicesAndPowKinds, models: R, reference: pow::case },
-        Case { name: "triangles_subpixel", about: "20 000 sub-pixel triangles", variants: Variants::Devices, models: R, reference: tris::subpixel },
-        Case { name: "triangles_sliver", about: "slivers 64..8192 px long, 1 sub-pixel unit to 2 px high", variants: Variants::Devices, models: R, reference: tris::sliver },
-        Case { name: "triangles_giant", about: "guard-band-sized triangles and a clipped ×10^6 plane", variants: Variants::Devices, models: R, reference: tris::giant },
-        Case { name: "coords_limit", about: "vertices at the coordinate limits, area2 = 1, depth 0→1", variants: Variants::Devices, models: R, reference: tris::coords_limit },
-        Case { name: "teapot_degenerate", about: "teapot poles and degenerate patches, levels 1..32", variants: Variants::Devices, models: R, reference: scenes::teapot_degenerate },
-        Case { name: "zero_normals", about: "zero and non-unit normals, fixed point and scene level", variants: Variants::Devices, models: R, reference: scenes::zero_normals },
-        Case { name: "mesh_1m", about: "1.3 M triangles at 1024×1024: memory O(mesh + framebuffer)", variants: Variants::Devices, models: R, reference: memory::case },
-        Case { name: "no_nan", about: "built-in and hostile scenes: finite boundary, no NaN in f64", variants: Variants::Devices, models: R, reference: scenes::no_nan },
+        Case {
+            name: "znorm_antiparallel",
+            about: "z-recurrence and its fallbacks, cos ψ from 1 to −1",
+            variants: Variants::Devices,
+            models: R,
+            reference: znorm::case,
+        },
+        Case {
+            name: "span_walk",
+            about: "spans of 1..8192 px: incremental walk = direct evaluation",
+            variants: Variants::Devices,
+            models: R,
+            reference: walk::case,
+        },
+        Case {
+            name: "pow_n",
+            about: "pow units at n = 1..10000 against exact x^n",
+            variants: Variants::DevicesAndPowKinds,
+            models: R,
+            reference: pow::case,
+        },
+        Case {
+            name: "triangles_subpixel",
+            about: "20 000 sub-pixel triangles",
+            variants: Variants::Devices,
+            models: R,
+            reference: tris::subpixel,
+        },
+        Case {
+            name: "triangles_sliver",
+            about: "slivers 64..8192 px long, 1 sub-pixel unit to 2 px high",
+            variants: Variants::Devices,
+            models: R,
+            reference: tris::sliver,
+        },
+        Case {
+            name: "triangles_giant",
+            about: "guard-band-sized triangles and a clipped ×10^6 plane",
+            variants: Variants::Devices,
+            models: R,
+            reference: tris::giant,
+        },
+        Case {
+            name: "coords_limit",
+            about: "vertices at the coordinate limits, area2 = 1, depth 0→1",
+            variants: Variants::Devices,
+            models: R,
+            reference: tris::coords_limit,
+        },
+        Case {
+            name: "teapot_degenerate",
+            about: "teapot poles and degenerate patches, levels 1..32",
+            variants: Variants::Devices,
+            models: R,
+            reference: scenes::teapot_degenerate,
+        },
+        Case {
+            name: "zero_normals",
+            about: "zero and non-unit normals, fixed point and scene level",
+            variants: Variants::Devices,
+            models: R,
+            reference: scenes::zero_normals,
+        },
+        Case {
+            name: "mesh_1m",
+            about: "1.3 M triangles at 1024×1024: memory O(mesh + framebuffer)",
+            variants: Variants::Devices,
+            models: R,
+            reference: memory::case,
+        },
+        Case {
+            name: "no_nan",
+            about: "built-in and hostile scenes: finite boundary, no NaN in f64",
+            variants: Variants::Devices,
+            models: R,
+            reference: scenes::no_nan,
+        },
     ]
 }
 
@@ -174,7 +252,10 @@ pub fn group_devices(devices: &[(String, Functional)]) -> Vec<Variant> {
                 v.label.push(',');
                 v.label.push_str(name);
             }
-            None => out.push(Variant { label: name.clone(), func: f.clone() }),
+            None => out.push(Variant {
+                label: name.clone(),
+                func: f.clone(),
+            }),
         }
     }
     out
@@ -190,7 +271,13 @@ pub fn pow_kind_variants() -> Vec<Variant> {
     ];
     kinds
         .iter()
-        .map(|(l, p)| Variant { label: l.to_string(), func: Functional { pow: *p, ..Functional::default() } })
+        .map(|(l, p)| Variant {
+            label: l.to_string(),
+            func: Functional {
+                pow: *p,
+                ..Functional::default()
+            },
+        })
         .collect()
 }
 
@@ -200,7 +287,13 @@ pub fn run_case(case: &Case, model: Model, variant: &Variant) -> CaseResult {
     let measured = match model {
         Model::Reference => (case.reference)(variant),
     };
-    CaseResult { case: case.name, variant: variant.label.clone(), model, measured, seconds: t0.elapsed().as_secs_f64() }
+    CaseResult {
+        case: case.name,
+        variant: variant.label.clone(),
+        model,
+        measured,
+        seconds: t0.elapsed().as_secs_f64(),
+    }
 }
 
 /// Runs the named cases (all when `only` is empty) on every variant and model, calling

@@ -45,9 +45,18 @@ fn build(f: &Functional, n: u32) -> Result<Unit, String> {
             let w = PowSquareMultiply::default_work_frac(inp, out, n);
             Unit::S(PowSquareMultiply::new(inp, out, n, w, r, o).map_err(e)?)
         }
-        PowConfig::Table { table_bits } => {
-            Unit::T(PowTable::new(inp, out, n, table_bits.min(inp.frac()), PowTable::default_entry_frac(out), r, o).map_err(e)?)
-        }
+        PowConfig::Table { table_bits } => Unit::T(
+            PowTable::new(
+                inp,
+                out,
+                n,
+                table_bits.min(inp.frac()),
+                PowTable::default_entry_frac(out),
+                r,
+                o,
+            )
+            .map_err(e)?,
+        ),
     })
 }
 
@@ -71,7 +80,13 @@ pub fn measure(f: &Functional, n: u32) -> Result<PowRow, String> {
             Unit::T(u) => u.pow(x),
         }
         .map_err(|e| e.to_string())?;
-        let (o, _) = pow_exact_raw(x as u64, inp.frac(), n, fo + ORACLE_EXTRA, crate::fixed::Rounding::HalfEven);
+        let (o, _) = pow_exact_raw(
+            x as u64,
+            inp.frac(),
+            n,
+            fo + ORACLE_EXTRA,
+            crate::fixed::Rounding::HalfEven,
+        );
         let err = ((q as i128) << ORACLE_EXTRA) - o as i128;
         worst = worst.max(err.unsigned_abs() as f64 / scale);
     }
@@ -95,7 +110,12 @@ pub fn case(v: &Variant) -> Measured {
                 // The oracle itself is within 2^-25 output LSB.
                 let ratio = r.worst / r.bound.max(1e-300);
                 if r.worst > r.bound + pow2m(ORACLE_EXTRA) {
-                    problems.push(format!("n = {}: worst {} LSB exceeds the bound {}", r.n, g(r.worst), g(r.bound)));
+                    problems.push(format!(
+                        "n = {}: worst {} LSB exceeds the bound {}",
+                        r.n,
+                        g(r.worst),
+                        g(r.bound)
+                    ));
                 }
                 worst = worst.max(ratio);
                 parts.push(format!("n={}: {}/{}", r.n, g(r.worst), g(r.bound)));
@@ -113,7 +133,13 @@ pub fn case(v: &Variant) -> Measured {
             }
         }
     }
-    let mut m = Measured::judge(worst, 1.0, "error/bound", problems, format!("worst/bound in pow LSBs: {}", parts.join(", ")));
+    let mut m = Measured::judge(
+        worst,
+        1.0,
+        "error/bound",
+        problems,
+        format!("worst/bound in pow LSBs: {}", parts.join(", ")),
+    );
     if m.outcome == Outcome::Pass && !limits.is_empty() {
         m.outcome = Outcome::Limit;
         m.detail = format!("{} — {}", limits.join("; "), m.detail);

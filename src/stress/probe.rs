@@ -59,7 +59,10 @@ pub fn check_screen(sm: &ScreenMesh, limit: i64) -> (NanCount, Vec<String>) {
                 problems.push(format!("triangle {i}: normal length {l}"));
             }
             if v.x.abs() > limit || v.y.abs() > limit {
-                problems.push(format!("triangle {i}: vertex ({}, {}) beyond ±{limit}", v.x, v.y));
+                problems.push(format!(
+                    "triangle {i}: vertex ({}, {}) beyond ±{limit}",
+                    v.x, v.y
+                ));
             }
         }
         if problems.len() > 4 {
@@ -76,7 +79,11 @@ pub fn probe_ideal(scene: &Scene, sm: &ScreenMesh) -> NanCount {
     let mut c = NanCount::default();
     let sb = sm.subpixel_bits;
     for t in &sm.tris {
-        let v = [(t.v[0].x, t.v[0].y), (t.v[1].x, t.v[1].y), (t.v[2].x, t.v[2].y)];
+        let v = [
+            (t.v[0].x, t.v[0].y),
+            (t.v[1].x, t.v[1].y),
+            (t.v[2].x, t.v[2].y),
+        ];
         let d = area2(&v) as f64;
         c.v(d);
         let vc = [0, 1, 2].map(|i| light.shade(t.v[i].normal).map(|x| x.clamp(0.0, 255.0)));
@@ -84,7 +91,9 @@ pub fn probe_ideal(scene: &Scene, sm: &ScreenMesh) -> NanCount {
         c.c3(light.shade(t.face_normal));
         let weights = |px: i64, py: i64| {
             let (cx, cy) = ((px << sb) + (1 << (sb - 1)), (py << sb) + (1 << (sb - 1)));
-            let e = |a: (i64, i64), b: (i64, i64)| ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64;
+            let e = |a: (i64, i64), b: (i64, i64)| {
+                ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64
+            };
             [e(v[1], v[2]) / d, e(v[2], v[0]) / d, e(v[0], v[1]) / d]
         };
         for_each_span(&v, sb, sm.width, sm.height, |y, x0, x1| {
@@ -99,13 +108,16 @@ pub fn probe_ideal(scene: &Scene, sm: &ScreenMesh) -> NanCount {
                 let b = weights(x as i64, y as i64);
                 b.iter().for_each(|&w| c.v(w));
                 c.v(t.v[0].z * b[0] + t.v[1].z * b[1] + t.v[2].z * b[2]);
-                for ch in 0..3 {
-                    c.v(vc[0][ch] * b[0] + vc[1][ch] * b[1] + vc[2][ch] * b[2]);
-                }
+                let g = |ch: usize| vc[0][ch] * b[0] + vc[1][ch] * b[1] + vc[2][ch] * b[2];
+                c.c3([g(0), g(1), g(2)]);
                 let n = nat(x);
                 c.v3(n);
                 c.c3(light.shade(n.normalize_or_zero()));
-                let sl = if len == 0.0 { na } else { slerp_unit(na, nb, (x - x0) as f64 / len) };
+                let sl = if len == 0.0 {
+                    na
+                } else {
+                    slerp_unit(na, nb, (x - x0) as f64 / len)
+                };
                 c.v3(sl);
                 c.c3(light.shade(sl));
             }
@@ -120,7 +132,12 @@ pub fn probe_ideal(scene: &Scene, sm: &ScreenMesh) -> NanCount {
 /// (what the fallback computes exactly); otherwise slerp (what the recurrence approximates).
 /// The ideal renderer's `--normalize slerp` is this without the fallbacks, so on coarse
 /// meshes, where many spans fall back, it is not znorm's counterpart (docs/stress.md).
-pub fn ideal_znorm_with_fallbacks(scene: &Scene, sm: &ScreenMesh, fallback_cos: f64, eps: f64) -> crate::metrics::Image {
+pub fn ideal_znorm_with_fallbacks(
+    scene: &Scene,
+    sm: &ScreenMesh,
+    fallback_cos: f64,
+    eps: f64,
+) -> crate::metrics::Image {
     use crate::shade::ideal::to_u8;
     let light = IdealLight::new(scene);
     let (w, h) = (sm.width, sm.height);
@@ -128,11 +145,17 @@ pub fn ideal_znorm_with_fallbacks(scene: &Scene, sm: &ScreenMesh, fallback_cos: 
     let mut depth = vec![f64::INFINITY; w as usize * h as usize];
     let sb = sm.subpixel_bits;
     for t in &sm.tris {
-        let v = [(t.v[0].x, t.v[0].y), (t.v[1].x, t.v[1].y), (t.v[2].x, t.v[2].y)];
+        let v = [
+            (t.v[0].x, t.v[0].y),
+            (t.v[1].x, t.v[1].y),
+            (t.v[2].x, t.v[2].y),
+        ];
         let d = area2(&v) as f64;
         let weights = |px: i64, py: i64| {
             let (cx, cy) = ((px << sb) + (1 << (sb - 1)), (py << sb) + (1 << (sb - 1)));
-            let e = |a: (i64, i64), b: (i64, i64)| ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64;
+            let e = |a: (i64, i64), b: (i64, i64)| {
+                ((b.0 - a.0) * (cy - a.1) - (b.1 - a.1) * (cx - a.0)) as f64
+            };
             [e(v[1], v[2]) / d, e(v[2], v[0]) / d, e(v[0], v[1]) / d]
         };
         for_each_span(&v, sb, w, h, |y, x0, x1| {

@@ -24,27 +24,58 @@ fn coord_limit(f: &Functional, sc: &Scene) -> i64 {
 
 /// Reference vs ideal, screen and probe checks for one scene; pushes problems, returns the
 /// worst NMSE and a summary.
-fn scene_checks(name: &str, sc: &Scene, f: &Functional, allow_rsqrt: bool, problems: &mut Vec<String>) -> (f64, String) {
+fn scene_checks(
+    name: &str,
+    sc: &Scene,
+    f: &Functional,
+    allow_rsqrt: bool,
+    problems: &mut Vec<String>,
+) -> (f64, String) {
     let sm = screen_of(sc, f);
     let (sc_nan, sp) = check_screen(&sm, coord_limit(f, sc));
     problems.extend(sp.into_iter().map(|p| format!("{name}: {p}")));
     let pr = probe_ideal(sc, &sm);
     if sc_nan.bad + pr.bad > 0 {
-        problems.push(format!("{name}: {} non-finite screen values, {} non-finite ideal values", sc_nan.bad, pr.bad));
+        problems.push(format!(
+            "{name}: {} non-finite screen values, {} non-finite ideal values",
+            sc_nan.bad, pr.bad
+        ));
     }
     let mut worst = 0.0f64;
-    let mut parts = vec![format!("{name}: {} tris, {} f64 values probed", sm.tris.len(), pr.checked + sc_nan.checked)];
+    let mut parts = vec![format!(
+        "{name}: {} tris, {} f64 values probed",
+        sm.tris.len(),
+        pr.checked + sc_nan.checked
+    )];
     for c in image_cfgs() {
         match compare(sc, &sm, f, &c) {
             Ok(r) => {
                 let n = r.nmse.unwrap_or(0.0);
                 worst = worst.max(n);
-                let bad: Vec<_> = r.saturations.iter().filter(|(u, _)| !(allow_rsqrt && *u == "rsqrt")).collect();
+                let bad: Vec<_> = r
+                    .saturations
+                    .iter()
+                    .filter(|(u, _)| !(allow_rsqrt && *u == "rsqrt"))
+                    .collect();
                 if !bad.is_empty() {
                     problems.push(format!("{name} {}: saturations {bad:?}", c.label()));
                 }
-                let rs: u64 = r.saturations.iter().filter(|(u, _)| *u == "rsqrt").map(|(_, n)| n).sum();
-                parts.push(format!("{} {}{}", c.label(), g(n), if rs > 0 { format!(" (rsqrt sat {rs})") } else { String::new() }));
+                let rs: u64 = r
+                    .saturations
+                    .iter()
+                    .filter(|(u, _)| *u == "rsqrt")
+                    .map(|(_, n)| n)
+                    .sum();
+                parts.push(format!(
+                    "{} {}{}",
+                    c.label(),
+                    g(n),
+                    if rs > 0 {
+                        format!(" (rsqrt sat {rs})")
+                    } else {
+                        String::new()
+                    }
+                ));
             }
             Err(e) => problems.push(format!("{name} {}: {e}", c.label())),
         }
@@ -62,14 +93,24 @@ pub fn teapot_degenerate(v: &Variant) -> Measured {
         let mesh = primitives::teapot(level);
         let zero_area = primitives::zero_area_triangles(&mesh);
         if let Some(ns) = &mesh.normals {
-            let bad = ns.iter().filter(|n| !(n.is_finite() && (n.length() == 0.0 || (n.length() - 1.0).abs() < 1e-9))).count();
+            let bad = ns
+                .iter()
+                .filter(|n| {
+                    !(n.is_finite() && (n.length() == 0.0 || (n.length() - 1.0).abs() < 1e-9))
+                })
+                .count();
             if bad > 0 {
-                problems.push(format!("level {level}: {bad} mesh normals neither unit nor zero"));
+                problems.push(format!(
+                    "level {level}: {bad} mesh normals neither unit nor zero"
+                ));
             }
         } else {
             problems.push(format!("level {level}: the teapot has no normals"));
         }
-        let look = Look { resolution: [256, 256], ..Look::default() };
+        let look = Look {
+            resolution: [256, 256],
+            ..Look::default()
+        };
         match assemble("teapot", mesh, &look) {
             Ok(sc) => {
                 let (w, p) = scene_checks(&format!("level {level}"), &sc, f, true, &mut problems);
@@ -92,16 +133,22 @@ pub fn zero_normals(v: &Variant) -> Measured {
     let fr = Frame::new(&scene, f, &dp);
     // Fixed point: the zero normal.
     match dp.normalize_exact([0, 0, 0]) {
-        Ok(z) if z == [0, 0, 0] => {}
+        Ok([0, 0, 0]) => {}
         Ok(z) => problems.push(format!("normalize_exact(0) = {z:?}, not 0")),
         Err(e) => problems.push(format!("normalize_exact(0): {e}")),
     }
     if dp.rsqrt.counters().saturations != 1 {
-        problems.push(format!("rsqrt(0) counted {} saturations, expected 1", dp.rsqrt.counters().saturations));
+        problems.push(format!(
+            "rsqrt(0) counted {} saturations, expected 1",
+            dp.rsqrt.counters().saturations
+        ));
     }
     match dp.light([0, 0, 0], &fr) {
         Ok((acc, _)) if acc == fr.amb => {}
-        Ok((acc, _)) => problems.push(format!("a zero normal lights to {acc:?}, not the ambient {:?}", fr.amb)),
+        Ok((acc, _)) => problems.push(format!(
+            "a zero normal lights to {acc:?}, not the ambient {:?}",
+            fr.amb
+        )),
         Err(e) => problems.push(format!("light(0): {e}")),
     }
     // Non-unit raw normals of every length the units accept.
@@ -121,7 +168,8 @@ pub fn zero_normals(v: &Variant) -> Measured {
         tested += 1;
         match dp.normalize_exact(raw) {
             Ok(n) => {
-                let e = ((n.iter().map(|&c| fnm.to_f64(c).powi(2)).sum::<f64>()).sqrt() - 1.0).abs();
+                let e =
+                    ((n.iter().map(|&c| fnm.to_f64(c).powi(2)).sum::<f64>()).sqrt() - 1.0).abs();
                 let r = e / e_exact(f, rl);
                 if r > worst {
                     worst = r;
@@ -140,7 +188,14 @@ pub fn zero_normals(v: &Variant) -> Measured {
     }
     let mut nm = 0.0;
     let mut summary = String::new();
-    match assemble("zero_normals", m, &Look { resolution: [256, 256], ..Look::default() }) {
+    match assemble(
+        "zero_normals",
+        m,
+        &Look {
+            resolution: [256, 256],
+            ..Look::default()
+        },
+    ) {
         Ok(sc) => {
             let (w, p) = scene_checks("sphere", &sc, f, false, &mut problems);
             nm = w;
@@ -157,7 +212,13 @@ pub fn zero_normals(v: &Variant) -> Measured {
         format!("zero normal → 0 → ambient; {tested} raw normals 1/16 < |N| < 2: worst error/E_exact {} at |N| = {}; {summary}", g(worst), g(worst_len)),
     );
     if nm > NMSE_MAX {
-        out = Measured::judge(out.worst, 1.0, "error/bound", vec![format!("sphere NMSE {} > {NMSE_MAX}", g(nm))], out.detail);
+        out = Measured::judge(
+            out.worst,
+            1.0,
+            "error/bound",
+            vec![format!("sphere NMSE {} > {NMSE_MAX}", g(nm))],
+            out.detail,
+        );
     }
     out
 }
@@ -174,23 +235,110 @@ fn hostile_scenes() -> Vec<(&'static str, Result<Scene, String>)> {
         m.positions.iter_mut().for_each(|p| *p += DVec3::splat(d));
         m
     };
-    let look = Look { resolution: [64, 64], ..Look::default() };
-    let cam = |eye: [f64; 3], target: [f64; 3], projection: ProjectionSpec, near: f64, far: f64| Look {
-        camera: CameraSpec { eye: Some(eye), target: Some(target), up: Some([0.0, 1.0, 0.0]), direction: None, projection: Some(projection), near: Some(near), far: Some(far) },
-        ..look.clone()
+    let look = Look {
+        resolution: [64, 64],
+        ..Look::default()
     };
-    let persp = |deg: f64| ProjectionSpec::Perspective { fov_y_deg: Some(deg) };
+    let cam =
+        |eye: [f64; 3], target: [f64; 3], projection: ProjectionSpec, near: f64, far: f64| Look {
+            camera: CameraSpec {
+                eye: Some(eye),
+                target: Some(target),
+                up: Some([0.0, 1.0, 0.0]),
+                direction: None,
+                projection: Some(projection),
+                near: Some(near),
+                far: Some(far),
+            },
+            ..look.clone()
+        };
+    let persp = |deg: f64| ProjectionSpec::Perspective {
+        fov_y_deg: Some(deg),
+    };
     vec![
         ("coordinates ×1e300", assemble("big", scaled(1e300), &look)),
-        ("coordinates ×1e-300", assemble("tiny", scaled(1e-300), &look)),
-        ("translated by 1e308", assemble("far", shifted(1e308), &look)),
-        ("camera inside the object", assemble("inside", sphere(), &cam([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], persp(60.0), 0.01, 10.0))),
-        ("fov 0.001°", assemble("narrow", sphere(), &Look { camera: CameraSpec { projection: Some(persp(0.001)), ..CameraSpec::default() }, ..look.clone() })),
-        ("fov 179.9°", assemble("wide", sphere(), &Look { camera: CameraSpec { projection: Some(persp(179.9)), ..CameraSpec::default() }, ..look.clone() })),
-        ("eye at the target", assemble("eye", sphere(), &cam([0.0; 3], [0.0; 3], persp(30.0), 0.1, 10.0))),
-        ("near plane 1e-300", assemble("near", sphere(), &cam([0.0, 0.0, 4.0], [0.0; 3], persp(30.0), 1e-300, 10.0))),
-        ("light 1e-300", assemble("light", sphere(), &Look { light: DVec3::splat(1e-300), ..look.clone() })),
-        ("light 1e300", assemble("light", sphere(), &Look { light: DVec3::splat(1e300), ..look.clone() })),
+        (
+            "coordinates ×1e-300",
+            assemble("tiny", scaled(1e-300), &look),
+        ),
+        (
+            "translated by 1e308",
+            assemble("far", shifted(1e308), &look),
+        ),
+        (
+            "camera inside the object",
+            assemble(
+                "inside",
+                sphere(),
+                &cam([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], persp(60.0), 0.01, 10.0),
+            ),
+        ),
+        (
+            "fov 0.001°",
+            assemble(
+                "narrow",
+                sphere(),
+                &Look {
+                    camera: CameraSpec {
+                        projection: Some(persp(0.001)),
+                        ..CameraSpec::default()
+                    },
+                    ..look.clone()
+                },
+            ),
+        ),
+        (
+            "fov 179.9°",
+            assemble(
+                "wide",
+                sphere(),
+                &Look {
+                    camera: CameraSpec {
+                        projection: Some(persp(179.9)),
+                        ..CameraSpec::default()
+                    },
+                    ..look.clone()
+                },
+            ),
+        ),
+        (
+            "eye at the target",
+            assemble(
+                "eye",
+                sphere(),
+                &cam([0.0; 3], [0.0; 3], persp(30.0), 0.1, 10.0),
+            ),
+        ),
+        (
+            "near plane 1e-300",
+            assemble(
+                "near",
+                sphere(),
+                &cam([0.0, 0.0, 4.0], [0.0; 3], persp(30.0), 1e-300, 10.0),
+            ),
+        ),
+        (
+            "light 1e-300",
+            assemble(
+                "light",
+                sphere(),
+                &Look {
+                    light: DVec3::splat(1e-300),
+                    ..look.clone()
+                },
+            ),
+        ),
+        (
+            "light 1e300",
+            assemble(
+                "light",
+                sphere(),
+                &Look {
+                    light: DVec3::splat(1e300),
+                    ..look.clone()
+                },
+            ),
+        ),
     ]
 }
 
@@ -231,7 +379,9 @@ pub fn no_nan(v: &Variant) -> Measured {
                 problems.extend(p.into_iter().map(|p| format!("{name}: {p}")));
                 checked += a.checked + b.checked;
                 bad += a.bad + b.bad;
-                if let Err(e) = reference::render(&sc, &sm, f, &cfg(Method::Phong, Normalize::Znorm)) {
+                if let Err(e) =
+                    reference::render(&sc, &sm, f, &cfg(Method::Phong, Normalize::Znorm))
+                {
                     problems.push(format!("{name}: reference: {e}"));
                 }
                 names.push(format!("{name}: {} tris", sm.tris.len()));

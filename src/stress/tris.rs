@@ -33,7 +33,12 @@ pub fn exact_plane(t: &TriGeom, a: [i64; 3], g: u32, r: Rounding) -> [i128; 3] {
     let (cx, cy) = ((t.anchor.0 << s) + half, (t.anchor.1 << s) + half);
     let gx = div_round(numx << (s + g), d, r).0;
     let gy = div_round(numy << (s + g), d, r).0;
-    let a0 = div_round((a[0] as i128 * d + numx * (cx - x0) as i128 + numy * (cy - y0) as i128) << g, d, r).0;
+    let a0 = div_round(
+        (a[0] as i128 * d + numx * (cx - x0) as i128 + numy * (cy - y0) as i128) << g,
+        d,
+        r,
+    )
+    .0;
     [a0, gx, gy]
 }
 
@@ -47,11 +52,32 @@ pub fn plane_wraps(scene: &Scene, sm: &ScreenMesh, f: &Functional) -> Result<(u6
     let mut dp = Datapath::new(f, scene.material.n);
     let fr = Frame::new(scene, f, &dp);
     let mut sc = SetupCounters::default();
-    let (fm, ri, rs, gb) = (f.formats, f.rounding.input, f.rounding.setup, f.gradient_extra_bits);
+    let (fm, ri, rs, gb) = (
+        f.formats,
+        f.rounding.input,
+        f.rounding.setup,
+        f.gradient_extra_bits,
+    );
     let (mut wraps, mut widest) = (0u64, 0u32);
     for t in &sm.tris {
-        let gs = setup(&mut dp, &fr, t, sm.subpixel_bits, &cfg(Method::Gouraud, Normalize::Exact), &mut sc).map_err(|e| e.to_string())?;
-        let ps = setup(&mut dp, &fr, t, sm.subpixel_bits, &cfg(Method::Phong, Normalize::Exact), &mut sc).map_err(|e| e.to_string())?;
+        let gs = setup(
+            &mut dp,
+            &fr,
+            t,
+            sm.subpixel_bits,
+            &cfg(Method::Gouraud, Normalize::Exact),
+            &mut sc,
+        )
+        .map_err(|e| e.to_string())?;
+        let ps = setup(
+            &mut dp,
+            &fr,
+            t,
+            sm.subpixel_bits,
+            &cfg(Method::Phong, Normalize::Exact),
+            &mut sc,
+        )
+        .map_err(|e| e.to_string())?;
         let z = [0, 1, 2].map(|i| quantize(t.v[i].z, fm.depth, ri));
         let vn = [0, 1, 2].map(|i| quantize3(t.v[i].normal, fm.normal, ri));
         let mut cols = [[0i64; 3]; 3];
@@ -60,7 +86,12 @@ pub fn plane_wraps(scene: &Scene, sm: &ScreenMesh, f: &Functional) -> Result<(u6
         }
         let mut check = |p: &Plane, a: [i64; 3]| {
             let e = exact_plane(&gs.geom, a, gb, rs);
-            widest = widest.max(e.iter().map(|v| 128 - v.unsigned_abs().leading_zeros()).max().unwrap_or(0));
+            widest = widest.max(
+                e.iter()
+                    .map(|v| 128 - v.unsigned_abs().leading_zeros())
+                    .max()
+                    .unwrap_or(0),
+            );
             wraps += !same(p, e) as u64;
         };
         check(&gs.depth, z);
@@ -82,9 +113,14 @@ pub fn judge_mesh(scenes: &[(&str, &Scene, &ScreenMesh)], f: &Functional) -> Mea
         match plane_wraps(scene, sm, f) {
             Ok((w, bits)) => {
                 if w > 0 {
-                    problems.push(format!("{name}: {w} plane values wrapped in i64 (exact values need {bits} bits)"));
+                    problems.push(format!(
+                        "{name}: {w} plane values wrapped in i64 (exact values need {bits} bits)"
+                    ));
                 }
-                parts.push(format!("{name}: {} tris, planes ≤ {bits} bits", sm.tris.len()));
+                parts.push(format!(
+                    "{name}: {} tris, planes ≤ {bits} bits",
+                    sm.tris.len()
+                ));
             }
             Err(e) => problems.push(format!("{name}: setup: {e}")),
         }
@@ -95,9 +131,18 @@ pub fn judge_mesh(scenes: &[(&str, &Scene, &ScreenMesh)], f: &Functional) -> Mea
                         worst = worst.max(n);
                     }
                     if !r.saturations.is_empty() {
-                        problems.push(format!("{name} {}: saturations {:?}", c.label(), r.saturations));
+                        problems.push(format!(
+                            "{name} {}: saturations {:?}",
+                            c.label(),
+                            r.saturations
+                        ));
                     }
-                    parts.push(format!("{}: NMSE {} ({} px)", c.label(), r.nmse.map(g).unwrap_or("undefined".into()), r.writes));
+                    parts.push(format!(
+                        "{}: NMSE {} ({} px)",
+                        c.label(),
+                        r.nmse.map(g).unwrap_or("undefined".into()),
+                        r.writes
+                    ));
                 }
                 Err(e) => problems.push(format!("{name} {}: {e}", c.label())),
             }
@@ -117,7 +162,12 @@ pub fn subpixel(v: &Variant) -> Measured {
     for i in 0..20_000i64 {
         let p = (i * 3) % 65536;
         let (px, py) = (p % 256, p / 256);
-        let vtx = |r: &mut Rng| (px * one + r.range(0, one - 1), py * one + r.range(0, one - 1));
+        let vtx = |r: &mut Rng| {
+            (
+                px * one + r.range(0, one - 1),
+                py * one + r.range(0, one - 1),
+            )
+        };
         let vv = [vtx(&mut rng), vtx(&mut rng), vtx(&mut rng)];
         let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
         let z = [0, 1, 2].map(|_| rng.unit());
@@ -142,7 +192,11 @@ fn sliver_mesh(f: &Functional, w: u32, h: u32, count: u32, max_len: f64, seed: u
         let x0 = rng.unit() * w as f64;
         let y0 = rng.unit() * h as f64;
         let p = |x: f64, y: f64| ((x * one).round() as i64, (y * one).round() as i64);
-        let vv = [p(x0, y0), p(x0 + len * c, y0 + len * sn), p(x0 + 0.5 * len * c - ht * sn, y0 + 0.5 * len * sn + ht * c)];
+        let vv = [
+            p(x0, y0),
+            p(x0 + len * c, y0 + len * sn),
+            p(x0 + 0.5 * len * c - ht * sn, y0 + 0.5 * len * sn + ht * c),
+        ];
         let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
         // Disjoint depth bands: no two slivers cross in depth, so f64 and fixed point agree
         // on visibility.
@@ -169,9 +223,13 @@ fn front_camera(perspective: bool) -> CameraSpec {
         up: Some([0.0, 1.0, 0.0]),
         direction: None,
         projection: Some(if perspective {
-            ProjectionSpec::Perspective { fov_y_deg: Some(60.0) }
+            ProjectionSpec::Perspective {
+                fov_y_deg: Some(60.0),
+            }
         } else {
-            ProjectionSpec::Orthographic { half_height: Some(1.0) }
+            ProjectionSpec::Orthographic {
+                half_height: Some(1.0),
+            }
         }),
         near: Some(1.0),
         far: Some(7.0),
@@ -183,14 +241,22 @@ fn front_camera(perspective: bool) -> CameraSpec {
 pub fn huge_plane_scene(perspective: bool) -> Result<Scene, String> {
     let mut m = primitives::plane(4);
     for p in m.positions.iter_mut() {
-        *p = if perspective { DVec3::new(p.x * 1e6, -0.5, -p.y * 1e6) } else { *p * 1e6 };
+        *p = if perspective {
+            DVec3::new(p.x * 1e6, -0.5, -p.y * 1e6)
+        } else {
+            *p * 1e6
+        };
     }
     if let Some(ns) = m.normals.as_mut() {
         for n in ns.iter_mut() {
             *n = if perspective { DVec3::Y } else { DVec3::Z };
         }
     }
-    let look = Look { camera: front_camera(perspective), resolution: [256, 256], ..Look::default() };
+    let look = Look {
+        camera: front_camera(perspective),
+        resolution: [256, 256],
+        ..Look::default()
+    };
     assemble("huge_plane", m, &look)
 }
 
@@ -217,14 +283,22 @@ pub fn giant(v: &Variant) -> Measured {
             Ok(sc) => {
                 let sm = screen_of(&sc, f);
                 if sm.tris.is_empty() {
-                    problems.push(format!("huge plane ({}) projected to nothing", if persp { "perspective" } else { "orthographic" }));
+                    problems.push(format!(
+                        "huge plane ({}) projected to nothing",
+                        if persp { "perspective" } else { "orthographic" }
+                    ));
                 }
-                list.push((format!("×1e6 plane{}", if persp { " (perspective)" } else { "" }), sc, sm));
+                list.push((
+                    format!("×1e6 plane{}", if persp { " (perspective)" } else { "" }),
+                    sc,
+                    sm,
+                ));
             }
             Err(e) => problems.push(format!("huge plane: {e}")),
         }
     }
-    let refs: Vec<(&str, &Scene, &ScreenMesh)> = list.iter().map(|(n, a, b)| (n.as_str(), a, b)).collect();
+    let refs: Vec<(&str, &Scene, &ScreenMesh)> =
+        list.iter().map(|(n, a, b)| (n.as_str(), a, b)).collect();
     let mut out = judge_mesh(&refs, f);
     if !problems.is_empty() {
         out = Measured::judge(out.worst, out.threshold, out.metric, problems, out.detail);
@@ -242,7 +316,12 @@ pub fn coords_limit(v: &Variant) -> Measured {
     let mut tris = Vec::new();
     // v1 − v0 = (2m−1, 2m−2), v2 − v0 = (2m, 2m−1): area2 = ±1 with edges spanning the range.
     let base = [(-m, -m), (m - 1, m - 2), (m, m - 1)];
-    let depths = [[0.0, 1.0, 0.5], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]];
+    let depths = [
+        [0.0, 1.0, 0.5],
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    ];
     let mut src = 0;
     for z in depths {
         for (i, &a) in axes.iter().enumerate() {
@@ -257,12 +336,28 @@ pub fn coords_limit(v: &Variant) -> Measured {
     // The largest triangles: corners of the range, depth 0 → 1 and normals from the z cone.
     let big = [[(-m, -m), (m, -m), (-m, m)], [(m, m), (-m, m), (m, -m)]];
     for (i, vv) in big.into_iter().enumerate() {
-        let z = if i == 0 { [0.0, 0.3, 0.6] } else { [0.7, 0.85, 1.0] };
-        tris.extend(tri(vv, z, [DVec3::Z, DVec3::new(0.6, 0.0, 0.8), DVec3::new(0.0, -0.6, 0.8)], 100 + i as u32));
+        let z = if i == 0 {
+            [0.0, 0.3, 0.6]
+        } else {
+            [0.7, 0.85, 1.0]
+        };
+        tris.extend(tri(
+            vv,
+            z,
+            [
+                DVec3::Z,
+                DVec3::new(0.6, 0.0, 0.8),
+                DVec3::new(0.0, -0.6, 0.8),
+            ],
+            100 + i as u32,
+        ));
     }
     let sm = mesh(256, 256, s, tris);
     let scene = look_scene(256, 256);
     let mut out = judge_mesh(&[("limits", &scene, &sm)], f);
-    out.detail = format!("{n_sliver} area2 = 1 slivers over ±{m} sub-pixel units, 2 range-sized triangles; {}", out.detail);
+    out.detail = format!(
+        "{n_sliver} area2 = 1 slivers over ±{m} sub-pixel units, 2 range-sized triangles; {}",
+        out.detail
+    );
     out
 }

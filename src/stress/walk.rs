@@ -35,7 +35,13 @@ pub struct Walker {
 impl Walker {
     /// Starts at the anchor pixel with the plane's start value.
     pub fn new(p: &Plane, anchor: (i64, i64)) -> Walker {
-        Walker { v: p.a0 as i128, x: anchor.0, y: anchor.1, gx: p.gx as i128, gy: p.gy as i128 }
+        Walker {
+            v: p.a0 as i128,
+            x: anchor.0,
+            y: anchor.1,
+            gx: p.gx as i128,
+            gy: p.gy as i128,
+        }
     }
 
     /// Moves to (x, y) by single steps: rows first, then columns.
@@ -69,15 +75,41 @@ pub fn big_triangle(f: &Functional) -> Result<(u64, u64, u32), OverflowError> {
     let side = 8192u32;
     let s = f.subpixel_bits;
     let m = (side as i64) << s;
-    let n = [DVec3::new(0.3, 0.1, 0.948_683_3).normalize(), DVec3::new(-0.2, 0.4, 0.894_427).normalize(), DVec3::Z];
+    let n = [
+        DVec3::new(0.3, 0.1, 0.948_683_3).normalize(),
+        DVec3::new(-0.2, 0.4, 0.894_427).normalize(),
+        DVec3::Z,
+    ];
     let t = tri([(0, 0), (m, 0), (0, m)], [0.1, 0.9, 0.5], n, 0).expect("non-degenerate");
     let scene = look_scene(side, side);
     let mut dp = Datapath::new(f, scene.material.n);
     let fr = Frame::new(&scene, f, &dp);
     let mut sc = SetupCounters::default();
-    let gs = setup(&mut dp, &fr, &t, s, &cfg(Method::Gouraud, Normalize::Exact), &mut sc)?;
-    let ps = setup(&mut dp, &fr, &t, s, &cfg(Method::Phong, Normalize::Exact), &mut sc)?;
-    let planes = [gs.depth, gs.color[0], gs.color[1], gs.color[2], ps.normal[0], ps.normal[1], ps.normal[2]];
+    let gs = setup(
+        &mut dp,
+        &fr,
+        &t,
+        s,
+        &cfg(Method::Gouraud, Normalize::Exact),
+        &mut sc,
+    )?;
+    let ps = setup(
+        &mut dp,
+        &fr,
+        &t,
+        s,
+        &cfg(Method::Phong, Normalize::Exact),
+        &mut sc,
+    )?;
+    let planes = [
+        gs.depth,
+        gs.color[0],
+        gs.color[1],
+        gs.color[2],
+        ps.normal[0],
+        ps.normal[1],
+        ps.normal[2],
+    ];
     let a = gs.geom.anchor;
     let mut walkers = planes.map(|p| Walker::new(&p, a));
     let (mut pixels, mut bad, mut widest) = (0u64, 0u64, 0u32);
@@ -102,7 +134,12 @@ pub fn big_triangle(f: &Functional) -> Result<(u64, u64, u32), OverflowError> {
 
 /// An incremental renderer: the reference's per-pixel function, with every attribute taken
 /// from an edge walker instead of the direct form. Gouraud and Phong (exact) only.
-pub fn walk_render(scene: &Scene, screen: &ScreenMesh, f: &Functional, c: &ShadeConfig) -> Result<(Image, Vec<u32>), OverflowError> {
+pub fn walk_render(
+    scene: &Scene,
+    screen: &ScreenMesh,
+    f: &Functional,
+    c: &ShadeConfig,
+) -> Result<(Image, Vec<u32>), OverflowError> {
     let (w, h) = (screen.width, screen.height);
     let mut dp = Datapath::new(f, scene.material.n);
     let fr = Frame::new(scene, f, &dp);
@@ -121,15 +158,23 @@ pub fn walk_render(scene: &Scene, screen: &ScreenMesh, f: &Functional, c: &Shade
         for_each_span(&s.geom.v, s.geom.sub_bits, w, h, |y, x0, x1| {
             let (yy, xs) = (y as i64, x0 as i64);
             zw.move_to(xs, yy);
-            cw.iter_mut().chain(nw.iter_mut()).for_each(|k| k.move_to(xs, yy));
+            cw.iter_mut()
+                .chain(nw.iter_mut())
+                .for_each(|k| k.move_to(xs, yy));
             let (mut z, mut cv, mut nv) = (zw.v, cw.map(|k| k.v), nw.map(|k| k.v));
             for x in x0..x1 {
                 let idx = y as usize * w as usize + x as usize;
                 let zq = round_shift(z, g, ri).clamp(0, fm.depth.max_raw() as i128) as u32;
                 let color = match s.class {
-                    Class::Gouraud => Some(cv.map(|v| round_shift(v, g + fm.color.frac(), ri).clamp(0, 255) as u8)),
+                    Class::Gouraud => Some(
+                        cv.map(|v| round_shift(v, g + fm.color.frac(), ri).clamp(0, 255) as u8),
+                    ),
                     _ => {
-                        let n = nv.map(|v| round_shift(v, g, ri).clamp(fm.normal.min_raw() as i128, fm.normal.max_raw() as i128) as i64);
+                        let n = nv.map(|v| {
+                            round_shift(v, g, ri)
+                                .clamp(fm.normal.min_raw() as i128, fm.normal.max_raw() as i128)
+                                as i64
+                        });
                         match dp.normalize_exact(n).and_then(|u| dp.pixel_color(u, &fr)) {
                             Ok((col, _)) => Some(col),
                             Err(e) => {
@@ -167,7 +212,14 @@ pub fn slivers(f: &Functional) -> ScreenMesh {
     let mut tris = Vec::new();
     for i in 0..8i64 {
         let y0 = i * 7 * one + rng.range(0, one - 1);
-        let v = [(rng.range(0, 4 * one), y0), (8192 * one - rng.range(0, 4 * one), y0 + rng.range(1, 8 * one)), (rng.range(0, 64 * one), y0 + one * (1 + i) + 3)];
+        let v = [
+            (rng.range(0, 4 * one), y0),
+            (
+                8192 * one - rng.range(0, 4 * one),
+                y0 + rng.range(1, 8 * one),
+            ),
+            (rng.range(0, 64 * one), y0 + one * (1 + i) + 3),
+        ];
         let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
         let z = [0, 1, 2].map(|_| rng.unit());
         tris.extend(tri(v, z, n, i as u32));
@@ -181,19 +233,46 @@ pub fn case(v: &Variant) -> Measured {
     let mut problems = Vec::new();
     let (pixels, bad, widest) = match big_triangle(f) {
         Ok(r) => r,
-        Err(e) => return Measured::judge(f64::INFINITY, 0.0, "mismatches", vec![format!("setup overflow: {e}")], String::new()),
+        Err(e) => {
+            return Measured::judge(
+                f64::INFINITY,
+                0.0,
+                "mismatches",
+                vec![format!("setup overflow: {e}")],
+                String::new(),
+            )
+        }
     };
     if widest > 63 {
-        problems.push(format!("walk values need {widest} bits: an i64 accumulator would wrap"));
+        problems.push(format!(
+            "walk values need {widest} bits: an i64 accumulator would wrap"
+        ));
     }
     let sm = slivers(f);
     let scene = look_scene(sm.width, sm.height);
     let mut fb_bad = 0u64;
-    for c in [cfg(Method::Gouraud, Normalize::Exact), cfg(Method::Phong, Normalize::Exact)] {
-        match (reference::render(&scene, &sm, f, &c), walk_render(&scene, &sm, f, &c)) {
+    for c in [
+        cfg(Method::Gouraud, Normalize::Exact),
+        cfg(Method::Phong, Normalize::Exact),
+    ] {
+        match (
+            reference::render(&scene, &sm, f, &c),
+            walk_render(&scene, &sm, f, &c),
+        ) {
             (Ok(r), Ok((im, dep))) => {
-                fb_bad += r.image.pixels.iter().zip(im.pixels.iter()).filter(|(a, b)| a != b).count() as u64;
-                fb_bad += r.depth.iter().zip(dep.iter()).filter(|(a, b)| a != b).count() as u64;
+                fb_bad += r
+                    .image
+                    .pixels
+                    .iter()
+                    .zip(im.pixels.iter())
+                    .filter(|(a, b)| a != b)
+                    .count() as u64;
+                fb_bad += r
+                    .depth
+                    .iter()
+                    .zip(dep.iter())
+                    .filter(|(a, b)| a != b)
+                    .count() as u64;
             }
             (Err(e), _) | (_, Err(e)) => problems.push(format!("{}: overflow {e}", c.label())),
         }

@@ -136,18 +136,17 @@ impl Field {
         let gouraud = cfg(Method::Gouraud, Normalize::Exact);
         match self {
             Field::Color | Field::Depth => vec![gouraud],
-            Field::ZnormZ | Field::ZnormRecip | Field::ZnormU => vec![cfg(Method::Phong, Normalize::Znorm)],
+            Field::ZnormZ | Field::ZnormRecip | Field::ZnormU => {
+                vec![cfg(Method::Phong, Normalize::Znorm)]
+            }
             Field::GradientExtraBits => vec![phong, gouraud],
             _ => vec![phong],
         }
     }
 
-    /// Smallest width tried.
+    /// Smallest width tried (a format that cannot have it stops the search as invalid).
     fn min_bits(self) -> u32 {
-        match self {
-            Field::GradientExtraBits => 0,
-            _ => 1,
-        }
+        0
     }
 }
 
@@ -178,14 +177,31 @@ struct TestScene {
 /// Two interpenetrating spheres: depth differences near zero along their intersection.
 pub fn overlap_scene() -> Result<Scene, String> {
     let a = primitives::uv_sphere(24);
-    let mut m = Mesh { positions: a.positions.clone(), normals: a.normals.clone(), triangles: a.triangles.clone(), smoothing: None };
+    let mut m = Mesh {
+        positions: a.positions.clone(),
+        normals: a.normals.clone(),
+        triangles: a.triangles.clone(),
+        smoothing: None,
+    };
     let off = m.positions.len() as u32;
-    m.positions.extend(a.positions.iter().map(|p| *p * 0.8 + DVec3::new(0.7, 0.1, 0.2)));
+    m.positions.extend(
+        a.positions
+            .iter()
+            .map(|p| *p * 0.8 + DVec3::new(0.7, 0.1, 0.2)),
+    );
     if let (Some(ns), Some(an)) = (m.normals.as_mut(), a.normals.as_ref()) {
         ns.extend(an.iter().copied());
     }
-    m.triangles.extend(a.triangles.iter().map(|t| t.map(|i| i + off)));
-    assemble("overlap", m, &Look { resolution: [SIDE, SIDE], ..Look::default() })
+    m.triangles
+        .extend(a.triangles.iter().map(|t| t.map(|i| i + off)));
+    assemble(
+        "overlap",
+        m,
+        &Look {
+            resolution: [SIDE, SIDE],
+            ..Look::default()
+        },
+    )
 }
 
 fn ideal_of(sc: &Scene, sm: &ScreenMesh, c: &ShadeConfig, base: &Functional) -> Image {
@@ -194,7 +210,9 @@ fn ideal_of(sc: &Scene, sm: &ScreenMesh, c: &ShadeConfig, base: &Functional) -> 
         let fr = Frame::new(sc, base, &dp);
         return ideal_znorm_with_fallbacks(sc, sm, base.znorm.fallback_cos, fr.znorm_eps);
     }
-    ideal::render(sc, sm, c).map(|r| r.0).unwrap_or_else(|_| Image::new(sm.width, sm.height, sc.background))
+    ideal::render(sc, sm, c)
+        .map(|r| r.0)
+        .unwrap_or_else(|_| Image::new(sm.width, sm.height, sc.background))
 }
 
 fn scenes_for(base: &Functional) -> Result<Vec<TestScene>, String> {
@@ -214,8 +232,16 @@ fn scenes_for(base: &Functional) -> Result<Vec<TestScene>, String> {
     list.push(("overlap".into(), overlap_scene()?));
     for (name, scene) in list {
         let screen = screen_of(&scene, base);
-        let ideal = all.par_iter().map(|c| (*c, ideal_of(&scene, &screen, c, base))).collect();
-        out.push(TestScene { name, scene, screen, ideal });
+        let ideal = all
+            .par_iter()
+            .map(|c| (*c, ideal_of(&scene, &screen, c, base)))
+            .collect();
+        out.push(TestScene {
+            name,
+            scene,
+            screen,
+            ideal,
+        });
     }
     Ok(out)
 }
@@ -232,21 +258,37 @@ fn evaluate(field: Field, f: &Functional, scenes: &[TestScene]) -> (f64, u64, St
     let res: Vec<(f64, u64, String)> = jobs
         .par_iter()
         .map(|(s, m)| {
-            let ideal = &s.ideal.iter().find(|(c, _)| c == m).expect("every method has an ideal image").1;
+            let ideal = &s
+                .ideal
+                .iter()
+                .find(|(c, _)| c == m)
+                .expect("every method has an ideal image")
+                .1;
             match reference::render(&s.scene, &s.screen, f, m) {
-                Ok(r) => (nmse(ideal, &r.image).unwrap_or(0.0), r.stats.saturations, format!("{} {}", s.name, m.label())),
-                Err(e) => (f64::INFINITY, u64::MAX / 4, format!("{} {}: {e}", s.name, m.label())),
+                Ok(r) => (
+                    nmse(ideal, &r.image).unwrap_or(0.0),
+                    r.stats.saturations,
+                    format!("{} {}", s.name, m.label()),
+                ),
+                Err(e) => (
+                    f64::INFINITY,
+                    u64::MAX / 4,
+                    format!("{} {}: {e}", s.name, m.label()),
+                ),
             }
         })
         .collect();
-    let worst = res.iter().cloned().fold((0.0, 0u64, String::new()), |acc, r| {
-        let sat = acc.1 + r.1;
-        if r.0 > acc.0 {
-            (r.0, sat, r.2)
-        } else {
-            (acc.0, sat, acc.2)
-        }
-    });
+    let worst = res
+        .iter()
+        .cloned()
+        .fold((0.0, 0u64, String::new()), |acc, r| {
+            let sat = acc.1 + r.1;
+            if r.0 > acc.0 {
+                (r.0, sat, r.2)
+            } else {
+                (acc.0, sat, acc.2)
+            }
+        });
     worst
 }
 
@@ -259,7 +301,13 @@ pub fn search(base: &Functional) -> Result<Vec<WidthRow>, String> {
             let default_bits = field.frac(base);
             let (n0, sat0, _) = evaluate(field, base, &scenes);
             if n0 > NMSE_MAX {
-                return WidthRow { field, default_bits, smallest_safe: None, nmse_at_safe: n0, broke: format!("the default already has NMSE {n0:.3e}") };
+                return WidthRow {
+                    field,
+                    default_bits,
+                    smallest_safe: None,
+                    nmse_at_safe: n0,
+                    broke: format!("the default already has NMSE {n0:.3e}"),
+                };
             }
             let (mut safe, mut safe_nmse) = (default_bits, n0);
             let mut broke = "reached the minimum width".to_string();
@@ -282,7 +330,13 @@ pub fn search(base: &Functional) -> Result<Vec<WidthRow>, String> {
                 safe = bits;
                 safe_nmse = n;
             }
-            WidthRow { field, default_bits, smallest_safe: Some(safe), nmse_at_safe: safe_nmse, broke }
+            WidthRow {
+                field,
+                default_bits,
+                smallest_safe: Some(safe),
+                nmse_at_safe: safe_nmse,
+                broke,
+            }
         })
         .collect())
 }

@@ -87,7 +87,9 @@ pub fn case(v: &Variant) -> Measured {
                 // The span's interpolated raw normals, as a plane would give them.
                 raw.clear();
                 for p in 0..=len as i64 {
-                    raw.push([0, 1, 2].map(|c| a[c] + ((b[c] - a[c]) * p * 2 + len as i64).div_euclid(2 * len as i64)));
+                    raw.push([0, 1, 2].map(|c| {
+                        a[c] + ((b[c] - a[c]) * p * 2 + len as i64).div_euclid(2 * len as i64)
+                    }));
                 }
                 let before = dp.unit_counters();
                 let res = (|| -> Result<(), crate::fixed::OverflowError> {
@@ -106,7 +108,8 @@ pub fn case(v: &Variant) -> Measured {
                         Some(Fallback::Antiparallel) => {
                             anti += 1;
                             if c >= fr.fallback_cos {
-                                problems.push(at("antiparallel fallback with cos ψ ≥ fallback_cos"));
+                                problems
+                                    .push(at("antiparallel fallback with cos ψ ≥ fallback_cos"));
                             }
                         }
                         Some(Fallback::DepthLimit) | None if c < fr.fallback_cos => {
@@ -124,23 +127,50 @@ pub fn case(v: &Variant) -> Measured {
                             for (j, n) in nodes.iter().enumerate() {
                                 let lv = node_level(j, k);
                                 let e = (len_of(fnm, *n) - 1.0).abs();
-                                note(e / zb.node(lv), at(&format!("node {j} (level {lv}, error {})", g(e))), &mut worst, &mut worst_at);
+                                note(
+                                    e / zb.node(lv),
+                                    at(&format!("node {j} (level {lv}, error {})", g(e))),
+                                    &mut worst,
+                                    &mut worst_at,
+                                );
                             }
                             for p in 0..=len {
                                 let (j, rem, uu) = znorm::param(p, len, k, ub);
-                                let n = if rem == 0 { nodes[j as usize] } else { znorm::lerp(&mut dp, nodes[j as usize], nodes[j as usize + 1], uu)? };
+                                let n = if rem == 0 {
+                                    nodes[j as usize]
+                                } else {
+                                    znorm::lerp(
+                                        &mut dp,
+                                        nodes[j as usize],
+                                        nodes[j as usize + 1],
+                                        uu,
+                                    )?
+                                };
                                 let e = (len_of(fnm, n) - 1.0).abs();
-                                note(e / zb.pixel(k), at(&format!("pixel {p} (error {})", g(e))), &mut worst, &mut worst_at);
+                                note(
+                                    e / zb.pixel(k),
+                                    at(&format!("pixel {p} (error {})", g(e))),
+                                    &mut worst,
+                                    &mut worst_at,
+                                );
                             }
                         }
                     }
-                    if matches!(plan.fallback, Some(Fallback::Antiparallel) | Some(Fallback::DepthLimit)) {
+                    if matches!(
+                        plan.fallback,
+                        Some(Fallback::Antiparallel) | Some(Fallback::DepthLimit)
+                    ) {
                         for r in &raw[1..len as usize] {
                             let l = len_of(fnm, *r);
                             let n = dp.normalize_exact(*r)?;
                             if exact_valid(f, l) {
                                 let e = (len_of(fnm, n) - 1.0).abs();
-                                note(e / e_exact(f, l), at(&format!("exact pixel |N| = {} (error {})", g(l), g(e))), &mut worst, &mut worst_at);
+                                note(
+                                    e / e_exact(f, l),
+                                    at(&format!("exact pixel |N| = {} (error {})", g(l), g(e))),
+                                    &mut worst,
+                                    &mut worst_at,
+                                );
                             } else {
                                 short += 1;
                             }
@@ -163,7 +193,9 @@ pub fn case(v: &Variant) -> Measured {
     }
     let rs = dp.rsqrt.counters().saturations;
     if rs > short {
-        problems.push(format!("rsqrt saturated {rs}× but only {short} interior normals were too short for its range"));
+        problems.push(format!(
+            "rsqrt saturated {rs}× but only {short} interior normals were too short for its range"
+        ));
     }
     problems.truncate(5);
     let mut m = Measured::judge(
