@@ -8,11 +8,12 @@
 //! - [`metrics`]: image comparison (NMSE, PSNR, heat-map) and image I/O.
 //! - [`util`]: atomic file output and other small helpers.
 
+pub mod device;
 pub mod fixed;
+pub mod hw;
 pub mod metrics;
 pub mod raster;
 pub mod scene;
 pub mod shade;
 pub mod util;
-pub mod hw;
 pub mod stress;

@@ -3,9 +3,11 @@
 pub mod common;
 pub mod compare;
 pub mod render;
-pub mod units;
 pub mod scenes;
+pub mod simulate;
 pub mod stress;
+pub mod units;
+pub mod verify;
 
 /// Joins an error chain into one sentence: "outer: inner: root".
 pub fn one_sentence(e: &anyhow::Error) -> String {

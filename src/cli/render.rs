@@ -74,7 +74,9 @@ pub fn run(a: &RenderArgs) -> Result<i32> {
         Model::Device => render_device(&scene, &screen, &dev, &cfg)?,
     };
     let secs = t0.elapsed().as_secs_f64();
-    image.save_png(&a.out).with_context(|| format!("cannot write {}", a.out.display()))?;
+    image
+        .save_png(&a.out)
+        .with_context(|| format!("cannot write {}", a.out.display()))?;
     if a.json {
         let j = RenderJson {
             scene: &scene.name,
@@ -89,7 +91,15 @@ pub fn run(a: &RenderArgs) -> Result<i32> {
         };
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
-        print_summary(&scene.name, a.model, &cfg.label(), scene.width, scene.height, &stats, secs);
+        print_summary(
+            &scene.name,
+            a.model,
+            &cfg.label(),
+            scene.width,
+            scene.height,
+            &stats,
+            secs,
+        );
         println!("wrote {}", a.out.display());
     }
     Ok(0)
@@ -101,28 +111,75 @@ fn render_device(
     dev: &shadesim::hw::DeviceFile,
     cfg: &shadesim::shade::ShadeConfig,
 ) -> Result<(shadesim::metrics::Image, RenderStats)> {
-    let _ = (scene, screen, dev, cfg);
-    anyhow::bail!("the cycle-level device model is not part of this build yet; use --model reference or --model ideal")
+    let out = shadesim::device::run(
+        scene,
+        screen,
+        dev,
+        cfg,
+        &mut shadesim::device::RunOptions::default(),
+    )?;
+    let d = &out.stats;
+    eprintln!(
+        "device {}: {} cycles, {:.3} pixels/cycle, {:.1} frames/s at {} MHz (shadesim simulate for the full statistics)",
+        dev.name, d.cycles, d.pixels_per_cycle, d.frames_per_second, d.clock_mhz
+    );
+    let t = &d.triangles;
+    let stats = RenderStats {
+        triangles: shadesim::raster::TriangleCounts {
+            input: t.input,
+            culled_backface: t.culled_backface,
+            culled_offscreen: t.culled_offscreen,
+            culled_zero_area: t.culled_zero_area,
+            clipped: screen.cull.clipped,
+            shaded_flat: t.shaded_flat,
+            shaded_gouraud: t.shaded_gouraud,
+            shaded_phong: t.shaded_phong,
+        },
+        pixels: d.pixels,
+        writes: d.writes,
+        specular_skipped: d.specular_skipped,
+        saturations: d.saturations,
+        ..RenderStats::default()
+    };
+    Ok((out.image, stats))
 }
 
 /// Prints the human summary of a render.
-pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s: &RenderStats, secs: f64) {
+pub fn print_summary(
+    scene: &str,
+    model: Model,
+    method: &str,
+    w: u32,
+    h: u32,
+    s: &RenderStats,
+    secs: f64,
+) {
     let t = &s.triangles;
     println!("{scene} {w}x{h}, {model:?} model, method {method}");
     println!(
         "  triangles: {} in; culled {} back-facing, {} off-screen, {} zero-area; {} from clipping",
         t.input, t.culled_backface, t.culled_offscreen, t.culled_zero_area, t.clipped
     );
-    println!("  shaded: {} flat, {} Gouraud, {} Phong", t.shaded_flat, t.shaded_gouraud, t.shaded_phong);
     println!(
-        "  fragments: {} shaded ({} flat, {} Gouraud, {} Phong), {} written",
-        s.pixels, s.pixels_flat, s.pixels_gouraud, s.pixels_phong, s.writes
+        "  shaded: {} flat, {} Gouraud, {} Phong",
+        t.shaded_flat, t.shaded_gouraud, t.shaded_phong
     );
+    if s.pixels_flat + s.pixels_gouraud + s.pixels_phong == s.pixels {
+        println!(
+            "  fragments: {} shaded ({} flat, {} Gouraud, {} Phong), {} written",
+            s.pixels, s.pixels_flat, s.pixels_gouraud, s.pixels_phong, s.writes
+        );
+    } else {
+        println!("  fragments: {} shaded, {} written", s.pixels, s.writes);
+    }
     println!(
         "  skipped: {} pow evaluations (specular rounds to 0), {} triangles kept off Phong, {} flat triangles without interpolators",
         s.specular_skipped, s.phong_skipped_triangles, s.interp_skipped_triangles
     );
-    let spans = s.znorm_spans_recurrence + s.znorm_spans_ends_only + s.znorm_spans_antiparallel + s.znorm_spans_depth_limit;
+    let spans = s.znorm_spans_recurrence
+        + s.znorm_spans_ends_only
+        + s.znorm_spans_antiparallel
+        + s.znorm_spans_depth_limit;
     if spans > 0 {
         println!(
             "  z-recurrence spans: {} recurred (mean {:.2} levels), {} one- or two-pixel, {} antiparallel fallback, {} depth-limit fallback",
@@ -139,5 +196,9 @@ pub fn print_summary(scene: &str, model: Model, method: &str, w: u32, h: u32, s:
         s.roots_per_phong_pixel(),
         s.saturations
     );
-    println!("  render time {:.3} s ({:.1} M fragments/s)", secs, s.pixels as f64 / secs.max(1e-9) / 1e6);
+    println!(
+        "  render time {:.3} s ({:.1} M fragments/s)",
+        secs,
+        s.pixels as f64 / secs.max(1e-9) / 1e6
+    );
 }
