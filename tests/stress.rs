@@ -1,15 +1,8 @@
 //! The stress suite (docs/stress.md) on every shipped device: no case fails, the documented
-//! limits are the expected ones, and the width search finds a safe width for every datapath.
+//! limits are the expected ones, the device matches the reference on long spans, and the width
+//! search finds a safe width for every datapath.
 
-use shadesim::stress::{self, devices, widths, Outcome};
-
-fn shipped() -> Vec<(String, shadesim::hw::Functional)> {
-    devices::shipped()
-        .unwrap()
-        .into_iter()
-        .map(|d| (d.name, d.functional))
-        .collect()
-}
+use shadesim::stress::{self, devices, widths, Model, Outcome};
 
 #[test]
 fn every_case_passes_or_is_a_documented_limit_on_every_shipped_device() {
@@ -20,22 +13,25 @@ fn every_case_passes_or_is_a_documented_limit_on_every_shipped_device() {
         .map(|c| c.name.to_string())
         .filter(|n| n != "mesh_1m")
         .collect();
-    let rows = stress::run_suite(&shipped(), &only, |_| {});
+    let rows = stress::run_suite(&devices::shipped().unwrap(), &only, |_| {});
     assert_eq!(
         rows.len(),
-        only.len() + 3,
-        "one row per case, plus the three explicit pow kinds"
+        only.len() + 3 + 5,
+        "a row per case, per explicit pow kind, and span_walk per device"
     );
     for r in &rows {
         eprintln!(
-            "{} {} {:?} {} {}",
-            r.case, r.variant, r.measured.outcome, r.measured.worst, r.measured.detail
+            "{} {:?} {} {:?} {} {}",
+            r.case, r.model, r.variant, r.measured.outcome, r.measured.worst, r.measured.detail
         );
-        assert!(
-            r.variant.contains("midline4") || r.variant.starts_with("pow="),
-            "{}",
-            r.variant
-        );
+        match r.model {
+            Model::Reference => assert!(
+                r.variant.contains("midline4") || r.variant.starts_with("pow="),
+                "{}",
+                r.variant
+            ),
+            Model::Device => assert_eq!(r.case, "span_walk"),
+        }
         if r.variant.starts_with("pow=table") {
             assert_eq!(
                 r.measured.outcome,
@@ -65,15 +61,22 @@ fn every_case_passes_or_is_a_documented_limit_on_every_shipped_device() {
             r.variant
         );
     }
-    // All five shipped devices share one functional section: one row names them all.
-    let walk = rows.iter().find(|r| r.case == "span_walk").unwrap();
+    // All five shipped devices share one functional section: one reference row names them all.
+    let walk = rows
+        .iter()
+        .find(|r| r.case == "span_walk" && r.model == Model::Reference)
+        .unwrap();
     assert_eq!(walk.variant.split(',').count(), 5, "{}", walk.variant);
 }
 
 #[test]
 fn the_million_triangle_mesh_stays_within_its_memory_bound() {
+    // The fastest and the slowest shipped device: cycle counts 40× apart, one memory bound.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_shadesim"))
-        .args(["stress", "--case", "mesh_1m", "--json"])
+        .args(["stress", "--case", "mesh_1m", "--json", "--hw"])
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/hw/pipelined.json"))
+        .arg("--hw")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/hw/iterative.json"))
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
@@ -84,23 +87,29 @@ fn the_million_triangle_mesh_stays_within_its_memory_bound() {
         String::from_utf8_lossy(&out.stderr)
     );
     let j: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let row = &j["cases"][0];
-    assert_eq!(row["case"], "mesh_1m");
-    let outcome = row["outcome"].as_str().unwrap();
-    assert!(
-        outcome == "pass" || (outcome == "limit" && !cfg!(target_os = "linux")),
-        "{row}"
-    );
-    let (worst, bound) = (
-        row["worst"].as_f64().unwrap(),
-        row["threshold"].as_f64().unwrap(),
-    );
-    eprintln!(
-        "peak growth {} MiB, bound {} MiB",
-        worst / 1048576.0,
-        bound / 1048576.0
-    );
-    assert!(worst <= bound);
+    let rows = j["cases"].as_array().unwrap();
+    assert_eq!(rows.len(), 3, "the reference, then the device on each file");
+    for row in rows {
+        assert_eq!(row["case"], "mesh_1m");
+        let outcome = row["outcome"].as_str().unwrap();
+        assert!(
+            outcome == "pass" || (outcome == "limit" && !cfg!(target_os = "linux")),
+            "{row}"
+        );
+        let (worst, bound) = (
+            row["worst"].as_f64().unwrap(),
+            row["threshold"].as_f64().unwrap(),
+        );
+        eprintln!(
+            "{} {}: {} MiB ≤ {} MiB; {}",
+            row["model"],
+            row["variant"],
+            worst / 1048576.0,
+            bound / 1048576.0,
+            row["detail"]
+        );
+        assert!(worst <= bound);
+    }
     assert!(
         j["widths"].as_array().unwrap().is_empty(),
         "--case skips the width search"

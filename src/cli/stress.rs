@@ -55,10 +55,6 @@ pub fn run(a: &StressArgs) -> Result<i32> {
             known.join(", ")
         );
     }
-    let named: Vec<(String, shadesim::hw::Functional)> = devices
-        .iter()
-        .map(|d| (d.name.clone(), d.functional.clone()))
-        .collect();
     let mut rows = Vec::new();
     if !a.widths {
         if !a.json {
@@ -67,7 +63,7 @@ pub fn run(a: &StressArgs) -> Result<i32> {
                 "case", "devices", "result", "worst", "threshold", "metric"
             );
         }
-        rows = stress::run_suite(&named, &a.cases, |r| {
+        rows = stress::run_suite(&devices, &a.cases, |r| {
             if !a.json {
                 let m = &r.measured;
                 println!(
@@ -86,7 +82,7 @@ pub fn run(a: &StressArgs) -> Result<i32> {
     }
     let mut tables = Vec::new();
     if !a.no_widths && a.cases.is_empty() {
-        for v in stress::group_devices(&named) {
+        for v in stress::group_devices(&devices) {
             let t = widths::search(&v.func).map_err(anyhow::Error::msg)?;
             if !a.json {
                 println!("\nsmallest safe fraction bits (NMSE ≤ 1e-4 against the exact counterpart, no new saturation), {}:", v.label);

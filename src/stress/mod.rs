@@ -5,14 +5,14 @@
 //! A case returns a [`Measured`]: pass, fail, or a documented limit of that device with its
 //! reason — a case a device cannot meet by design is never silently passed.
 //!
-//! **Hook for the cycle-level device.** [`run_case`] takes a [`Model`]. Only
-//! [`Model::Reference`] exists until `shadesim::device::run` lands on main; device-level cases
-//! (the device's incremental walk against direct evaluation, the million-triangle mesh through
-//! the device with memory independent of the cycle count, per-device limits from the timing
-//! section) are added as a `Model::Device` arm of [`run_case`] and a `models` entry of their
-//! [`Case`], as docs/stress.md lists.
+//! **Models.** [`run_case`] takes a [`Model`]: [`Model::Reference`] runs a case's reference
+//! form on each distinct functional section; [`Model::Device`] runs its device form (the
+//! cycle-level `device::run` against the reference) on each device file, for the cases whose
+//! [`Case::device`] is set (`span_walk`, `mesh_1m`). A new device-level case (e.g. a per-device
+//! limit from the timing section) is a `device: Some(f)` entry and `Model::Device` in `models`.
 
 pub mod bounds;
+pub mod device;
 pub mod devices;
 pub mod memory;
 pub mod pow;
@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::hw::{Functional, PowConfig};
+use crate::hw::{DeviceFile, Functional, PowConfig};
 
 /// What a case concluded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -99,6 +99,8 @@ pub struct Variant {
     pub label: String,
     /// The functional section.
     pub func: Functional,
+    /// The device files sharing it (empty for the pow-kind variants).
+    pub devices: Vec<DeviceFile>,
 }
 
 /// Which model a case exercises.
@@ -107,6 +109,8 @@ pub struct Variant {
 pub enum Model {
     /// The fixed-point reference rasterizer and the shading kernels, against the ideal renderer.
     Reference,
+    /// The cycle-level device (`device::run`) against the reference; one row per device file.
+    Device,
 }
 
 impl Model {
@@ -114,6 +118,7 @@ impl Model {
     pub fn name(self) -> &'static str {
         match self {
             Model::Reference => "reference",
+            Model::Device => "device",
         }
     }
 }
@@ -140,6 +145,8 @@ pub struct Case {
     pub models: &'static [Model],
     /// The case on the reference model.
     pub reference: fn(&Variant) -> Measured,
+    /// The case on the device model (its variant holds one device file).
+    pub device: Option<fn(&Variant) -> Measured>,
 }
 
 /// One row of the report.
@@ -161,6 +168,7 @@ pub struct CaseResult {
 /// Every case, in report order.
 pub fn suite() -> Vec<Case> {
     const R: &[Model] = &[Model::Reference];
+    const RD: &[Model] = &[Model::Reference, Model::Device];
     vec![
         Case {
             name: "znorm_antiparallel",
@@ -168,13 +176,15 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: znorm::case,
+            device: None,
         },
         Case {
             name: "span_walk",
             about: "spans of 1..8192 px: incremental walk = direct evaluation",
             variants: Variants::Devices,
-            models: R,
+            models: RD,
             reference: walk::case,
+            device: Some(device::span_walk),
         },
         Case {
             name: "pow_n",
@@ -182,6 +192,7 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::DevicesAndPowKinds,
             models: R,
             reference: pow::case,
+            device: None,
         },
         Case {
             name: "triangles_subpixel",
@@ -189,6 +200,7 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: tris::subpixel,
+            device: None,
         },
         Case {
             name: "triangles_sliver",
@@ -196,6 +208,7 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: tris::sliver,
+            device: None,
         },
         Case {
             name: "triangles_giant",
@@ -203,6 +216,7 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: tris::giant,
+            device: None,
         },
         Case {
             name: "coords_limit",
@@ -210,6 +224,7 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: tris::coords_limit,
+            device: None,
         },
         Case {
             name: "teapot_degenerate",
@@ -217,6 +232,7 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: scenes::teapot_degenerate,
+            device: None,
         },
         Case {
             name: "zero_normals",
@@ -224,13 +240,15 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: scenes::zero_normals,
+            device: None,
         },
         Case {
             name: "mesh_1m",
             about: "1.3 M triangles at 1024×1024: memory O(mesh + framebuffer)",
             variants: Variants::Devices,
-            models: R,
+            models: RD,
             reference: memory::case,
+            device: Some(device::mesh_1m),
         },
         Case {
             name: "no_nan",
@@ -238,23 +256,26 @@ pub fn suite() -> Vec<Case> {
             variants: Variants::Devices,
             models: R,
             reference: scenes::no_nan,
+            device: None,
         },
     ]
 }
 
 /// Groups devices by functional section: one variant per distinct section, labelled with
 /// every device name that shares it.
-pub fn group_devices(devices: &[(String, Functional)]) -> Vec<Variant> {
+pub fn group_devices(devices: &[DeviceFile]) -> Vec<Variant> {
     let mut out: Vec<Variant> = Vec::new();
-    for (name, f) in devices {
-        match out.iter_mut().find(|v| v.func == *f) {
+    for d in devices {
+        match out.iter_mut().find(|v| v.func == d.functional) {
             Some(v) => {
                 v.label.push(',');
-                v.label.push_str(name);
+                v.label.push_str(&d.name);
+                v.devices.push(d.clone());
             }
             None => out.push(Variant {
-                label: name.clone(),
-                func: f.clone(),
+                label: d.name.clone(),
+                func: d.functional.clone(),
+                devices: vec![d.clone()],
             }),
         }
     }
@@ -277,6 +298,7 @@ pub fn pow_kind_variants() -> Vec<Variant> {
                 pow: *p,
                 ..Functional::default()
             },
+            devices: Vec::new(),
         })
         .collect()
 }
@@ -286,6 +308,16 @@ pub fn run_case(case: &Case, model: Model, variant: &Variant) -> CaseResult {
     let t0 = Instant::now();
     let measured = match model {
         Model::Reference => (case.reference)(variant),
+        Model::Device => match case.device {
+            Some(d) => d(variant),
+            None => Measured {
+                outcome: Outcome::Fail,
+                worst: f64::NAN,
+                threshold: 0.0,
+                metric: "-",
+                detail: format!("case {} has no device form", case.name),
+            },
+        },
     };
     CaseResult {
         case: case.name,
@@ -299,7 +331,7 @@ pub fn run_case(case: &Case, model: Model, variant: &Variant) -> CaseResult {
 /// Runs the named cases (all when `only` is empty) on every variant and model, calling
 /// `progress` after each row.
 pub fn run_suite(
-    devices: &[(String, Functional)],
+    devices: &[DeviceFile],
     only: &[String],
     mut progress: impl FnMut(&CaseResult),
 ) -> Vec<CaseResult> {
@@ -317,8 +349,20 @@ pub fn run_suite(
                 }
             }
         }
+        let per_device: Vec<Variant> = devices
+            .iter()
+            .map(|d| Variant {
+                label: d.name.clone(),
+                func: d.functional.clone(),
+                devices: vec![d.clone()],
+            })
+            .collect();
         for &m in case.models {
-            for v in &vs {
+            let list = match m {
+                Model::Reference => &vs,
+                Model::Device => &per_device,
+            };
+            for v in list {
                 let r = run_case(&case, m, v);
                 progress(&r);
                 rows.push(r);
