@@ -20,5 +20,13 @@ pub fn one_sentence(e: &anyhow::Error) -> String {
     }
     // One line even when a message quotes input holding control characters (a scene-file key
     // with "\n" in it, found by fuzzing): escape them.
-    s.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
+    s.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }
