@@ -15,5 +15,5 @@ pub mod metrics;
 pub mod raster;
 pub mod scene;
 pub mod shade;
-pub mod util;
 pub mod stress;
+pub mod util;
