@@ -29,6 +29,8 @@ enum Cmd {
     Scenes(cli::scenes::Args),
     /// Time the reference rasterizer alone on one thread (fragments per second).
     Throughput(cli::throughput::ThroughputArgs),
+    /// Numerical stress suite and bit-width search (docs/stress.md).
+    Stress(cli::stress::StressArgs),
 }
 
 fn main() {
@@ -41,6 +43,7 @@ fn main() {
         Cmd::Simulate(a) => cli::simulate::run(&a),
         Cmd::Verify(a) => cli::verify::run(&a),
         Cmd::Throughput(a) => cli::throughput::run(&a),
+        Cmd::Stress(a) => cli::stress::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),
