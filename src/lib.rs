@@ -8,6 +8,7 @@
 //! - [`metrics`]: image comparison (NMSE, PSNR, heat-map) and image I/O.
 //! - [`util`]: atomic file output and other small helpers.
 
+pub mod bench;
 pub mod device;
 pub mod fixed;
 pub mod hw;

@@ -25,6 +25,12 @@ enum Cmd {
     Simulate(Box<cli::simulate::SimulateArgs>),
     /// Check the device against the reference, bit for bit, for every method.
     Verify(cli::verify::VerifyArgs),
+    /// Run time against error for every shading method, with a Pareto plot.
+    Bench(cli::bench::BenchArgs),
+    /// A grid of device parameters over all cores, resumable.
+    Sweep(Box<cli::sweep::SweepArgs>),
+    /// The thesis's three claims against measurement, with a verdict each.
+    Reproduce(cli::reproduce::ReproduceArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
 }
@@ -38,6 +44,9 @@ fn main() {
         Cmd::Scenes(a) => cli::scenes::run(&a),
         Cmd::Simulate(a) => cli::simulate::run(&a),
         Cmd::Verify(a) => cli::verify::run(&a),
+        Cmd::Bench(a) => cli::bench::run(&a),
+        Cmd::Sweep(a) => cli::sweep::run(&a),
+        Cmd::Reproduce(a) => cli::reproduce::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

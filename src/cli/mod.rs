@@ -1,10 +1,13 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod bench;
 pub mod common;
 pub mod compare;
 pub mod render;
+pub mod reproduce;
 pub mod scenes;
 pub mod simulate;
+pub mod sweep;
 pub mod units;
 pub mod verify;
 
