@@ -63,6 +63,42 @@ pub struct Run {
     pub cycles: u64,
     /// Fragments per cycle.
     pub pixels_per_cycle: f64,
+    /// The `shadesim simulate` arguments that reproduce this run.
+    pub simulate_args: Vec<String>,
+}
+
+/// `simulate` arguments for a built-in scene, a shipped device and a method.
+pub fn simulate_args(scene: &str, device: &str, c: &ShadeConfig) -> Vec<String> {
+    let m = match c.method {
+        Method::Flat => "flat",
+        Method::Gouraud => "gouraud",
+        Method::Phong => "phong",
+        Method::Adaptive => "adaptive",
+    };
+    let n = match c.normalize {
+        Normalize::Exact => "exact",
+        Normalize::Znorm => "znorm",
+        Normalize::Slerp => "slerp",
+    };
+    let k = match c.classifier {
+        ClassifierKind::Thesis => "thesis",
+        ClassifierKind::Cone => "cone",
+    };
+    [
+        "--scene",
+        scene,
+        "--hw",
+        &format!("hw/{device}.json"),
+        "--method",
+        m,
+        "--normalize",
+        n,
+        "--classifier",
+        k,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
 }
 
 /// One before/after comparison.
@@ -143,6 +179,10 @@ pub const M2_SCENES: [&str; 2] = ["teapot", "sphere"];
 /// Scenes of M3.
 pub const M3_SCENES: [&str; 3] = ["teapot", "sphere", "teapot_hd"];
 
+/// Devices of M2 and M3: the thesis's device, the default midline device, and the cheap device
+/// with iterative units (where a per-pixel square root costs its interval).
+pub const M23_DEVICES: [&str; 3] = ["baseline", "midline4", "iterative"];
+
 type Key = (String, String, String);
 
 struct Ctx {
@@ -175,7 +215,7 @@ pub fn reproduce(
             ctx.scenes.insert(n.to_string(), s);
         }
     }
-    for d in ["baseline", "midline4", "parallel4"] {
+    for d in ["baseline", "midline4", "parallel4", "iterative"] {
         ctx.devices.insert(d.to_string(), shipped_device(d)?);
     }
     // Device jobs.
@@ -186,14 +226,14 @@ pub fn reproduce(
         }
     }
     for s in M2_SCENES {
-        for d in ["baseline", "midline4"] {
+        for d in M23_DEVICES {
             for c in [ph, ad, ac] {
                 jobs.push((s.into(), d.into(), c));
             }
         }
     }
     for s in M3_SCENES {
-        for d in ["baseline", "midline4"] {
+        for d in M23_DEVICES {
             for c in [ph, pz] {
                 jobs.push((s.into(), d.into(), c));
             }
@@ -227,7 +267,8 @@ pub fn reproduce(
         }
         let (out, t) = time_reference(scene, &screen, base, c, repeats)?;
         let nmse = metrics::nmse(&ideal[s], &out.image);
-        ctx.host.insert((s.clone(), c.label()), (t, nmse, out.stats));
+        ctx.host
+            .insert((s.clone(), c.label()), (t, nmse, out.stats));
         progress(i + 1, total, &format!("{s} {} (reference)", c.label()));
     }
     let done = std::sync::atomic::AtomicUsize::new(hjobs.len());
@@ -241,7 +282,8 @@ pub fn reproduce(
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total, &format!("{s} {} on {d}", c.label()));
             let st = &out.stats;
-            let shaded = st.triangles.shaded_flat + st.triangles.shaded_gouraud + st.triangles.shaded_phong;
+            let shaded =
+                st.triangles.shaded_flat + st.triangles.shaded_gouraud + st.triangles.shaded_phong;
             Ok((
                 (s.clone(), d.clone(), c.label()),
                 Run {
@@ -250,6 +292,7 @@ pub fn reproduce(
                     method: c.label(),
                     cycles: st.cycles,
                     pixels_per_cycle: st.pixels_per_cycle,
+                    simulate_args: simulate_args(s, d, c),
                 },
                 shaded,
             ))
@@ -285,6 +328,7 @@ fn run_of(ctx: &Ctx, s: &str, d: &str, c: &ShadeConfig) -> (Run, u64) {
                     method: c.label(),
                     cycles: 0,
                     pixels_per_cycle: 0.0,
+                    simulate_args: simulate_args(s, d, c),
                 },
                 0,
             )
@@ -324,7 +368,11 @@ fn compare(
     Comparison {
         scene: s.to_string(),
         triangles: shaded,
-        pixels_per_triangle: if shaded == 0 { 0.0 } else { pixels / shaded as f64 },
+        pixels_per_triangle: if shaded == 0 {
+            0.0
+        } else {
+            pixels / shaded as f64
+        },
         what,
         speedup_cycles: ratio(before.cycles, after.cycles),
         before,
@@ -364,7 +412,11 @@ fn verdict_of(factors: &[(String, f64)], t: f64) -> (ClaimVerdict, String) {
     } else {
         (
             ClaimVerdict::HoldsUnderConditions,
-            format!("≥ {t}× only for {}; not for {}", hit.join(", "), miss.join(", ")),
+            format!(
+                "≥ {t}× only for {}; not for {}",
+                hit.join(", "),
+                miss.join(", ")
+            ),
         )
     }
 }
@@ -375,7 +427,10 @@ fn summary(cs: &[Comparison], host: bool) -> String {
         .map(|c| {
             let mut s = format!("{} {}: {:.2}×", c.scene, c.before.device, c.speedup_cycles);
             if c.before.device != c.after.device {
-                s = format!("{} {} vs {}: {:.2}×", c.scene, c.after.device, c.before.device, c.speedup_cycles);
+                s = format!(
+                    "{} {} vs {}: {:.2}×",
+                    c.scene, c.after.device, c.before.device, c.speedup_cycles
+                );
             }
             if host {
                 if let Some(h) = c.speedup_host {
@@ -438,7 +493,7 @@ fn m1(ctx: &Ctx, id: &str, against: &str, g: ShadeConfig) -> Claim {
 fn m2(ctx: &Ctx, ph: ShadeConfig, ad: ShadeConfig, ac: ShadeConfig) -> Claim {
     let mut cs = Vec::new();
     for s in M2_SCENES {
-        for d in ["baseline", "midline4"] {
+        for d in M23_DEVICES {
             for (c, counted) in [(ad, true), (ac, false)] {
                 let mut x = compare(
                     ctx,
@@ -463,7 +518,10 @@ fn m2(ctx: &Ctx, ph: ShadeConfig, ad: ShadeConfig, ac: ShadeConfig) -> Claim {
     }
     let mut factors: Vec<(String, f64)> = Vec::new();
     for c in cs.iter().filter(|c| c.counted) {
-        factors.push((format!("{} {} cycles", c.scene, c.before.device), c.speedup_cycles));
+        factors.push((
+            format!("{} {} cycles", c.scene, c.before.device),
+            c.speedup_cycles,
+        ));
     }
     let mut seen = Vec::new();
     for c in cs.iter().filter(|c| c.counted) {
@@ -474,7 +532,10 @@ fn m2(ctx: &Ctx, ph: ShadeConfig, ad: ShadeConfig, ac: ShadeConfig) -> Claim {
     }
     let (mut verdict, mut cond) = verdict_of(&factors, 2.0);
     // The weaker reading: "25 % on average" as a mean time saving of at least 25 %.
-    let saving: f64 = factors.iter().map(|f| 1.0 - 1.0 / f.1.max(1e-12)).sum::<f64>()
+    let saving: f64 = factors
+        .iter()
+        .map(|f| 1.0 - 1.0 / f.1.max(1e-12))
+        .sum::<f64>()
         / factors.len().max(1) as f64;
     if verdict == ClaimVerdict::Refuted && saving >= 0.25 {
         verdict = ClaimVerdict::HoldsUnderConditions;
@@ -487,7 +548,7 @@ fn m2(ctx: &Ctx, ph: ShadeConfig, ad: ShadeConfig, ac: ShadeConfig) -> Claim {
     Claim {
         id: "M2".into(),
         claim: "adaptive Gouraud/Phong: more than 2× faster, 25 % on average".into(),
-        reading: "adaptive (thesis classifier, exact normalisation) against all-Phong (exact normalisation): device cycles on baseline and midline4, and reference host time; NMSE against exact Phong".into(),
+        reading: "adaptive (thesis classifier, exact normalisation) against all-Phong (exact normalisation): device cycles on baseline, midline4 and iterative, and reference host time; NMSE against exact Phong".into(),
         threshold: 2.0,
         measured: summary(&cs, true),
         conditions: cond,
@@ -499,7 +560,7 @@ fn m2(ctx: &Ctx, ph: ShadeConfig, ad: ShadeConfig, ac: ShadeConfig) -> Claim {
 fn m3(ctx: &Ctx, ph: ShadeConfig, pz: ShadeConfig) -> Claim {
     let mut cs = Vec::new();
     for s in M3_SCENES {
-        for d in ["baseline", "midline4"] {
+        for d in M23_DEVICES {
             let mut x = compare(
                 ctx,
                 s,
@@ -525,7 +586,12 @@ fn m3(ctx: &Ctx, ph: ShadeConfig, pz: ShadeConfig) -> Claim {
     }
     let mut factors: Vec<(String, f64)> = cs
         .iter()
-        .map(|c| (format!("{} {} cycles", c.scene, c.before.device), c.speedup_cycles))
+        .map(|c| {
+            (
+                format!("{} {} cycles", c.scene, c.before.device),
+                c.speedup_cycles,
+            )
+        })
         .collect();
     let mut seen = Vec::new();
     for c in &cs {
@@ -538,7 +604,7 @@ fn m3(ctx: &Ctx, ph: ShadeConfig, pz: ShadeConfig) -> Claim {
     Claim {
         id: "M3".into(),
         claim: "adaptive normalisation by the z-recurrence: 10 % faster".into(),
-        reading: "Phong with the z-recurrence against exact per-pixel normalisation: device cycles on baseline and midline4, reference host time, square roots per pixel".into(),
+        reading: "Phong with the z-recurrence against exact per-pixel normalisation: device cycles on baseline, midline4 and iterative, reference host time, square roots per pixel".into(),
         threshold: 1.1,
         measured: summary(&cs, true),
         conditions: cond,
@@ -569,7 +635,14 @@ pub fn text_table(r: &Reproduction) -> String {
         ));
         s.push_str(&format!(
             "    {:<12} {:<32} {:>10} {:>10} {:>8} {:>8}  {:<24} {}\n",
-            "scene", "comparison", "before cyc", "after cyc", "cycles", "host", "NMSE (before → after)", "notes"
+            "scene",
+            "comparison",
+            "before cyc",
+            "after cyc",
+            "cycles",
+            "host",
+            "NMSE (before → after)",
+            "notes"
         ));
         for x in &c.comparisons {
             s.push_str(&format!(
@@ -579,7 +652,9 @@ pub fn text_table(r: &Reproduction) -> String {
                 x.before.cycles,
                 x.after.cycles,
                 x.speedup_cycles,
-                x.speedup_host.map(|h| format!("{h:.2}×")).unwrap_or_else(|| "—".into()),
+                x.speedup_host
+                    .map(|h| format!("{h:.2}×"))
+                    .unwrap_or_else(|| "—".into()),
                 nm(x.nmse),
                 x.notes,
                 if x.counted { "" } else { " (informational)" }
@@ -619,7 +694,9 @@ pub fn markdown(r: &Reproduction) -> String {
                 x.before.cycles,
                 x.after.cycles,
                 x.speedup_cycles,
-                x.speedup_host.map(|h| format!("{h:.2}×")).unwrap_or_else(|| "—".into()),
+                x.speedup_host
+                    .map(|h| format!("{h:.2}×"))
+                    .unwrap_or_else(|| "—".into()),
                 x.host
                     .map(|(a, b)| format!("{} → {}", a.ms(), b.ms()))
                     .unwrap_or_else(|| "—".into()),
@@ -638,7 +715,10 @@ mod tests {
     #[test]
     fn verdicts_follow_the_counted_factors() {
         let f = |v: &[f64]| -> Vec<(String, f64)> {
-            v.iter().enumerate().map(|(i, x)| (format!("s{i}"), *x)).collect()
+            v.iter()
+                .enumerate()
+                .map(|(i, x)| (format!("s{i}"), *x))
+                .collect()
         };
         assert_eq!(verdict_of(&f(&[3.9, 3.6]), 3.5).0, ClaimVerdict::Holds);
         let (v, c) = verdict_of(&f(&[3.9, 1.2]), 3.5);

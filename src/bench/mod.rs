@@ -206,7 +206,12 @@ pub fn method_set() -> Vec<MethodSpec> {
         m("adaptive", "A", cfg(Adaptive, Exact, Thesis), false),
         m("adaptive+znorm", "Az", cfg(Adaptive, Znorm, Thesis), false),
         m("adaptive (cone)", "Ac", cfg(Adaptive, Exact, Cone), false),
-        m("adaptive+znorm (cone)", "Acz", cfg(Adaptive, Znorm, Cone), false),
+        m(
+            "adaptive+znorm (cone)",
+            "Acz",
+            cfg(Adaptive, Znorm, Cone),
+            false,
+        ),
     ]
 }
 
@@ -500,7 +505,11 @@ pub fn run_bench(plan: &BenchPlan, progress: Progress) -> Result<BenchReport, Be
             ref_hash.push(image_hash(&out.image));
             rows.push(row_of(sc, m, &out.stats, host, nmse));
             done += 1;
-            progress(done, total, &format!("{} {} (reference)", scene.name, m.name));
+            progress(
+                done,
+                total,
+                &format!("{} {} (reference)", scene.name, m.name),
+            );
         }
         mark_pareto(&mut rows[start..]);
     }
@@ -613,12 +622,7 @@ pub fn table(rep: &BenchReport) -> String {
     for info in &rep.scenes {
         s.push_str(&format!(
             "{} {}×{}: {} triangles (×4 baseline: {} triangles, {})\n",
-            info.name,
-            info.width,
-            info.height,
-            info.triangles,
-            info.finer_triangles,
-            info.finer
+            info.name, info.width, info.height, info.triangles, info.finer_triangles, info.finer
         ));
         let mut head = format!(
             "  {:<22} {:>26} {:>9} {:>10} {:>6} {:>6}",
@@ -695,7 +699,11 @@ pub fn pareto_figure(rep: &BenchReport) -> plot::Figure {
     let mut panels = Vec::new();
     let floor = 1e-9;
     for info in &rep.scenes {
-        let rows: Vec<&MethodResult> = rep.results.iter().filter(|r| r.scene == info.name).collect();
+        let rows: Vec<&MethodResult> = rep
+            .results
+            .iter()
+            .filter(|r| r.scene == info.name)
+            .collect();
         let mut xs: Vec<Box<dyn Fn(&MethodResult) -> f64>> =
             vec![Box::new(|r: &MethodResult| r.host.median * 1e3)];
         let mut titles = vec![(
@@ -798,7 +806,12 @@ mod tests {
 
     #[test]
     fn pareto_keeps_only_undominated_points() {
-        let p = [(1.0, Some(1e-3)), (2.0, Some(1e-5)), (3.0, Some(1e-4)), (0.5, None)];
+        let p = [
+            (1.0, Some(1e-3)),
+            (2.0, Some(1e-5)),
+            (3.0, Some(1e-4)),
+            (0.5, None),
+        ];
         assert_eq!(pareto_front(&p), vec![0, 1, 3]);
     }
 

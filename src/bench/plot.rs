@@ -206,7 +206,10 @@ impl Axis {
                 .map(|(i, s)| (i as f64, s.clone()))
                 .collect(),
             Scale::Log => {
-                let (a, b) = (self.lo.log10().round() as i32, self.hi.log10().round() as i32);
+                let (a, b) = (
+                    self.lo.log10().round() as i32,
+                    self.hi.log10().round() as i32,
+                );
                 let every = ((b - a) as f64 / 6.0).ceil().max(1.0) as i32;
                 (a..=b)
                     .filter(|e| (e - a) % every == 0)
@@ -309,9 +312,16 @@ impl Figure {
             .enumerate()
             .map(|(i, p)| {
                 let (c, r) = (i % cols, i / cols);
-                let xs: Vec<f64> = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.x)).collect();
-                let mut ys: Vec<f64> =
-                    p.series.iter().flat_map(|s| s.points.iter().map(|q| q.y)).collect();
+                let xs: Vec<f64> = p
+                    .series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|q| q.x))
+                    .collect();
+                let mut ys: Vec<f64> = p
+                    .series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|q| q.y))
+                    .collect();
                 ys.extend(p.hlines.iter().map(|h| h.0));
                 Layout {
                     x0: c as f64 * PANEL_W + MARGIN_L,
@@ -491,7 +501,13 @@ impl Figure {
             c.rect(l.x0, l.y0, l.w, l.h, [68, 68, 68]);
             c.text(l.x0, l.y0 - 34.0, &p.title, [0, 0, 0], 2);
             c.text(l.x0 - 60.0, l.y0 - 14.0, &p.y_label, [0, 0, 0], 1);
-            c.text_centered(l.x0 + l.w / 2.0, l.y0 + l.h + 26.0, &p.x_label, [0, 0, 0], 1);
+            c.text_centered(
+                l.x0 + l.w / 2.0,
+                l.y0 + l.h + 26.0,
+                &p.x_label,
+                [0, 0, 0],
+                1,
+            );
             for (v, t) in &p.hlines {
                 let y = l.py(*v);
                 c.line(l.x0, y, l.x0 + l.w, y, [150, 150, 150], true);
@@ -796,9 +812,16 @@ mod tests {
         let f = fig();
         let svg = f.to_svg();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-        assert_eq!(svg.matches("<circle").count(), 3, "two points and a legend marker");
+        assert_eq!(
+            svg.matches("<circle").count(),
+            3,
+            "two points and a legend marker"
+        );
         let img = f.to_image();
         let coloured = img.pixels.iter().filter(|p| **p == PALETTE[0]).count();
-        assert!(coloured > 100, "markers and the line are drawn ({coloured} pixels)");
+        assert!(
+            coloured > 100,
+            "markers and the line are drawn ({coloured} pixels)"
+        );
     }
 }

@@ -49,8 +49,24 @@ impl Param {
     }
 }
 
+/// Top-level fields of the `functional` section; a path starting with one of them is short for
+/// `functional.PATH`, any other path without a section for `timing.PATH`.
+pub const FUNCTIONAL_FIELDS: [&str; 10] = [
+    "subpixel_bits",
+    "guard_band_px",
+    "gradient_extra_bits",
+    "formats",
+    "rounding",
+    "overflow",
+    "pow",
+    "specular_skip",
+    "znorm",
+    "classifier",
+];
+
 /// Parses `PATH=v1,v2,…`. A value is JSON if it parses as JSON (numbers, `true`, quoted
-/// strings), otherwise a string (`s1.14`, `midline`). `lanes` alone means `timing.lanes`.
+/// strings), otherwise a string (`s1.14`, `midline`). Without a section, the path is completed
+/// from [`FUNCTIONAL_FIELDS`] (`formats.normal`) or else with `timing.` (`lanes`, `fifos.pixel`).
 pub fn parse_param(spec: &str) -> Result<Param, BenchError> {
     let (path, vals) = spec.split_once('=').ok_or_else(|| {
         BenchError::Invalid(format!(
@@ -63,16 +79,14 @@ pub fn parse_param(spec: &str) -> Result<Param, BenchError> {
             "--param {spec}: `{path}` is not a dotted field path"
         )));
     }
-    let path = if path.contains('.') {
+    let head = path.split('.').next().unwrap_or("");
+    let path = if head == "timing" || head == "functional" {
         path.to_string()
+    } else if FUNCTIONAL_FIELDS.contains(&head) {
+        format!("functional.{path}")
     } else {
         format!("timing.{path}")
     };
-    if !(path.starts_with("timing.") || path.starts_with("functional.")) {
-        return Err(BenchError::Invalid(format!(
-            "--param {spec}: the path must start with `timing.` or `functional.`"
-        )));
-    }
     let values: Vec<Value> = vals
         .split(',')
         .map(str::trim)
@@ -281,8 +295,13 @@ fn run_point(
         bit_exact: None,
         error: None,
     };
-    let out = match device::run(&plan.scene, &screen, dev, &plan.cfg, &mut RunOptions::default())
-    {
+    let out = match device::run(
+        &plan.scene,
+        &screen,
+        dev,
+        &plan.cfg,
+        &mut RunOptions::default(),
+    ) {
         Ok(o) => o,
         Err(e) => {
             r.error = Some(e.to_string());
@@ -634,7 +653,10 @@ pub fn sweep_figure(plan: &SweepPlan, rows: &[Value]) -> super::plot::Figure {
                         format!(
                             "{}={}",
                             short_path(&q.path),
-                            params.and_then(|x| x.get(&q.path)).map(label).unwrap_or_default()
+                            params
+                                .and_then(|x| x.get(&q.path))
+                                .map(label)
+                                .unwrap_or_default()
                         )
                     })
                     .collect();
@@ -730,12 +752,21 @@ mod tests {
         assert!(f.functional());
         assert_eq!(f.values[0], json!("s1.12"));
         assert!(parse_param("lanes").is_err());
-        assert!(parse_param("colour.x=1").is_err());
+        assert_eq!(
+            parse_param("fifos.pixel=2").expect("ok").path,
+            "timing.fifos.pixel"
+        );
+        assert_eq!(
+            parse_param("znorm.target_lsb=0.5").expect("ok").path,
+            "functional.znorm.target_lsb"
+        );
+        assert!(parse_param("a..b=1").is_err());
     }
 
     #[test]
     fn a_misspelt_field_is_refused_by_name() {
-        let base: Value = serde_json::from_str(include_str!("../../hw/baseline.json")).expect("json");
+        let base: Value =
+            serde_json::from_str(include_str!("../../hw/baseline.json")).expect("json");
         let (scene, _) = crate::scene::file::resolve("cube").expect("built in");
         let plan = SweepPlan {
             base,

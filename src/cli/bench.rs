@@ -70,12 +70,14 @@ pub fn plan(a: &BenchArgs) -> Result<BenchPlan> {
     }
     let scenes = names.iter().map(|n| load(n)).collect::<Result<Vec<_>>>()?;
     let devices: Vec<DeviceFile> = if !a.hw.is_empty() {
-        a.hw
-            .iter()
+        a.hw.iter()
             .map(|p| DeviceFile::load(p).map_err(anyhow::Error::from))
             .collect::<Result<_>>()?
     } else if a.full {
-        bench::shipped_devices().into_iter().map(|(_, d)| d).collect()
+        bench::shipped_devices()
+            .into_iter()
+            .map(|(_, d)| d)
+            .collect()
     } else {
         ["baseline", "midline4", "parallel4"]
             .iter()

@@ -98,14 +98,21 @@ pub fn run(a: &SweepArgs) -> Result<i32> {
     let csv = a.csv.clone().unwrap_or_else(|| a.out.with_extension("csv"));
     shadesim::util::write_atomic(&csv, sweep::to_csv(&plan, &rows).as_bytes())
         .with_context(|| format!("cannot write {}", csv.display()))?;
-    let plot = a.plot.clone().unwrap_or_else(|| a.out.with_extension("svg"));
+    let plot = a
+        .plot
+        .clone()
+        .unwrap_or_else(|| a.out.with_extension("svg"));
     let files = shadesim::bench::write_figure(&sweep::sweep_figure(&plan, &rows), &plot)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
             "sweep: {} points ({} already done, {} computed) on {} threads in {:.2} s",
-            summary.points, summary.resumed, summary.computed, summary.threads, summary.wall_seconds
+            summary.points,
+            summary.resumed,
+            summary.computed,
+            summary.threads,
+            summary.wall_seconds
         );
         println!(
             "results {} (host times in {}); CSV {}; plot {}",
