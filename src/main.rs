@@ -33,6 +33,8 @@ enum Cmd {
     Reproduce(cli::reproduce::ReproduceArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
+    /// Time the reference rasterizer alone on one thread (fragments per second).
+    Throughput(cli::throughput::ThroughputArgs),
 }
 
 fn main() {
@@ -47,6 +49,7 @@ fn main() {
         Cmd::Bench(a) => cli::bench::run(&a),
         Cmd::Sweep(a) => cli::sweep::run(&a),
         Cmd::Reproduce(a) => cli::reproduce::run(&a),
+        Cmd::Throughput(a) => cli::throughput::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -8,6 +8,7 @@ pub mod reproduce;
 pub mod scenes;
 pub mod simulate;
 pub mod sweep;
+pub mod throughput;
 pub mod units;
 pub mod verify;
 

@@ -45,7 +45,32 @@ impl Dot3Unit {
         debug_assert!(
             x.iter().all(|&v| self.a.contains(v)) && y.iter().all(|&v| self.b.contains(v))
         );
+        if self.fits64 {
+            return self
+                .out
+                .finish64(x[0] * y[0] + x[1] * y[1] + x[2] * y[2], self.f);
+        }
         self.out.finish(Self::exact(x, y), self.f)
+    }
+
+    /// The i64 output stage: `x·y` is `op.apply(x0·y0 + x1·y1 + x2·y2)`. `None` where the
+    /// i64 path does not apply.
+    pub fn fast_op(&self) -> Option<super::round::FastOp> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out.fast_op(self.f)
+    }
+
+    /// `x·y` as `(raw, inexact)` when the checked [`Dot3Unit::dot`] would return it without
+    /// saturating, nothing counted; `None` otherwise (then call `dot`).
+    #[inline(always)]
+    pub fn dot_try(&self, x: [i64; 3], y: [i64; 3]) -> Option<(i64, bool)> {
+        if !self.fits64 {
+            return None;
+        }
+        self.out
+            .try64(x[0] * y[0] + x[1] * y[1] + x[2] * y[2], self.f)
     }
 
     /// `x·y` on a proven-safe path (no counters, no range check; i64 when it fits).
