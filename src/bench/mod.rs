@@ -610,7 +610,7 @@ fn mark_pareto(rows: &mut [MethodResult]) {
 /// NMSE for display: `2.1e-7`, or `undefined`.
 pub fn fmt_nmse(n: Option<f64>) -> String {
     match n {
-        Some(v) if v == 0.0 => "0".into(),
+        Some(0.0) => "0".into(),
         Some(v) => format!("{v:.2e}"),
         None => "undefined".into(),
     }
@@ -656,6 +656,9 @@ pub fn table(rep: &BenchReport) -> String {
     s.push_str("* on the Pareto front of (reference host time, NMSE) for its scene. NMSE against the ideal exact-Phong image of the same mesh; host time is the median of the repeats (min–max); exact: every device's framebuffer equals the reference's.\n");
     s
 }
+
+/// How a Pareto panel takes its x value from a row.
+type XOf = Box<dyn Fn(&MethodResult) -> f64>;
 
 /// The Pareto figure: per scene, NMSE against host time and against each device's cycles.
 pub fn pareto_figure(rep: &BenchReport) -> plot::Figure {
@@ -704,8 +707,7 @@ pub fn pareto_figure(rep: &BenchReport) -> plot::Figure {
             .iter()
             .filter(|r| r.scene == info.name)
             .collect();
-        let mut xs: Vec<Box<dyn Fn(&MethodResult) -> f64>> =
-            vec![Box::new(|r: &MethodResult| r.host.median * 1e3)];
+        let mut xs: Vec<XOf> = vec![Box::new(|r: &MethodResult| r.host.median * 1e3)];
         let mut titles = vec![(
             format!("{} {}×{}: host", info.name, info.width, info.height),
             "reference host time, ms (median)".to_string(),

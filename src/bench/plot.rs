@@ -646,7 +646,7 @@ impl Canvas {
                 let inside = match m {
                     Marker::Circle => fx * fx + fy * fy <= 20.0,
                     Marker::Square => fx.abs() <= 4.0 && fy.abs() <= 4.0,
-                    Marker::Triangle => fy >= -5.0 && fy <= 4.0 && fx.abs() <= (fy + 5.0) * 0.56,
+                    Marker::Triangle => (-5.0..=4.0).contains(&fy) && fx.abs() <= (fy + 5.0) * 0.56,
                     Marker::Diamond => fx.abs() + fy.abs() <= 5.5,
                     Marker::None => false,
                 };
