@@ -1,11 +1,14 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod bench;
 pub mod common;
 pub mod compare;
 pub mod render;
+pub mod reproduce;
 pub mod scenes;
 pub mod simulate;
 pub mod stress;
+pub mod sweep;
 pub mod throughput;
 pub mod units;
 pub mod verify;
