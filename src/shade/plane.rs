@@ -10,6 +10,9 @@
 use crate::fixed::round::div_round;
 use crate::fixed::{Counters, Rounding};
 
+/// Largest plane register value, 2^62 − 1: A0, gx and gy are 63-bit signed registers.
+pub const PLANE_MAX: i64 = (1 << 62) - 1;
+
 /// Snapped triangle geometry shared by every attribute's plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TriGeom {
@@ -64,11 +67,19 @@ impl Plane {
         let half = 1i64 << (s - 1);
         let cx = (t.anchor.0 << s) + half;
         let cy = (t.anchor.1 << s) + half;
+        // Plane registers are 63-bit signed (PLANE_MAX): a quotient beyond them (a needle
+        // triangle under extreme sub-pixel, guard-band and gradient widths) saturates and is
+        // counted, never wraps.
         let mut div = |n: i128| {
             let (q, inexact) = div_round(n, d, r);
             c.ops += 1;
             c.inexact += inexact as u64;
-            q
+            if q > PLANE_MAX as i128 || q < -(PLANE_MAX as i128) - 1 {
+                c.saturations += 1;
+                q.clamp(-(PLANE_MAX as i128) - 1, PLANE_MAX as i128)
+            } else {
+                q
+            }
         };
         let gx = div(numx << (s + g));
         let gy = div(numy << (s + g));

@@ -46,9 +46,21 @@ fn same(p: &Plane, e: [i128; 3]) -> bool {
     p.a0 as i128 == e[0] && p.gx as i128 == e[1] && p.gy as i128 == e[2]
 }
 
+/// The stored plane is the exact one clamped to the 63-bit plane registers (a counted
+/// saturation of the setup unit, not a wrap).
+fn saturated(p: &Plane, e: [i128; 3]) -> bool {
+    let m = crate::shade::plane::PLANE_MAX as i128;
+    let c = |v: i128| v.clamp(-m - 1, m);
+    !same(p, e) && p.a0 as i128 == c(e[0]) && p.gx as i128 == c(e[1]) && p.gy as i128 == c(e[2])
+}
+
 /// Planes (depth, colour, normal) whose stored i64 values differ from the exact ones, and the
 /// widest exact value in bits. Setup errors are returned as messages.
-pub fn plane_wraps(scene: &Scene, sm: &ScreenMesh, f: &Functional) -> Result<(u64, u32), String> {
+pub fn plane_wraps(
+    scene: &Scene,
+    sm: &ScreenMesh,
+    f: &Functional,
+) -> Result<(u64, u64, u32), String> {
     let mut dp = Datapath::new(f, scene.material.n);
     let fr = Frame::new(scene, f, &dp);
     let mut sc = SetupCounters::default();
@@ -58,7 +70,7 @@ pub fn plane_wraps(scene: &Scene, sm: &ScreenMesh, f: &Functional) -> Result<(u6
         f.rounding.setup,
         f.gradient_extra_bits,
     );
-    let (mut wraps, mut widest) = (0u64, 0u32);
+    let (mut wraps, mut sats, mut widest) = (0u64, 0u64, 0u32);
     for t in &sm.tris {
         let gs = setup(
             &mut dp,
@@ -92,7 +104,9 @@ pub fn plane_wraps(scene: &Scene, sm: &ScreenMesh, f: &Functional) -> Result<(u6
                     .max()
                     .unwrap_or(0),
             );
-            wraps += !same(p, e) as u64;
+            let sat = saturated(p, e);
+            sats += sat as u64;
+            wraps += (!same(p, e) && !sat) as u64;
         };
         check(&gs.depth, z);
         for c in 0..3 {
@@ -100,21 +114,27 @@ pub fn plane_wraps(scene: &Scene, sm: &ScreenMesh, f: &Functional) -> Result<(u6
             check(&ps.normal[c], [vn[0][c], vn[1][c], vn[2][c]]);
         }
     }
-    Ok((wraps, widest))
+    Ok((wraps, sats, widest))
 }
 
 /// The common verdict: plane wraps, then reference vs ideal for the three methods (NMSE and
 /// saturations).
 pub fn judge_mesh(scenes: &[(&str, &Scene, &ScreenMesh)], f: &Functional) -> Measured {
     let mut problems = Vec::new();
+    let mut limits = Vec::new();
     let mut worst = 0.0f64;
     let mut parts = Vec::new();
     for (name, scene, sm) in scenes {
         match plane_wraps(scene, sm, f) {
-            Ok((w, bits)) => {
+            Ok((w, sat, bits)) => {
                 if w > 0 {
                     problems.push(format!(
                         "{name}: {w} plane values wrapped in i64 (exact values need {bits} bits)"
+                    ));
+                }
+                if sat > 0 {
+                    limits.push(format!(
+                        "{name}: {sat} planes saturate the 63-bit plane registers (exact values need {bits} bits at these sub-pixel, guard-band and gradient widths)"
                     ));
                 }
                 parts.push(format!(
@@ -130,7 +150,15 @@ pub fn judge_mesh(scenes: &[(&str, &Scene, &ScreenMesh)], f: &Functional) -> Mea
                     if let Some(n) = r.nmse {
                         worst = worst.max(n);
                     }
-                    if !r.saturations.is_empty() {
+                    if r.saturations.iter().all(|(u, _)| *u == "setup_div")
+                        && !r.saturations.is_empty()
+                    {
+                        limits.push(format!(
+                            "{name} {}: setup saturations {:?}",
+                            c.label(),
+                            r.saturations
+                        ));
+                    } else if !r.saturations.is_empty() {
                         problems.push(format!(
                             "{name} {}: saturations {:?}",
                             c.label(),
@@ -149,7 +177,12 @@ pub fn judge_mesh(scenes: &[(&str, &Scene, &ScreenMesh)], f: &Functional) -> Mea
         }
     }
     problems.truncate(5);
-    Measured::judge(worst, NMSE_MAX, "NMSE", problems, parts.join("; "))
+    let mut m = Measured::judge(worst, NMSE_MAX, "NMSE", problems, parts.join("; "));
+    if !limits.is_empty() && m.outcome == super::Outcome::Pass {
+        m.outcome = super::Outcome::Limit;
+        m.detail = format!("limit: {}; {}", limits.join("; "), m.detail);
+    }
+    m
 }
 
 /// `triangles_subpixel`: 20 000 triangles, each with its three vertices inside its own pixel.
