@@ -276,6 +276,13 @@ impl DepthUnit {
             self.tested += 1;
             let idx = p.y as usize * fb.width as usize + p.x as usize;
             let pass = p.z < fb.depth[idx];
+            if cx.want_transfers {
+                super::lighting::tap_pix(cx, super::Tap::DepthIn, &p, l as u16);
+                let c = p.color.map(|c| c as i128);
+                let (s, x, y, z) = (p.seq as i128, p.x as i128, p.y as i128, p.z as i128);
+                let v = [s, x, y, z, c[0], c[1], c[2], pass as i128];
+                cx.tap(super::Tap::DepthOut, l as u16, &v);
+            }
             if pass {
                 fb.depth[idx] = p.z;
                 fb.color[idx] = p.color;

@@ -110,6 +110,24 @@ impl Dispatcher {
             let (w, h) = (cx.width, cx.height);
             let bbox = pixel_bounds(&s.geom.v, s.geom.sub_bits, w, h);
             self.seq = cx.sb.alloc(s, bbox);
+            if cx.want_transfers {
+                let planes = match s.class {
+                    crate::shade::Class::Phong => s.normal,
+                    _ => s.color,
+                };
+                let mut v = [0i128; 17];
+                v[0] = self.seq as i128;
+                v[1] = super::setup::class_code(s.class);
+                for k in 0..3 {
+                    v[2 + k] = s.flat[k] as i128;
+                }
+                for (k, p) in std::iter::once(s.depth).chain(planes).enumerate() {
+                    v[5 + 3 * k] = p.a0 as i128;
+                    v[6 + 3 * k] = p.gx as i128;
+                    v[7 + 3 * k] = p.gy as i128;
+                }
+                cx.tap(super::Tap::SetupOut, 0, &v);
+            }
             self.items.clear();
             self.next = 0;
             self.pieces.clear();

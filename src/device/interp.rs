@@ -16,6 +16,31 @@ use crate::shade::datapath::Datapath;
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize};
 
+/// Records a span entering the interpolator, with the gradients it steps by.
+fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
+    let s = &cx.sb.slot(t.seq).setup;
+    let planes = match s.class {
+        Class::Flat => [s.depth, s.depth, s.depth, s.depth],
+        Class::Gouraud => [s.depth, s.color[0], s.color[1], s.color[2]],
+        Class::Phong => [s.depth, s.normal[0], s.normal[1], s.normal[2]],
+    };
+    let class = super::setup::class_code(s.class);
+    let mut v = [0i128; 14];
+    v[..6].copy_from_slice(&[
+        t.seq as i128,
+        t.y as i128,
+        t.xl as i128,
+        t.xr as i128,
+        t.last as i128,
+        class,
+    ]);
+    for k in 0..4 {
+        v[6 + k] = t.start[k];
+        v[10 + k] = planes[k].gx as i128;
+    }
+    cx.tap(super::Tap::InterpIn, lane, &v);
+}
+
 /// The interpolator unit of one lane.
 #[derive(Debug, Clone)]
 pub struct Interp {
@@ -101,6 +126,9 @@ impl Interp {
             };
             input.pop();
             cx.fire(self.stat);
+            if cx.want_transfers {
+                tap_span(cx, &t, lane);
+            }
             if t.xl > t.xr {
                 // An item's empty last row: the item is done.
                 if t.last {

@@ -10,10 +10,49 @@
 
 use super::fifo::Pipe;
 use super::{
-    Clock, Ctx, Pix, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+    Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
+    ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
 use crate::shade::datapath::Datapath;
+
+/// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).
+pub fn tap_pix(cx: &mut Ctx, tap: Tap, p: &Pix, lane: u16) {
+    let (s, x, y) = (p.seq as i128, p.x as i128, p.y as i128);
+    let n = p.n.map(|c| c as i128);
+    let c = p.color.map(|c| c as i128);
+    let z = p.z as i128;
+    match tap {
+        Tap::InterpOut => cx.tap(
+            tap,
+            lane,
+            &[
+                s,
+                x,
+                y,
+                z,
+                c[0],
+                c[1],
+                c[2],
+                n[0],
+                n[1],
+                n[2],
+                p.flags as i128,
+            ],
+        ),
+        Tap::NormIn | Tap::NormOut | Tap::LightIn => {
+            cx.tap(tap, lane, &[s, x, y, n[0], n[1], n[2]])
+        }
+        Tap::LightOut => cx.tap(
+            tap,
+            lane,
+            &[s, x, y, c[0], c[1], c[2], (p.flags & F_POW != 0) as i128],
+        ),
+        Tap::PowIn | Tap::PowOut => cx.tap(tap, lane, &[s, x, y]),
+        Tap::DepthIn => cx.tap(tap, lane, &[s, x, y, z, c[0], c[1], c[2]]),
+        _ => {}
+    }
+}
 
 /// Which stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,6 +110,18 @@ impl PixStage {
         }
     }
 
+    /// Records the upstream unit's output word for the pixel this stage takes.
+    fn tap_taken(&self, cx: &mut Ctx, p: &Pix, lane: u16) {
+        let tap = match self.kind {
+            Kind::Norm => Some(Tap::InterpOut),
+            Kind::Light => (p.flags & F_EXACT != 0).then_some(Tap::NormOut),
+            Kind::Pow => (p.flags & F_LIGHT != 0).then_some(Tap::LightOut),
+        };
+        if let Some(t) = tap {
+            tap_pix(cx, t, p, lane);
+        }
+    }
+
     /// One cycle: take the head of `input` if it is ready and this stage can accept it.
     pub fn tick(
         &mut self,
@@ -100,6 +151,9 @@ impl PixStage {
             cx.set(self.stat, ST_OUT_FULL);
             return Ok(());
         }
+        if cx.want_transfers {
+            self.tap_taken(cx, &p, lane);
+        }
         if !self.needs(&p) {
             input.pop();
             self.pipe.push(now, p);
@@ -128,6 +182,14 @@ impl PixStage {
         let ready = clk.issue(now, me);
         let mut p = input.pop();
         self.ops += 1;
+        if cx.want_transfers {
+            let tap = match self.kind {
+                Kind::Norm => Tap::NormIn,
+                Kind::Light => Tap::LightIn,
+                Kind::Pow => Tap::PowIn,
+            };
+            tap_pix(cx, tap, &p, lane);
+        }
         match self.kind {
             Kind::Norm => {
                 if p.flags & F_EXACT != 0 {

@@ -47,7 +47,7 @@ use fifo::Fifo;
 use interp::Interp;
 use lighting::{Kind, PixStage};
 use normalizer::ZnormSeq;
-pub use probe::{CycleView, PixelEvent, Probe};
+pub use probe::{CycleView, PixelEvent, Probe, Tap, Transfer};
 use setup::{Setup, VertexLight};
 pub use stats::{DeviceStats, StatsJson};
 
@@ -215,6 +215,10 @@ pub struct Ctx<'a> {
     pub events: &'a mut Vec<PixelEvent>,
     /// Lit pixels whose pow was skipped.
     pub spec_skipped: u64,
+    /// Some probe wants unit-boundary transfers (golden vectors).
+    pub want_transfers: bool,
+    /// Transfers this cycle.
+    pub transfers: &'a mut Vec<Transfer>,
 }
 
 impl Ctx<'_> {
@@ -243,6 +247,19 @@ impl Ctx<'_> {
         if t > self.now && t < self.wake_at {
             self.wake_at = t;
         }
+    }
+
+    /// Records a word crossing unit boundary `tap` (call only when `want_transfers`).
+    #[cold]
+    pub fn tap(&mut self, tap: Tap, lane: u16, v: &[i128]) {
+        let mut t = Transfer {
+            tap,
+            lane,
+            cycle: self.now,
+            v: [0; probe::MAX_FIELDS],
+        };
+        t.v[..v.len()].copy_from_slice(v);
+        self.transfers.push(t);
     }
 
     /// True when (x, y) is the followed pixel.
@@ -576,6 +593,8 @@ impl<'s> Device<'s> {
         let mut states = vec![ST_IDLE; nu];
         let mut fired = vec![false; nu];
         let mut events: Vec<PixelEvent> = Vec::with_capacity(64);
+        let want_transfers = opts.probes.iter().any(|p| p.wants_transfers());
+        let mut transfers: Vec<Transfer> = Vec::new();
         let fifo_names = self.fifo_names();
         let mut levels = vec![0u32; fifo_names.len()];
         let mut lane_active = vec![false; nl];
@@ -609,6 +628,8 @@ impl<'s> Device<'s> {
                 debug: opts.debug_pixel,
                 events: &mut events,
                 spec_skipped: 0,
+                want_transfers,
+                transfers: &mut transfers,
             };
             let ov = |e: OverflowError| DeviceError::Overflow {
                 cycle: now,
@@ -628,6 +649,9 @@ impl<'s> Device<'s> {
                     if let Some(&p) = pow.ready(now) {
                         if !pf.is_full() {
                             pow.pop();
+                            if cx.want_transfers && p.flags & F_POW != 0 {
+                                lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
+                            }
                             pf.push(p);
                             cx.progress();
                         }
@@ -664,6 +688,7 @@ impl<'s> Device<'s> {
                         &mut self.clocks,
                         &mut lane.walker.out,
                         &mut lane.dp,
+                        lu,
                     )
                     .map_err(ov)?;
                 lane.walker
@@ -721,8 +746,14 @@ impl<'s> Device<'s> {
                 for e in &events {
                     p.pixel(e);
                 }
+                if want_transfers {
+                    for t in &transfers {
+                        p.transfer(t);
+                    }
+                }
             }
             events.clear();
+            transfers.clear();
             fired.iter_mut().for_each(|f| *f = false);
             if moved {
                 last_progress = now;

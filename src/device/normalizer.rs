@@ -137,6 +137,7 @@ impl ZnormSeq {
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         dp: &mut Datapath,
+        lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         if self.cur.is_none() {
@@ -165,6 +166,23 @@ impl ZnormSeq {
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
             self.plan_span(cx, &t, dp)?;
+            if cx.want_transfers {
+                let sl = &self.slots.s[t.slot as usize];
+                let (a, b) = (sl.na.map(|c| c as i128), sl.nb.map(|c| c as i128));
+                let v = [
+                    t.seq as i128,
+                    t.y as i128,
+                    t.pxl as i128,
+                    t.pxr as i128,
+                    a[0],
+                    a[1],
+                    a[2],
+                    b[0],
+                    b[1],
+                    b[2],
+                ];
+                cx.tap(super::Tap::ZspanIn, lane, &v);
+            }
             self.cur = Some(t);
             self.phase = 0;
             self.dep_ready = now;

@@ -52,6 +52,13 @@ pub trait Probe {
     fn pixel(&mut self, _e: &PixelEvent) {}
     /// Called once with the final cycle count.
     fn finish(&mut self, _cycles: u64) {}
+    /// True when this probe wants [`Probe::transfer`] calls (the device taps its unit
+    /// boundaries only if some probe does, so the fast path pays nothing otherwise).
+    fn wants_transfers(&self) -> bool {
+        false
+    }
+    /// Called for every word crossing a tapped unit boundary, after the cycle it crossed in.
+    fn transfer(&mut self, _t: &Transfer) {}
 }
 
 /// Collects the followed pixel's events (`--debug-pixel`).
@@ -91,4 +98,95 @@ impl PixelTrace {
             })
             .collect()
     }
+}
+
+/// Most fields a [`Transfer`] carries.
+pub const MAX_FIELDS: usize = 24;
+
+/// A unit boundary at which [`Probe::transfer`] sees words (golden vectors, docs/vectors.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Tap {
+    /// A triangle accepted by setup.
+    SetupIn,
+    /// A set-up triangle accepted by dispatch.
+    SetupOut,
+    /// A span accepted by the interpolator.
+    InterpIn,
+    /// A pixel taken from the interpolator by the normaliser stage.
+    InterpOut,
+    /// A pixel issued to the normaliser unit (exact normalisation).
+    NormIn,
+    /// Its unit normal, taken by the lighting stage.
+    NormOut,
+    /// A span accepted by the z-recurrence sequencer, with its exact end normals.
+    ZspanIn,
+    /// A pixel issued to the lighting unit.
+    LightIn,
+    /// Its colour, taken by the pow stage.
+    LightOut,
+    /// A pixel issued to the pow unit.
+    PowIn,
+    /// A pixel leaving the pow unit for the pixel FIFO.
+    PowOut,
+    /// A fragment issued to a depth-test port.
+    DepthIn,
+    /// The same fragment's test result (and framebuffer write).
+    DepthOut,
+}
+
+impl Tap {
+    /// The unit whose boundary this is.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Tap::SetupIn | Tap::SetupOut => "setup",
+            Tap::InterpIn | Tap::InterpOut => "interpolator",
+            Tap::NormIn | Tap::NormOut => "normalizer",
+            Tap::ZspanIn => "znorm_span",
+            Tap::LightIn | Tap::LightOut => "lighting",
+            Tap::PowIn | Tap::PowOut => "pow",
+            Tap::DepthIn | Tap::DepthOut => "depth",
+        }
+    }
+
+    /// The field names, in the order of [`Transfer::v`].
+    pub fn fields(self) -> &'static [&'static str] {
+        match self {
+            Tap::SetupIn => &[
+                "tri", "x0", "y0", "z0", "nx0", "ny0", "nz0", "x1", "y1", "z1", "nx1", "ny1",
+                "nz1", "x2", "y2", "z2", "nx2", "ny2", "nz2", "fnx", "fny", "fnz",
+            ],
+            Tap::SetupOut => &[
+                "tri", "class", "flat_r", "flat_g", "flat_b", "z_a0", "z_gx", "z_gy", "p0_a0",
+                "p0_gx", "p0_gy", "p1_a0", "p1_gx", "p1_gy", "p2_a0", "p2_gx", "p2_gy",
+            ],
+            Tap::InterpIn => &[
+                "tri", "y", "xl", "xr", "last", "class", "start0", "start1", "start2", "start3",
+                "gx0", "gx1", "gx2", "gx3",
+            ],
+            Tap::InterpOut => &[
+                "tri", "x", "y", "z", "r", "g", "b", "nx", "ny", "nz", "flags",
+            ],
+            Tap::NormIn | Tap::NormOut | Tap::LightIn => &["tri", "x", "y", "nx", "ny", "nz"],
+            Tap::ZspanIn => &[
+                "tri", "y", "pxl", "pxr", "nax", "nay", "naz", "nbx", "nby", "nbz",
+            ],
+            Tap::LightOut => &["tri", "x", "y", "r", "g", "b", "pow"],
+            Tap::PowIn | Tap::PowOut => &["tri", "x", "y"],
+            Tap::DepthIn => &["tri", "x", "y", "z", "r", "g", "b"],
+            Tap::DepthOut => &["tri", "x", "y", "z", "r", "g", "b", "write"],
+        }
+    }
+}
+
+/// One word crossing a unit boundary (a valid/ready handshake).
+#[derive(Debug, Clone, Copy)]
+pub struct Transfer {
+    /// Which boundary.
+    pub tap: Tap,
+    /// Lane (the write port's lane for depth).
+    pub lane: u16,
+    /// Cycle of the handshake.
+    pub cycle: u64,
+    /// Field values in the order of [`Tap::fields`]; the rest are 0.
+    pub v: [i128; MAX_FIELDS],
 }

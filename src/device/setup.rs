@@ -8,7 +8,7 @@
 //!   triangle per interval, result after the latency. Ports `tri_in`, `setup_out` (to dispatch).
 
 use super::fifo::{Fifo, Pipe};
-use super::{Clock, Ctx, ST_BUSY, ST_IDLE, ST_OUT_FULL};
+use super::{Clock, Ctx, Tap, ST_BUSY, ST_IDLE, ST_OUT_FULL};
 use crate::fixed::OverflowError;
 use crate::scene::screen::ScreenTri;
 use crate::shade::datapath::Datapath;
@@ -42,6 +42,36 @@ pub fn blank_setup() -> TriSetup {
         color: [Plane::default(); 3],
         normal: [Plane::default(); 3],
         flat: [0; 3],
+    }
+}
+
+/// Records the triangle entering setup: snapped vertices, quantised depths and normals.
+fn tap_in(cx: &mut Ctx, i: u32, t: &ScreenTri) {
+    use crate::shade::frame::{quantize, quantize3};
+    let f = &cx.fr.func;
+    let (fmt, r) = (f.formats, f.rounding.input);
+    let mut v = [0i128; 22];
+    v[0] = i as i128;
+    for (k, vx) in t.v.iter().enumerate() {
+        let n = quantize3(vx.normal, fmt.normal, r);
+        let w = [vx.x, vx.y, quantize(vx.z, fmt.depth, r), n[0], n[1], n[2]];
+        for (j, x) in w.iter().enumerate() {
+            v[1 + 6 * k + j] = *x as i128;
+        }
+    }
+    let fnm = quantize3(t.face_normal, fmt.normal, r);
+    for j in 0..3 {
+        v[19 + j] = fnm[j] as i128;
+    }
+    cx.tap(Tap::SetupIn, 0, &v);
+}
+
+/// The class as a 2-bit code: flat 0, Gouraud 1, Phong 2.
+pub fn class_code(c: Class) -> i128 {
+    match c {
+        Class::Flat => 0,
+        Class::Gouraud => 1,
+        Class::Phong => 2,
     }
 }
 
@@ -163,6 +193,9 @@ impl Setup {
             return Ok(());
         }
         input.pop();
+        if cx.want_transfers {
+            tap_in(cx, i, &tris[i as usize]);
+        }
         let s = setup(
             &mut self.dp,
             cx.fr,
