@@ -16,3 +16,4 @@ pub mod raster;
 pub mod scene;
 pub mod shade;
 pub mod util;
+pub mod vectors;

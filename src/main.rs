@@ -27,6 +27,8 @@ enum Cmd {
     Verify(cli::verify::VerifyArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
+    /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
+    Vectors(cli::vectors::VectorsArgs),
 }
 
 fn main() {
@@ -38,6 +40,7 @@ fn main() {
         Cmd::Scenes(a) => cli::scenes::run(&a),
         Cmd::Simulate(a) => cli::simulate::run(&a),
         Cmd::Verify(a) => cli::verify::run(&a),
+        Cmd::Vectors(a) => cli::vectors::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -6,6 +6,7 @@ pub mod render;
 pub mod scenes;
 pub mod simulate;
 pub mod units;
+pub mod vectors;
 pub mod verify;
 
 /// Joins an error chain into one sentence: "outer: inner: root".

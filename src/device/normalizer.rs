@@ -237,6 +237,10 @@ impl ZnormSeq {
             return Ok(());
         }
         if let Some(t) = self.cur.take() {
+            if cx.want_transfers {
+                let v = [t.seq as i128, t.y as i128, t.pxl as i128, t.pxr as i128];
+                cx.tap(super::Tap::ZspanOut, lane, &v);
+            }
             self.out.push(now, t);
             cx.progress();
         }

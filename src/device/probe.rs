@@ -120,6 +120,8 @@ pub enum Tap {
     NormOut,
     /// A span accepted by the z-recurrence sequencer, with its exact end normals.
     ZspanIn,
+    /// The span leaving the sequencer for the interpolator.
+    ZspanOut,
     /// A pixel issued to the lighting unit.
     LightIn,
     /// Its colour, taken by the pow stage.
@@ -141,7 +143,7 @@ impl Tap {
             Tap::SetupIn | Tap::SetupOut => "setup",
             Tap::InterpIn | Tap::InterpOut => "interpolator",
             Tap::NormIn | Tap::NormOut => "normalizer",
-            Tap::ZspanIn => "znorm_span",
+            Tap::ZspanIn | Tap::ZspanOut => "znorm_span",
             Tap::LightIn | Tap::LightOut => "lighting",
             Tap::PowIn | Tap::PowOut => "pow",
             Tap::DepthIn | Tap::DepthOut => "depth",
@@ -170,6 +172,7 @@ impl Tap {
             Tap::ZspanIn => &[
                 "tri", "y", "pxl", "pxr", "nax", "nay", "naz", "nbx", "nby", "nbz",
             ],
+            Tap::ZspanOut => &["tri", "y", "pxl", "pxr"],
             Tap::LightOut => &["tri", "x", "y", "r", "g", "b", "pow"],
             Tap::PowIn | Tap::PowOut => &["tri", "x", "y"],
             Tap::DepthIn => &["tri", "x", "y", "z", "r", "g", "b"],
