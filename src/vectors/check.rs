@@ -27,16 +27,11 @@ pub struct Difference {
 
 impl std::fmt::Display for Difference {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kind = if self.timing { "timing-only" } else { "value" };
         write!(
             f,
-            "{}: {}{} {} line {}: field {}: expected {}, got {}",
+            "{}: {kind} difference in file {} line {}: field {}: expected {}, got {}",
             self.set.display(),
-            if self.timing {
-                "timing-only difference in "
-            } else {
-                "value difference in "
-            },
-            "file",
             self.file,
             self.line,
             self.field,
@@ -149,12 +144,26 @@ fn compare(want: &Path, got: &Path, m: &Manifest) -> Result<Option<Difference>, 
     };
     for f in &b {
         if !a.contains(f) {
-            return Ok(Some(diff(f, 0, "file", "absent".into(), "present".into(), false)));
+            return Ok(Some(diff(
+                f,
+                0,
+                "file",
+                "absent".into(),
+                "present".into(),
+                false,
+            )));
         }
     }
     for f in &a {
         if !b.contains(f) {
-            return Ok(Some(diff(f, 0, "file", "present".into(), "absent".into(), false)));
+            return Ok(Some(diff(
+                f,
+                0,
+                "file",
+                "present".into(),
+                "absent".into(),
+                false,
+            )));
         }
     }
     // Pipeline order (the manifest's stream order), so the first difference is the upstream-most.
@@ -173,11 +182,8 @@ fn compare(want: &Path, got: &Path, m: &Manifest) -> Result<Option<Difference>, 
             if tw == tg {
                 continue;
             }
-            let layout: Option<&Layout> = m
-                .streams
-                .iter()
-                .find(|s| &s.file == f)
-                .map(|s| &s.layout);
+            let layout: Option<&Layout> =
+                m.streams.iter().find(|s| &s.file == f).map(|s| &s.layout);
             let (lw, lg): (Vec<&str>, Vec<&str>) = (tw.lines().collect(), tg.lines().collect());
             for i in 0..lw.len().max(lg.len()) {
                 let (x, y) = (lw.get(i).copied(), lg.get(i).copied());

@@ -289,7 +289,10 @@ pub fn generate_scene(
     let zout: Words = get(Tap::ZspanOut)
         .iter()
         .map(|t| {
-            let (lv, fb) = plans.get(&(t.lane, t.v[0], t.v[1])).copied().unwrap_or((0, 0));
+            let (lv, fb) = plans
+                .get(&(t.lane, t.v[0], t.v[1]))
+                .copied()
+                .unwrap_or((0, 0));
             let v = vec![t.lane as i128, t.v[0], t.v[1], t.v[2], t.v[3], lv, fb];
             (t.cycle, v)
         })
@@ -302,7 +305,10 @@ pub fn generate_scene(
     // The pow unit: x and x^n of each pixel that used it, from its unit normal.
     let mut normals: HashMap<(i128, i128, i128), [i64; 3]> = HashMap::new();
     for t in get(Tap::LightIn) {
-        normals.insert((t.v[0], t.v[1], t.v[2]), [t.v[3], t.v[4], t.v[5]].map(|c| c as i64));
+        normals.insert(
+            (t.v[0], t.v[1], t.v[2]),
+            [t.v[3], t.v[4], t.v[5]].map(|c| c as i64),
+        );
     }
     let mut pow_x: HashMap<(i128, i128, i128), (i64, i64)> = HashMap::new();
     for t in get(Tap::PowIn) {

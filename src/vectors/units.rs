@@ -27,6 +27,9 @@ pub const LARGEST_N: u32 = 1_000_000;
 /// Random cases per unit.
 pub const RANDOM_CASES: usize = 200;
 
+/// A setup case: snapped vertices, raw depths, normals.
+type SetupCase = ([(i64, i64); 3], [i64; 3], [DVec3; 3]);
+
 fn w(v: &[i64]) -> (u64, Vec<i128>) {
     (0, v.iter().map(|&x| x as i128).collect())
 }
@@ -85,7 +88,7 @@ pub fn generate_units(
     let gb = func.guard_band_px << sb;
     let zmax = f.depth.max_raw();
     let zf = (1u64 << f.depth.frac()) as f64;
-    let mut tris: Vec<([(i64, i64); 3], [i64; 3], [DVec3; 3])> = vec![
+    let mut tris: Vec<SetupCase> = vec![
         (
             [(0, 0), (64 * one, one), (one, 2 * one)],
             [0, zmax / 2, zmax],
@@ -97,14 +100,22 @@ pub fn generate_units(
             [DVec3::X, DVec3::Y, DVec3::Z],
         ),
         (
-            [(3 * one, 3 * one), (40 * one + 5, 9 * one + 3), (7 * one, 50 * one + 1)],
+            [
+                (3 * one, 3 * one),
+                (40 * one + 5, 9 * one + 3),
+                (7 * one, 50 * one + 1),
+            ],
             [100, 200, 300],
             [DVec3::new(0.6, 0.0, 0.8); 3],
         ),
         (
             [(0, 0), (20 * one, 0), (0, 20 * one)],
             [0, 0, 0],
-            [DVec3::new(-0.8, 0.0, 0.6), DVec3::new(0.8, 0.0, 0.6), DVec3::Z],
+            [
+                DVec3::new(-0.8, 0.0, 0.6),
+                DVec3::new(0.8, 0.0, 0.6),
+                DVec3::Z,
+            ],
         ),
     ];
     for _ in 0..RANDOM_CASES {
@@ -165,15 +176,48 @@ pub fn generate_units(
     let half = 1i64 << (g - 1);
     // (class, start[4], gx[4], len)
     let mut spans: Vec<(Class, [i64; 4], [i64; 4], i64)> = vec![
-        (Class::Gouraud, [half, half, 3 * half, 5 * half], [1 << g; 4], 16),
-        (Class::Phong, [-half, -(1 << g) * 3, nmax << g, nmin << g], [1 << g, 1 << g, 1 << g, -(1 << g)], 8),
-        (Class::Gouraud, [(zmax - 4) << g, (cmax - 4) << g, 10 << g, 0], [1 << g, 1 << (g + 2), -(3 << g), 7], 12),
-        (Class::Phong, [0, nmin << g, 0, nmax << g], [(zmax << g) / LONGEST_SPAN + 1, ((nmax - nmin) << g) / LONGEST_SPAN + 3, 1, -(((nmax - nmin) << g) / LONGEST_SPAN) - 3], LONGEST_SPAN),
+        (
+            Class::Gouraud,
+            [half, half, 3 * half, 5 * half],
+            [1 << g; 4],
+            16,
+        ),
+        (
+            Class::Phong,
+            [-half, -(1 << g) * 3, nmax << g, nmin << g],
+            [1 << g, 1 << g, 1 << g, -(1 << g)],
+            8,
+        ),
+        (
+            Class::Gouraud,
+            [(zmax - 4) << g, (cmax - 4) << g, 10 << g, 0],
+            [1 << g, 1 << (g + 2), -(3 << g), 7],
+            12,
+        ),
+        (
+            Class::Phong,
+            [0, nmin << g, 0, nmax << g],
+            [
+                (zmax << g) / LONGEST_SPAN + 1,
+                ((nmax - nmin) << g) / LONGEST_SPAN + 3,
+                1,
+                -(((nmax - nmin) << g) / LONGEST_SPAN) - 3,
+            ],
+            LONGEST_SPAN,
+        ),
     ];
     for _ in 0..RANDOM_CASES {
-        let class = if rng.range(0, 1) == 0 { Class::Gouraud } else { Class::Phong };
+        let class = if rng.range(0, 1) == 0 {
+            Class::Gouraud
+        } else {
+            Class::Phong
+        };
         let len = rng.range(1, 24);
-        let (lo, hi) = if class == Class::Gouraud { (0, cmax) } else { (nmin, nmax) };
+        let (lo, hi) = if class == Class::Gouraud {
+            (0, cmax)
+        } else {
+            (nmin, nmax)
+        };
         let margin = (hi - lo) / 16;
         let mut st = [0i64; 4];
         let mut gx = [0i64; 4];
@@ -186,7 +230,9 @@ pub fn generate_units(
         spans.push((class, st, gx, len));
     }
     let ri = func.rounding.interp;
-    let rc = |v: i128, s: u32, lo: i64, hi: i64| round_shift(v, s, ri).clamp(lo as i128, hi as i128) as i64;
+    let rc = |v: i128, s: u32, lo: i64, hi: i64| {
+        round_shift(v, s, ri).clamp(lo as i128, hi as i128) as i64
+    };
     for (i, (class, st, gx, len)) in spans.iter().enumerate() {
         let mut word = vec![0, i as i64, 0, 0, len - 1, 1, class_code(*class)];
         word.extend(st);
@@ -226,7 +272,11 @@ pub fn generate_units(
     for _ in 0..RANDOM_CASES {
         let d = dir(&mut rng, false);
         let s = rng.range(1, 8) as f64 / 4.0;
-        ns.push(crate::shade::frame::quantize3(d * s, f.normal, func.rounding.input));
+        ns.push(crate::shade::frame::quantize3(
+            d * s,
+            f.normal,
+            func.rounding.input,
+        ));
     }
     for (i, n) in ns.iter().enumerate() {
         ni.push(w(&[0, i as i64, 0, 0, n[0], n[1], n[2]]));
@@ -251,7 +301,11 @@ pub fn generate_units(
         (DVec3::Z, DVec3::new(0.0, 1.0, 1.0).normalize(), 3),
         (DVec3::Z, DVec3::Z, 30),
         (DVec3::X, DVec3::new(-0.5, 0.0, 0.8660254037844386), 63),
-        (DVec3::Z, DVec3::new(1.0, 0.0, 1.0).normalize(), LONGEST_SPAN - 1),
+        (
+            DVec3::Z,
+            DVec3::new(1.0, 0.0, 1.0).normalize(),
+            LONGEST_SPAN - 1,
+        ),
     ];
     for _ in 0..RANDOM_CASES {
         let a = dir(&mut rng, true);
@@ -265,7 +319,18 @@ pub fn generate_units(
         word.extend(nb);
         zi.push(w(&word));
         let plan = znorm::plan(&mut dp, &fr, na, nb, *len as u32)?;
-        zo.push((0, vec![0, i as i128, 0, 0, *len as i128, plan.levels as i128, fallback_code(plan.fallback)]));
+        zo.push((
+            0,
+            vec![
+                0,
+                i as i128,
+                0,
+                0,
+                *len as i128,
+                plan.levels as i128,
+                fallback_code(plan.fallback),
+            ],
+        ));
         for s in level_steps(&mut dp, &fr, na, nb, *len as u32)? {
             li.push((0, vec![0, i as i128, 0, s[0], s[1], s[2]]));
             lo_.push((0, vec![0, i as i128, 0, s[0], s[3], s[4], s[5]]));
@@ -273,7 +338,13 @@ pub fn generate_units(
     }
     // Isolated level steps over the whole z range, including both ends.
     let zmaxr = f.znorm_z.max_raw();
-    let mut lz: Vec<i64> = vec![0, 1, zmaxr, 2 << f.znorm_z.frac(), (2 << f.znorm_z.frac()) - 1];
+    let mut lz: Vec<i64> = vec![
+        0,
+        1,
+        zmaxr,
+        2 << f.znorm_z.frac(),
+        (2 << f.znorm_z.frac()) - 1,
+    ];
     for _ in 0..RANDOM_CASES {
         lz.push(rng.range(0, zmaxr));
     }
@@ -282,7 +353,18 @@ pub fn generate_units(
         let r = dp.zrecip.recip(*z)?;
         let zn = znorm::z_next(&mut dp, *z)?;
         li.push((0, vec![0, i, 0, 1, 0, *z as i128]));
-        lo_.push((0, vec![0, i, 0, 1, zn as i128, r as i128, znorm::reached(&fr, zn) as i128]));
+        lo_.push((
+            0,
+            vec![
+                0,
+                i,
+                0,
+                1,
+                zn as i128,
+                r as i128,
+                znorm::reached(&fr, zn) as i128,
+            ],
+        ));
     }
     streams.push(("znorm_span.in".into(), zi, false));
     streams.push(("znorm_span.out".into(), zo, false));
@@ -291,14 +373,30 @@ pub fn generate_units(
 
     // Lighting: the light and half vectors (largest specular), back-facing, random normals.
     let (mut gi, mut go): (Words, Words) = (Vec::new(), Vec::new());
-    let mut ls: Vec<[i64; 3]> = vec![fr.l, fr.h, fr.l.map(|c| -c), [0, 0, onen], [0, 0, 0], [nmax, nmax, nmax]];
+    let mut ls: Vec<[i64; 3]> = vec![
+        fr.l,
+        fr.h,
+        fr.l.map(|c| -c),
+        [0, 0, onen],
+        [0, 0, 0],
+        [nmax, nmax, nmax],
+    ];
     for _ in 0..RANDOM_CASES {
         ls.push(unit(dir(&mut rng, true), &mut dp)?);
     }
     for (i, n) in ls.iter().enumerate() {
         gi.push(w(&[0, i as i64, 0, 0, n[0], n[1], n[2]]));
         let (c, skipped) = dp.pixel_color(*n, &fr)?;
-        go.push(w(&[0, i as i64, 0, 0, c[0] as i64, c[1] as i64, c[2] as i64, (!skipped) as i64]));
+        go.push(w(&[
+            0,
+            i as i64,
+            0,
+            0,
+            c[0] as i64,
+            c[1] as i64,
+            c[2] as i64,
+            (!skipped) as i64,
+        ]));
     }
     streams.push(("lighting.in".into(), gi, false));
     streams.push(("lighting.out".into(), go, false));
@@ -309,7 +407,16 @@ pub fn generate_units(
     let mut case = 0i64;
     for n in [1, 2, scene.material.n, LARGEST_N] {
         let mut pu = PowUnit::new(&func, n, func.pow);
-        let mut xs: Vec<i64> = vec![0, 1, pone / 2, pone - 64, pone - 16, pone - 4, pone - 1, pone];
+        let mut xs: Vec<i64> = vec![
+            0,
+            1,
+            pone / 2,
+            pone - 64,
+            pone - 16,
+            pone - 4,
+            pone - 1,
+            pone,
+        ];
         for _ in 0..RANDOM_CASES / 4 {
             xs.push(rng.range(0, pone));
             xs.push(pone - rng.range(0, 256).min(pone));
@@ -334,9 +441,14 @@ pub fn generate_units(
     // Depth test: fragments on an 8×8 patch in order, ties (LESS rejects equal), 0 and max.
     let (mut di, mut dout): (Words, Words) = (Vec::new(), Vec::new());
     let mut buf = vec![u32::MAX; 64];
-    let mut frags: Vec<(i64, i64, i64)> = vec![(0, 0, zmax), (0, 0, zmax), (0, 0, 0), (0, 0, 0), (7, 7, 1)];
+    let mut frags: Vec<(i64, i64, i64)> =
+        vec![(0, 0, zmax), (0, 0, zmax), (0, 0, 0), (0, 0, 0), (7, 7, 1)];
     for _ in 0..RANDOM_CASES {
-        let z = if rng.range(0, 3) == 0 { rng.range(0, 4) } else { rng.range(0, zmax) };
+        let z = if rng.range(0, 3) == 0 {
+            rng.range(0, 4)
+        } else {
+            rng.range(0, zmax)
+        };
         frags.push((rng.range(0, 7), rng.range(0, 7), z));
     }
     for (i, (x, y, z)) in frags.iter().enumerate() {
@@ -355,7 +467,11 @@ pub fn generate_units(
     prepare_dir(out, dev_text)?;
     let wd = Widths::new(&func);
     let (infos, files) = write_streams(out, &wd, &streams)?;
-    let cases: u64 = infos.iter().filter(|s| s.name.ends_with(".in")).map(|s| s.words).sum();
+    let cases: u64 = infos
+        .iter()
+        .filter(|s| s.name.ends_with(".in"))
+        .map(|s| s.words)
+        .sum();
     let m = Manifest {
         schema_version: SCHEMA_VERSION,
         kind: "units".into(),
