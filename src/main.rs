@@ -25,8 +25,18 @@ enum Cmd {
     Simulate(Box<cli::simulate::SimulateArgs>),
     /// Check the device against the reference, bit for bit, for every method.
     Verify(cli::verify::VerifyArgs),
+    /// Run time against error for every shading method, with a Pareto plot.
+    Bench(cli::bench::BenchArgs),
+    /// A grid of device parameters over all cores, resumable.
+    Sweep(Box<cli::sweep::SweepArgs>),
+    /// The thesis's three claims against measurement, with a verdict each.
+    Reproduce(cli::reproduce::ReproduceArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
+    /// Time the reference rasterizer alone on one thread (fragments per second).
+    Throughput(cli::throughput::ThroughputArgs),
+    /// Numerical stress suite and bit-width search (docs/stress.md).
+    Stress(cli::stress::StressArgs),
     /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
     Vectors(cli::vectors::VectorsArgs),
 }
@@ -40,6 +50,11 @@ fn main() {
         Cmd::Scenes(a) => cli::scenes::run(&a),
         Cmd::Simulate(a) => cli::simulate::run(&a),
         Cmd::Verify(a) => cli::verify::run(&a),
+        Cmd::Bench(a) => cli::bench::run(&a),
+        Cmd::Sweep(a) => cli::sweep::run(&a),
+        Cmd::Reproduce(a) => cli::reproduce::run(&a),
+        Cmd::Throughput(a) => cli::throughput::run(&a),
+        Cmd::Stress(a) => cli::stress::run(&a),
         Cmd::Vectors(a) => cli::vectors::run(&a),
     };
     match result {

@@ -102,11 +102,12 @@ impl PixStage {
         }
     }
 
-    fn needs(&self, p: &Pix) -> bool {
+    #[inline]
+    fn needs(&self, flags: u8) -> bool {
         match self.kind {
-            Kind::Norm => p.flags & (F_EXACT | F_LERP) != 0,
-            Kind::Light => p.flags & F_LIGHT != 0,
-            Kind::Pow => p.flags & F_POW != 0,
+            Kind::Norm => flags & (F_EXACT | F_LERP) != 0,
+            Kind::Light => flags & F_LIGHT != 0,
+            Kind::Pow => flags & F_POW != 0,
         }
     }
 
@@ -123,7 +124,36 @@ impl PixStage {
     }
 
     /// One cycle: take the head of `input` if it is ready and this stage can accept it.
+    #[inline]
     pub fn tick(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<Pix>,
+        dp: &mut Datapath,
+        lane: u16,
+    ) -> Result<(), OverflowError> {
+        // Fast path, the same outcome as the full tick's: nothing ready at the input.
+        let now = cx.now;
+        let waiting = match input.head() {
+            None => None,
+            Some(&(r, _)) if r > now => Some(r),
+            Some(_) => return self.tick_full(cx, clocks, input, dp, lane),
+        };
+        let c = &clocks[self.clock];
+        let own_busy = !c.free(now) && c.owner == self.stat as u16;
+        if own_busy {
+            cx.wake(c.next_issue);
+        }
+        if let Some(r) = waiting {
+            cx.wake(r);
+        }
+        cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+        Ok(())
+    }
+
+    #[inline(never)]
+    fn tick_full(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -140,7 +170,7 @@ impl PixStage {
         if own_busy {
             cx.wake(clocks[self.clock].next_issue);
         }
-        let Some(&p) = input.ready(now) else {
+        let Some(head) = input.ready(now) else {
             if let Some(t) = input.pending(now) {
                 cx.wake(t);
             }
@@ -151,17 +181,19 @@ impl PixStage {
             cx.set(self.stat, ST_OUT_FULL);
             return Ok(());
         }
-        if cx.want_transfers {
-            self.tap_taken(cx, &p, lane);
-        }
-        if !self.needs(&p) {
-            input.pop();
+        // Only the flags are read before the token moves: one copy per stage, not three.
+        let flags = head.flags;
+        if !self.needs(flags) {
+            let p = input.pop();
+            if cx.want_transfers {
+                self.tap_taken(cx, &p, lane);
+            }
             self.pipe.push(now, p);
             cx.fire(self.stat);
             cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
             return Ok(());
         }
-        let ci = if self.kind == Kind::Norm && p.flags & F_LERP != 0 {
+        let ci = if self.kind == Kind::Norm && flags & F_LERP != 0 {
             self.lerp_clock
         } else {
             self.clock
@@ -183,6 +215,7 @@ impl PixStage {
         let mut p = input.pop();
         self.ops += 1;
         if cx.want_transfers {
+            self.tap_taken(cx, &p, lane);
             let tap = match self.kind {
                 Kind::Norm => Tap::NormIn,
                 Kind::Light => Tap::LightIn,
