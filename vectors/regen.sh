@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
 bin=target/release/shadesim
-rm -rf vectors/*/
+find vectors -mindepth 1 -maxdepth 1 -type d ! -name scenes -exec rm -rf {} +
 for dev in baseline midline4 parallel4; do
   for m in "gouraud exact" "phong znorm" "adaptive znorm"; do
     set -- $m
@@ -18,3 +18,6 @@ done
 $bin vectors generate --scene highlight --size 32x32 --hw hw/baseline.json \
   --method phong --normalize znorm --out vectors/highlight-phong_znorm-baseline
 $bin vectors units --hw hw/baseline.json --scene teapot --seed 1 --out vectors/units-baseline
+# A round mesh small enough to commit, where the adaptive method mixes flat, Gouraud and Phong.
+$bin vectors generate --scene vectors/scenes/ico2.json --size 32x32 --hw hw/midline4.json \
+  --method adaptive --normalize znorm --out vectors/ico2-adaptive_znorm-midline4
