@@ -231,6 +231,17 @@ impl Rounder {
         }
     }
 
+    /// The shift this rounder divides by (a power of two).
+    pub fn shift(&self) -> u32 {
+        self.shift
+    }
+
+    /// The constants of `round(v) = (v + bias + ((v >> shift) & lsb)) >> shift`, the same
+    /// function for every `v` with `v + bias + 1` inside the i64 range: `(bias, lsb)`.
+    pub fn bias_lsb(&self) -> (i64, i64) {
+        (self.bias as i64, self.lsb as i64)
+    }
+
     /// `(round(v / 2^shift), inexact)`: equal to `round_shift(v, shift, r)` and
     /// `is_inexact(v, shift)` for every i64 `v`.
     #[inline(always)]

@@ -12,10 +12,10 @@ use crate::hw::Functional;
 use crate::metrics::Image;
 use crate::scene::screen::ScreenMesh;
 use crate::scene::Scene;
-use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
+use crate::shade::datapath::{Datapath, FastCounts, PhongMemo, PixelKernel};
 use crate::shade::frame::Frame;
 use crate::shade::plane::{Plane, TriGeom};
-use crate::shade::setup::{setup, SetupCounters, TriSetup};
+use crate::shade::setup::{setup_with, SetupCounters, TriSetup};
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize, ShadeConfig};
 
@@ -44,9 +44,31 @@ struct Interp {
     hi: i64,
     /// The i64 rounding by `shift` (valid for shift ≤ 63, the fast path's precondition).
     rounder: Rounder,
+    /// `rounder`'s constants for the add-and-shift form (see [`Interp::round_fast`]).
+    bias: i64,
+    lsb: i64,
 }
 
 impl Interp {
+    /// `round(v / 2^shift)`, the rounder's function written `(v + bias + ((v >> s) & lsb)) >> s`
+    /// (`v = q·2^s + rem` gives `q + ((rem + bias + (q & lsb)) >> s)`, [`Rounder::round`]);
+    /// valid for shift ≤ 62 and |v| < 2^62 (the fast path's proof), where the sum cannot
+    /// overflow. No clamp: the caller proved the span in range.
+    #[inline(always)]
+    fn round_fast(&self, v: i64) -> i64 {
+        (v + self.bias + ((v >> self.shift) & self.lsb)) >> self.shift
+    }
+
+    /// True when the plane's rounded values at pixels `xs` and `xl` (≥ xs) of row `y` both lie
+    /// in `[lo, hi]`: then so does every pixel between, since the plane is linear along the
+    /// row and the rounding is monotone — no pixel of the span clamps or saturates.
+    #[inline(always)]
+    fn span_in_range(&self, p: &Plane, a: (i64, i64), y: i64, xs: i64, xl: i64) -> bool {
+        let v0 = self.round_fast(p.eval_i64(a, xs, y));
+        let v1 = self.round_fast(p.eval_i64(a, xl, y));
+        v0 >= self.lo && v0 <= self.hi && v1 >= self.lo && v1 <= self.hi
+    }
+
     /// [`Interp::apply`] for a value that fits an i64 (`shift` ≤ 63): the same rounding (a
     /// branch-free [`Rounder`], equal to `round_shift`), the same clamp and saturation count;
     /// the caller adds the operation count.
@@ -104,23 +126,46 @@ pub fn render(
     let fm = func.formats;
     let g = func.gradient_extra_bits;
     let ri = func.rounding.interp;
-    let interp = |shift: u32, lo: i64, hi: i64| Interp {
-        shift,
-        lo,
-        hi,
-        rounder: Rounder::new(shift.min(63), ri),
+    let interp = |shift: u32, lo: i64, hi: i64| {
+        let rounder = Rounder::new(shift.min(63), ri);
+        let (bias, lsb) = rounder.bias_lsb();
+        Interp {
+            shift,
+            lo,
+            hi,
+            rounder,
+            bias,
+            lsb,
+        }
     };
     let zi = interp(g, 0, fm.depth.max_raw());
     let ci = interp(g + fm.color.frac(), 0, 255);
     let ni = interp(g, fm.normal.min_raw(), fm.normal.max_raw());
-    // Every consumer rounding is a right shift of at most 63 bits: the i64 fast path applies.
-    let shifts_fit = zi.shift <= 63 && ci.shift <= 63 && ni.shift <= 63;
+    // Every consumer rounding is a right shift of at most 62 bits: the i64 fast path applies.
+    let shifts_fit = zi.shift <= 62 && ci.shift <= 62 && ni.shift <= 62;
     let mut fc = FastCounts::default();
     let kernel = dp.pixel_kernel(&fr);
+    let uses_phong = matches!(
+        cfg.method,
+        crate::shade::Method::Phong | crate::shade::Method::Adaptive
+    );
+    let mut memo = kernel
+        .as_ref()
+        .filter(|_| uses_phong)
+        .map(|k| k.memo(&dp));
     let mut nodes: Vec<[i64; 3]> = Vec::new();
     let mut row_normals: Vec<[i64; 3]> = Vec::new();
     for t in &screen.tris {
-        let s = setup(&mut dp, &fr, t, screen.subpixel_bits, cfg, &mut sc)?;
+        let s = setup_with(
+            &mut dp,
+            &fr,
+            t,
+            screen.subpixel_bits,
+            cfg,
+            &mut sc,
+            kernel.as_ref(),
+            &mut fc,
+        )?;
         match s.class {
             Class::Flat => {
                 stats.triangles.shaded_flat += 1;
@@ -219,10 +264,14 @@ pub fn render(
                         ni: &ni,
                         zi: &zi,
                     };
+                    let km = match (kernel.as_ref(), memo.as_mut()) {
+                        (Some(k), Some(m)) => Some((k, m)),
+                        _ => None,
+                    };
                     let res = phong_exact_span(
                         &mut dp,
                         &fr,
-                        kernel.as_ref(),
+                        km,
                         &p,
                         d,
                         px,
@@ -344,6 +393,19 @@ fn flat_span(
 ) -> u64 {
     let mut v = zp.eval_i64(a, xs, y);
     let mut writes = 0;
+    c.ops += depth.len() as u64;
+    if zi.span_in_range(zp, a, y, xs, xs + depth.len() as i64 - 1) {
+        for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
+            let z = zi.round_fast(v) as u32;
+            if z < *d {
+                *d = z;
+                *p = color;
+                writes += 1;
+            }
+            v += zp.gx;
+        }
+        return writes;
+    }
     for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
         let z = zi.apply64(v, c) as u32;
         if z < *d {
@@ -353,7 +415,6 @@ fn flat_span(
         }
         v += zp.gx;
     }
-    c.ops += depth.len() as u64;
     writes
 }
 
@@ -382,6 +443,31 @@ fn gouraud_span(
     ];
     let cg = [cp[0].gx, cp[1].gx, cp[2].gx];
     let mut writes = 0u64;
+    let xl = xs + depth.len() as i64 - 1;
+    if zi.span_in_range(zp, a, y, xs, xl)
+        && cp.iter().all(|p| ci.span_in_range(p, a, y, xs, xl))
+    {
+        let gz = zp.gx;
+        let [mut c0, mut c1, mut c2] = cv;
+        for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
+            let z = zi.round_fast(v) as u32;
+            if z < *d {
+                *d = z;
+                *p = [
+                    ci.round_fast(c0) as u8,
+                    ci.round_fast(c1) as u8,
+                    ci.round_fast(c2) as u8,
+                ];
+                writes += 1;
+            }
+            v += gz;
+            c0 += cg[0];
+            c1 += cg[1];
+            c2 += cg[2];
+        }
+        c.ops += depth.len() as u64 + 3 * writes;
+        return writes;
+    }
     for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
         let z = zi.apply64(v, c) as u32;
         if z < *d {
@@ -447,15 +533,17 @@ struct PhongSpan<'a> {
 }
 
 /// A Phong span with exact normalisation on the i64 path: per pixel, the normals and depth
-/// walked from the span start, the fast normaliser and lighting kernels (the checked ones
+/// walked from the span start, the fused kernels with their memo tables (the checked ones
 /// wherever those cannot prove their result), then the depth test. Every fragment is lit,
-/// as in the checked loop, so the units' counts are the same.
+/// as in the checked loop, so the units' counts are the same. Where the span's end values
+/// prove that no normal component and no depth clamps ([`Interp::span_in_range`]), the
+/// interpolations are bare roundings.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn phong_exact_span(
     dp: &mut Datapath,
     fr: &Frame,
-    kernel: Option<&PixelKernel>,
+    km: Option<(&PixelKernel, &mut PhongMemo)>,
     p: &PhongSpan,
     depth: &mut [u32],
     px: &mut [[u8; 3]],
@@ -471,44 +559,82 @@ fn phong_exact_span(
     ];
     let ng = [np[0].gx, np[1].gx, np[2].gx];
     let mut zv = p.zp.eval_i64(a, xs, y);
+    let gz = p.zp.gx;
     let (mut skipped, mut writes) = (0u64, 0u64);
-    for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
-        let nrm = [
-            p.ni.apply64(nv[0], ic),
-            p.ni.apply64(nv[1], ic),
-            p.ni.apply64(nv[2], ic),
-        ];
-        // Fused kernel, else the per-unit fast kernels, else the checked ones: each returns
-        // the checked kernel's value and counts, or declines having counted nothing.
-        let u = match kernel {
-            Some(k) => k.normalize(nrm, fc),
-            None => dp.normalize_fast(nrm, fc),
-        };
-        let u = match u {
-            Some(u) => u,
-            None => dp.normalize_exact(nrm)?,
-        };
-        let c = match kernel {
-            Some(k) => k.color(u, fc),
-            None => dp.pixel_color_fast(u, fr, fc),
-        };
-        let (c, sk) = match c {
-            Some(r) => r,
-            None => dp.pixel_color(u, fr)?,
-        };
-        skipped += sk as u64;
-        let z = p.zi.apply64(zv, ic) as u32;
-        if z < *d {
-            *d = z;
-            *px = c;
-            writes += 1;
-        }
-        for k in 0..3 {
-            nv[k] += ng[k];
-        }
-        zv += p.zp.gx;
-    }
     ic.ops += 4 * depth.len() as u64;
+    let xl = xs + depth.len() as i64 - 1;
+    let clean = p.zi.span_in_range(p.zp, a, y, xs, xl)
+        && np.iter().all(|q| p.ni.span_in_range(q, a, y, xs, xl));
+    match km {
+        Some((k, memo)) if clean => {
+            for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
+                let nrm = [
+                    p.ni.round_fast(nv[0]),
+                    p.ni.round_fast(nv[1]),
+                    p.ni.round_fast(nv[2]),
+                ];
+                let u = match k.normalize_memo(nrm, memo, fc) {
+                    Some(u) => u,
+                    None => dp.normalize_exact(nrm)?,
+                };
+                let (c, sk) = match k.color_memo(u, memo, fc) {
+                    Some(r) => r,
+                    None => dp.pixel_color(u, fr)?,
+                };
+                skipped += sk as u64;
+                let z = p.zi.round_fast(zv) as u32;
+                if z < *d {
+                    *d = z;
+                    *px = c;
+                    writes += 1;
+                }
+                nv[0] += ng[0];
+                nv[1] += ng[1];
+                nv[2] += ng[2];
+                zv += gz;
+            }
+        }
+        km => {
+            let mut km = km;
+            for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
+                let nrm = [
+                    p.ni.apply64(nv[0], ic),
+                    p.ni.apply64(nv[1], ic),
+                    p.ni.apply64(nv[2], ic),
+                ];
+                // Fused kernel, else the per-unit fast kernels, else the checked ones: each
+                // returns the checked kernel's value and counts, or declines having counted
+                // nothing.
+                let u = match km.as_mut() {
+                    Some((k, m)) => k.normalize_memo(nrm, m, fc),
+                    None => dp.normalize_fast(nrm, fc),
+                };
+                let u = match u {
+                    Some(u) => u,
+                    None => dp.normalize_exact(nrm)?,
+                };
+                let c = match km.as_mut() {
+                    Some((k, m)) => k.color_memo(u, m, fc),
+                    None => dp.pixel_color_fast(u, fr, fc),
+                };
+                let (c, sk) = match c {
+                    Some(r) => r,
+                    None => dp.pixel_color(u, fr)?,
+                };
+                skipped += sk as u64;
+                let z = p.zi.apply64(zv, ic) as u32;
+                if z < *d {
+                    *d = z;
+                    *px = c;
+                    writes += 1;
+                }
+                for k in 0..3 {
+                    nv[k] += ng[k];
+                }
+                zv += gz;
+            }
+        }
+    }
     stats.specular_skipped += skipped;
     stats.writes += writes;
     Ok(())

@@ -513,6 +513,37 @@ pub struct PixelKernel {
     kd_ii: [i64; 3],
     ks_ii: [i64; 3],
     amb: [i64; 3],
+    /// Vertex colours: accumulator → colour format (lighting rounding), where that is a
+    /// right shift.
+    to_color: Option<FastOp>,
+    /// The frame proves that the kd and ks products and both accumulator adds can never leave
+    /// their ranges, and that the adds are exact (shift 0): [`PixelKernel::color_memo`] then
+    /// skips their checks (see [`Datapath::pixel_kernel`]).
+    lin_safe: bool,
+}
+
+/// Per-frame memo tables of the two pure single-input units of a Phong pixel, rsqrt (keyed by
+/// |N|² in the len2 format) and pow (keyed by x in u1.F): each entry caches the unit's own
+/// output and rounding event, `(value << 2) | (inexact << 1) | 1` (0: not yet computed), so a
+/// hit returns — and counts — exactly what computing it would. Filled lazily; only results
+/// the fused kernel accepted are stored.
+#[derive(Debug, Clone)]
+pub struct PhongMemo {
+    rsqrt: Vec<u32>,
+    pow: Vec<u32>,
+}
+
+/// Largest memo table (entries): formats wider than this are computed every time.
+const MEMO_MAX: i64 = 1 << 20;
+
+/// Packs a memo entry, or 0 (do not store) when the value does not fit.
+#[inline(always)]
+fn memo_pack(v: i64, inexact: u64) -> u32 {
+    if (0..1 << 29).contains(&v) {
+        ((v as u32) << 2) | ((inexact as u32) << 1) | 1
+    } else {
+        0
+    }
 }
 
 impl Datapath {
@@ -532,14 +563,65 @@ impl Datapath {
         if out_shift > 62 {
             return None;
         }
+        let f = &self.func.formats;
+        let to_color = if f.accum.frac() >= f.color.frac() {
+            Some(FastOp {
+                rounder: Rounder::new((f.accum.frac() - f.color.frac()).min(63), rd.lighting),
+                lo: f.color.min_raw(),
+                hi: f.color.max_raw(),
+            })
+        } else {
+            None
+        };
+        let kd = self.kd_mul.fast_op()?;
+        let ks = self.ks_mul.fast_op()?;
+        // The linear part's proof. d = max(N·L, 0) ∈ [0, dot max]; p ∈ [0, pow(1)] (every
+        // pow unit is monotone on [0, 1], see `frame::skip_threshold`); the roundings are
+        // monotone, so with kd·Ii, ks·Ii ≥ 0 each product lies in [0, round(k·max)]. With
+        // amb ≥ 0, both adds stay in [amb, amb + a_max + b_max]; shift 0 makes them exact.
+        let mut probe_ok = true;
+        let mut probe_ev = 0;
+        let p_max = pow.apply(self.pow_one(), &mut probe_ok, &mut probe_ev);
+        let d_max = f.dot.max_raw();
+        let in_range = |op: &FastOp, k: i64, m: i64| -> Option<i64> {
+            let v = k.checked_mul(m)?;
+            let mut ok = true;
+            let mut e = 0;
+            let q = op.apply(v, &mut ok, &mut e);
+            (ok && op.lo <= 0 && k >= 0).then_some(q)
+        };
+        let mut lin_safe = probe_ok
+            && acc_sa == 0
+            && acc_sb == 0
+            && acc.rounder.shift() == 0
+            && acc.lo <= 0
+            && d_max < 1 << 31
+            && p_max < 1 << 31;
+        for c in 0..3 {
+            let (a, b) = (
+                in_range(&kd, fr.kd_ii[c], d_max),
+                in_range(&ks, fr.ks_ii[c], p_max),
+            );
+            lin_safe &= match (a, b) {
+                (Some(a), Some(b)) => {
+                    fr.amb[c] >= 0
+                        && fr.amb[c] >= acc.lo
+                        && fr.amb[c]
+                            .checked_add(a)
+                            .and_then(|t| t.checked_add(b))
+                            .is_some_and(|v| v <= acc.hi)
+                }
+                _ => false,
+            };
+        }
         Some(PixelKernel {
             len2: self.len2.fast_op()?,
             rsqrt: self.rsqrt.fast_op()?,
             scale: self.scale.fast_op()?,
             dot: self.dot.fast_op()?,
             pow,
-            kd: self.kd_mul.fast_op()?,
-            ks: self.ks_mul.fast_op()?,
+            kd,
+            ks,
             acc,
             acc_sa,
             acc_sb,
@@ -552,6 +634,8 @@ impl Datapath {
             kd_ii: fr.kd_ii,
             ks_ii: fr.ks_ii,
             amb: fr.amb,
+            to_color,
+            lin_safe,
         })
     }
 }
@@ -654,6 +738,195 @@ impl PixelKernel {
         fc.acc.ops += 6;
         fc.acc.inexact += ev[4];
         Some((out, skipped))
+    }
+}
+
+impl PixelKernel {
+    /// Empty memo tables for this kernel's frame (sized by the len2 and pow input formats;
+    /// a format too wide for a table gets none and is computed every time).
+    pub fn memo(&self, dp: &Datapath) -> PhongMemo {
+        let l2max = dp.func.formats.len2.max_raw();
+        let size = |m: i64| if (0..MEMO_MAX).contains(&m) { m as usize + 1 } else { 0 };
+        PhongMemo {
+            rsqrt: vec![0; size(l2max)],
+            pow: vec![0; size(self.one)],
+        }
+    }
+
+    /// [`PixelKernel::normalize`] with the rsqrt memo: the same value and counts.
+    #[inline(always)]
+    pub fn normalize_memo(
+        &self,
+        n: [i64; 3],
+        memo: &mut PhongMemo,
+        fc: &mut FastCounts,
+    ) -> Option<[i64; 3]> {
+        let mut ok = true;
+        let mut ev = [0u64; 3];
+        let l2 = self.len2.apply(dot3(n, n), &mut ok, &mut ev[0]);
+        let r = match memo.rsqrt.get_mut(l2 as usize) {
+            Some(e) if ok => {
+                if *e != 0 {
+                    ev[1] += ((*e >> 1) & 1) as u64;
+                    (*e >> 2) as i64
+                } else {
+                    let (mut ok1, mut e1) = (true, 0u64);
+                    let r = self.rsqrt.apply(l2, &mut ok1, &mut e1);
+                    if ok1 {
+                        *e = memo_pack(r, e1);
+                    }
+                    ok &= ok1;
+                    ev[1] += e1;
+                    r
+                }
+            }
+            _ => self.rsqrt.apply(l2, &mut ok, &mut ev[1]),
+        };
+        let a = self.scale.apply(n[0].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let b = self.scale.apply(n[1].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let c = self.scale.apply(n[2].wrapping_mul(r), &mut ok, &mut ev[2]);
+        if !ok {
+            return None;
+        }
+        fc.len2.ops += 1;
+        fc.len2.inexact += ev[0];
+        fc.rsqrt.ops += 1;
+        fc.rsqrt.inexact += ev[1];
+        fc.scale.ops += 3;
+        fc.scale.inexact += ev[2];
+        fc.roots += 1;
+        Some([a, b, c])
+    }
+
+    /// [`PixelKernel::color`] with the pow memo and, where the frame proved the linear part
+    /// safe, without its range checks: the same colour, skip flag and counts.
+    #[inline(always)]
+    pub fn color_memo(
+        &self,
+        n: [i64; 3],
+        memo: &mut PhongMemo,
+        fc: &mut FastCounts,
+    ) -> Option<([u8; 3], bool)> {
+        if !self.lin_safe {
+            return self.color(n, fc);
+        }
+        let mut ok = true;
+        // Rounding events: dot, pow, kd, ks (the adds are exact here).
+        let mut ev = [0u64; 4];
+        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev[0]);
+        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev[0]);
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        let mut out = [0u8; 3];
+        let out8 = |v: i64| self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
+        if skipped {
+            for (c, o) in out.iter_mut().enumerate() {
+                let a = self.kd.rounder.round(self.kd_ii[c] * d);
+                ev[2] += a.1 as u64;
+                *o = out8(self.amb[c] + a.0);
+            }
+        } else {
+            let p = match memo.pow.get_mut(x as usize) {
+                Some(e) if *e != 0 => {
+                    ev[1] += ((*e >> 1) & 1) as u64;
+                    (*e >> 2) as i64
+                }
+                Some(e) => {
+                    let (mut ok1, mut e1) = (true, 0u64);
+                    let p = self.pow.apply(x, &mut ok1, &mut e1);
+                    if ok1 {
+                        *e = memo_pack(p, e1);
+                    }
+                    ok &= ok1;
+                    ev[1] += e1;
+                    p
+                }
+                None => self.pow.apply(x, &mut ok, &mut ev[1]),
+            };
+            for (c, o) in out.iter_mut().enumerate() {
+                let a = self.kd.rounder.round(self.kd_ii[c] * d);
+                let b = self.ks.rounder.round(self.ks_ii[c] * p);
+                ev[2] += a.1 as u64;
+                ev[3] += b.1 as u64;
+                *o = out8(self.amb[c] + a.0 + b.0);
+            }
+        }
+        if !ok {
+            return None;
+        }
+        fc.dot.ops += 2;
+        fc.dot.inexact += ev[0];
+        if !skipped {
+            fc.pow.ops += 1;
+            fc.pow.inexact += ev[1];
+            fc.ks_mul.ops += 3;
+            fc.ks_mul.inexact += ev[3];
+        }
+        fc.kd_mul.ops += 3;
+        fc.kd_mul.inexact += ev[2];
+        fc.acc.ops += 6;
+        Some((out, skipped))
+    }
+
+    /// [`Datapath::vertex_color`]: the same colour-format values and counts when the kernel
+    /// proves them (counts into `fc`), else `None` with nothing counted.
+    #[inline]
+    pub fn vertex_color(&self, n: [i64; 3], fc: &mut FastCounts) -> Option<[i64; 3]> {
+        let tc = self.to_color.as_ref()?;
+        let mut ok = true;
+        // Rounding events: dot, pow, kd, ks, acc, conversion.
+        let mut ev = [0u64; 6];
+        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev[0]);
+        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev[0]);
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        let (sa, sb) = (self.acc_sa, self.acc_sb);
+        let p = if skipped {
+            0
+        } else {
+            self.pow.apply(x, &mut ok, &mut ev[1])
+        };
+        let mut out = [0i64; 3];
+        for (c, o) in out.iter_mut().enumerate() {
+            let a = self
+                .kd
+                .apply(self.kd_ii[c].wrapping_mul(d), &mut ok, &mut ev[2]);
+            let b = if skipped {
+                0
+            } else {
+                self.ks
+                    .apply(self.ks_ii[c].wrapping_mul(p), &mut ok, &mut ev[3])
+            };
+            let t = self.acc.apply(
+                (self.amb[c] << sa).wrapping_add(a << sb),
+                &mut ok,
+                &mut ev[4],
+            );
+            let v = self
+                .acc
+                .apply((t << sa).wrapping_add(b << sb), &mut ok, &mut ev[4]);
+            *o = tc.apply(v.clamp(0, self.accum_255), &mut ok, &mut ev[5]);
+        }
+        if !ok {
+            return None;
+        }
+        fc.dot.ops += 2;
+        fc.dot.inexact += ev[0];
+        if !skipped {
+            fc.pow.ops += 1;
+            fc.pow.inexact += ev[1];
+            fc.ks_mul.ops += 3;
+            fc.ks_mul.inexact += ev[3];
+        }
+        fc.kd_mul.ops += 3;
+        fc.kd_mul.inexact += ev[2];
+        fc.acc.ops += 6;
+        fc.acc.inexact += ev[4];
+        // As in `vertex_color`: the conversion records its events, not an operation.
+        fc.convert.inexact += ev[5];
+        Some(out)
     }
 }
 

@@ -37,6 +37,27 @@ impl TriGeom {
     }
 }
 
+/// [`div_round`] through an i64 division where numerator and (positive) divisor fit 62 bits:
+/// the same quotient and event (floor quotient, remainder in [0, d), the same tie rules).
+#[inline]
+fn div_round_i64(n: i128, d: i128, r: Rounding) -> (i128, bool) {
+    const LIM: i128 = 1 << 62;
+    if !(1..LIM).contains(&d) || !(-LIM..LIM).contains(&n) {
+        return div_round(n, d, r);
+    }
+    let (n, d) = (n as i64, d as i64);
+    let q = n.div_euclid(d);
+    let rem = n.rem_euclid(d);
+    // rem < d < 2^62: 2·rem fits.
+    let twice = 2 * rem;
+    let up = match r {
+        Rounding::Truncate => false,
+        Rounding::HalfUp => twice >= d,
+        Rounding::HalfEven => twice > d || (twice == d && q & 1 != 0),
+    };
+    ((q + up as i64) as i128, rem != 0)
+}
+
 /// One attribute's plane; values are raw attribute LSBs · 2^−G.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Plane {
@@ -65,7 +86,7 @@ impl Plane {
         let cx = (t.anchor.0 << s) + half;
         let cy = (t.anchor.1 << s) + half;
         let mut div = |n: i128| {
-            let (q, inexact) = div_round(n, d, r);
+            let (q, inexact) = div_round_i64(n, d, r);
             c.ops += 1;
             c.inexact += inexact as u64;
             q

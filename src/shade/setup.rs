@@ -5,7 +5,7 @@ use crate::fixed::{Counters, OverflowError};
 use crate::scene::screen::ScreenTri;
 
 use super::classify::{classify, Decision};
-use super::datapath::Datapath;
+use super::datapath::{Datapath, FastCounts, PixelKernel};
 use super::frame::{quantize, quantize3, Frame};
 use super::plane::{Plane, TriGeom};
 use super::{Class, Method, ShadeConfig};
@@ -47,6 +47,29 @@ pub fn setup(
     cfg: &ShadeConfig,
     counters: &mut SetupCounters,
 ) -> Result<TriSetup, OverflowError> {
+    setup_with(dp, fr, t, sub_bits, cfg, counters, None, &mut FastCounts::default())
+}
+
+/// [`setup`] with the frame's fused kernel for the vertex colours (the same values; the
+/// kernel's counts go to `fc`, which the caller adds to the units with
+/// [`Datapath::add_fast_counts`]; where the kernel declines, the checked kernel runs).
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+pub fn setup_with(
+    dp: &mut Datapath,
+    fr: &Frame,
+    t: &ScreenTri,
+    sub_bits: u32,
+    cfg: &ShadeConfig,
+    counters: &mut SetupCounters,
+    kernel: Option<&PixelKernel>,
+    fc: &mut FastCounts,
+) -> Result<TriSetup, OverflowError> {
+    let mut vertex_color = |dp: &mut Datapath, n: [i64; 3]| match kernel
+        .and_then(|k| k.vertex_color(n, fc))
+    {
+        Some(c) => Ok(c),
+        None => dp.vertex_color(n, fr),
+    };
     let func = &dp.func;
     let (fmts, ri, rs, g) = (
         func.formats,
@@ -78,7 +101,7 @@ pub fn setup(
     let need_colors = matches!(cfg.method, Method::Gouraud | Method::Adaptive);
     if need_colors {
         for i in 0..3 {
-            colors[i] = dp.vertex_color(vn[i], fr)?;
+            colors[i] = vertex_color(dp, vn[i])?;
         }
     }
     out.class = match cfg.method {
@@ -96,7 +119,7 @@ pub fn setup(
         Class::Flat => {
             let c = if cfg.method == Method::Flat {
                 let face = quantize3(t.face_normal, fmts.normal, ri);
-                dp.vertex_color(face, fr)?
+                vertex_color(dp, face)?
             } else {
                 colors[0]
             };
