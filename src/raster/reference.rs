@@ -12,7 +12,7 @@ use crate::hw::Functional;
 use crate::metrics::Image;
 use crate::scene::screen::ScreenMesh;
 use crate::scene::Scene;
-use crate::shade::datapath::{Datapath, FastCounts, PhongMemo, PixelKernel};
+use crate::shade::datapath::{Datapath, FastCounts, KernelTally, PhongMemo, PixelKernel};
 use crate::shade::frame::Frame;
 use crate::shade::plane::{Plane, TriGeom};
 use crate::shade::setup::{setup_with, SetupCounters, TriSetup};
@@ -565,19 +565,20 @@ fn phong_exact_span(
     let xl = xs + depth.len() as i64 - 1;
     let clean = p.zi.span_in_range(p.zp, a, y, xs, xl)
         && np.iter().all(|q| p.ni.span_in_range(q, a, y, xs, xl));
+    let mut tally = KernelTally::default();
     match km {
-        Some((k, memo)) if clean => {
+        Some((k, memo)) if clean && k.lin_safe() => {
             for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
                 let nrm = [
                     p.ni.round_fast(nv[0]),
                     p.ni.round_fast(nv[1]),
                     p.ni.round_fast(nv[2]),
                 ];
-                let u = match k.normalize_memo(nrm, memo, fc) {
+                let u = match k.normalize_memo(nrm, memo, &mut tally) {
                     Some(u) => u,
                     None => dp.normalize_exact(nrm)?,
                 };
-                let (c, sk) = match k.color_memo(u, memo, fc) {
+                let (c, sk) = match k.color_memo(u, memo, &mut tally) {
                     Some(r) => r,
                     None => dp.pixel_color(u, fr)?,
                 };
@@ -606,7 +607,7 @@ fn phong_exact_span(
                 // returns the checked kernel's value and counts, or declines having counted
                 // nothing.
                 let u = match km.as_mut() {
-                    Some((k, m)) => k.normalize_memo(nrm, m, fc),
+                    Some((k, m)) => k.normalize_memo(nrm, m, &mut tally),
                     None => dp.normalize_fast(nrm, fc),
                 };
                 let u = match u {
@@ -614,7 +615,8 @@ fn phong_exact_span(
                     None => dp.normalize_exact(nrm)?,
                 };
                 let c = match km.as_mut() {
-                    Some((k, m)) => k.color_memo(u, m, fc),
+                    Some((k, m)) if k.lin_safe() => k.color_memo(u, m, &mut tally),
+                    Some((k, _)) => k.color(u, fc),
                     None => dp.pixel_color_fast(u, fr, fc),
                 };
                 let (c, sk) = match c {
@@ -635,6 +637,7 @@ fn phong_exact_span(
             }
         }
     }
+    tally.commit(fc);
     stats.specular_skipped += skipped;
     stats.writes += writes;
     Ok(())

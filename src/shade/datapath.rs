@@ -522,15 +522,82 @@ pub struct PixelKernel {
     lin_safe: bool,
 }
 
-/// Per-frame memo tables of the two pure single-input units of a Phong pixel, rsqrt (keyed by
-/// |N|² in the len2 format) and pow (keyed by x in u1.F): each entry caches the unit's own
-/// output and rounding event, `(value << 2) | (inexact << 1) | 1` (0: not yet computed), so a
-/// hit returns — and counts — exactly what computing it would. Filled lazily; only results
-/// the fused kernel accepted are stored.
+/// Per-frame memo tables of the pure single-input stages of a Phong pixel: rsqrt (keyed by
+/// |N|² in the len2 format: `(r << 2) | (inexact << 1) | 1`), the diffuse stage (keyed by
+/// d = max(N·L, 0): the three `amb + round(kd·Ii·d)` and kd's rounding events) and the
+/// specular stage (keyed by x: the three `round(ks·Ii·pow(x))`, pow's and ks's rounding
+/// events). 0 means not yet computed. An entry caches the units' own outputs and events, so
+/// a hit returns — and counts — exactly what computing them would. Filled lazily; only
+/// results the fused kernel accepted are stored.
 #[derive(Debug, Clone)]
 pub struct PhongMemo {
     rsqrt: Vec<u32>,
-    pow: Vec<u32>,
+    diffuse: Vec<u64>,
+    specular: Vec<u64>,
+}
+
+/// Per-span tallies of the memo kernels ([`PixelKernel::normalize_memo`],
+/// [`PixelKernel::color_memo`]): operation counts follow from how many pixels took each path,
+/// so only the rounding events are summed per pixel; [`KernelTally::commit`] adds them to a
+/// [`FastCounts`] once per span.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KernelTally {
+    normalized: u64,
+    len2_ie: u64,
+    rsqrt_ie: u64,
+    scale_ie: u64,
+    colored: u64,
+    lit: u64,
+    dot_ie: u64,
+    pow_ie: u64,
+    kd_ie: u64,
+    ks_ie: u64,
+}
+
+impl KernelTally {
+    /// Adds the tallies to `fc` as the per-pixel kernels would have counted them.
+    pub fn commit(&self, fc: &mut FastCounts) {
+        fc.len2.ops += self.normalized;
+        fc.len2.inexact += self.len2_ie;
+        fc.rsqrt.ops += self.normalized;
+        fc.rsqrt.inexact += self.rsqrt_ie;
+        fc.scale.ops += 3 * self.normalized;
+        fc.scale.inexact += self.scale_ie;
+        fc.roots += self.normalized;
+        fc.dot.ops += 2 * self.colored;
+        fc.dot.inexact += self.dot_ie;
+        fc.pow.ops += self.lit;
+        fc.pow.inexact += self.pow_ie;
+        fc.ks_mul.ops += 3 * self.lit;
+        fc.ks_mul.inexact += self.ks_ie;
+        fc.kd_mul.ops += 3 * self.colored;
+        fc.kd_mul.inexact += self.kd_ie;
+        // The adds are exact on this path (shift 0): operations only.
+        fc.acc.ops += 6 * self.colored;
+    }
+}
+
+/// Three 20-bit channel values and a 4-bit event field in a memo word:
+/// `(c2 << 44) | (c1 << 24) | (c0 << 4) | (events << 1) | 1`; 0 (do not store) when a value
+/// does not fit.
+#[inline(always)]
+fn memo_pack3(c: [i64; 3], events: u64) -> u64 {
+    if c.iter().all(|v| (0..1 << 20).contains(v)) && events < 8 {
+        ((c[2] as u64) << 44) | ((c[1] as u64) << 24) | ((c[0] as u64) << 4) | (events << 1) | 1
+    } else {
+        0
+    }
+}
+
+/// The channel values of a [`memo_pack3`] word.
+#[inline(always)]
+fn memo_unpack3(e: u64) -> [i64; 3] {
+    let m = (1u64 << 20) - 1;
+    [
+        ((e >> 4) & m) as i64,
+        ((e >> 24) & m) as i64,
+        ((e >> 44) & m) as i64,
+    ]
 }
 
 /// Largest memo table (entries): formats wider than this are computed every time.
@@ -747,19 +814,27 @@ impl PixelKernel {
     pub fn memo(&self, dp: &Datapath) -> PhongMemo {
         let l2max = dp.func.formats.len2.max_raw();
         let size = |m: i64| if (0..MEMO_MAX).contains(&m) { m as usize + 1 } else { 0 };
+        let lin = |m: i64| if self.lin_safe { size(m) } else { 0 };
         PhongMemo {
             rsqrt: vec![0; size(l2max)],
-            pow: vec![0; size(self.one)],
+            diffuse: vec![0; lin(self.dot.hi)],
+            specular: vec![0; lin(self.one)],
         }
     }
 
-    /// [`PixelKernel::normalize`] with the rsqrt memo: the same value and counts.
+    /// True when [`PixelKernel::color_memo`] applies (the frame proved the linear part safe).
+    pub fn lin_safe(&self) -> bool {
+        self.lin_safe
+    }
+
+    /// [`PixelKernel::normalize`] with the rsqrt memo: the same value; the counts go to the
+    /// span's tally.
     #[inline(always)]
     pub fn normalize_memo(
         &self,
         n: [i64; 3],
         memo: &mut PhongMemo,
-        fc: &mut FastCounts,
+        t: &mut KernelTally,
     ) -> Option<[i64; 3]> {
         let mut ok = true;
         let mut ev = [0u64; 3];
@@ -788,85 +863,110 @@ impl PixelKernel {
         if !ok {
             return None;
         }
-        fc.len2.ops += 1;
-        fc.len2.inexact += ev[0];
-        fc.rsqrt.ops += 1;
-        fc.rsqrt.inexact += ev[1];
-        fc.scale.ops += 3;
-        fc.scale.inexact += ev[2];
-        fc.roots += 1;
+        t.normalized += 1;
+        t.len2_ie += ev[0];
+        t.rsqrt_ie += ev[1];
+        t.scale_ie += ev[2];
         Some([a, b, c])
     }
 
-    /// [`PixelKernel::color`] with the pow memo and, where the frame proved the linear part
-    /// safe, without its range checks: the same colour, skip flag and counts.
+    /// [`PixelKernel::color`] where the frame proved the linear part safe
+    /// ([`PixelKernel::lin_safe`]; the caller checks): the kd and ks products and the adds
+    /// without range checks, the diffuse and specular stages from the memo. The same colour
+    /// and skip flag; the counts go to the span's tally.
     #[inline(always)]
     pub fn color_memo(
         &self,
         n: [i64; 3],
         memo: &mut PhongMemo,
-        fc: &mut FastCounts,
+        t: &mut KernelTally,
     ) -> Option<([u8; 3], bool)> {
-        if !self.lin_safe {
-            return self.color(n, fc);
-        }
+        debug_assert!(self.lin_safe);
         let mut ok = true;
-        // Rounding events: dot, pow, kd, ks (the adds are exact here).
-        let mut ev = [0u64; 4];
-        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev[0]);
-        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev[0]);
-        let d = d.max(0);
-        let x = s.clamp(0, self.one);
-        let skipped = matches!(self.skip_below, Some(t) if x <= t);
-        let mut out = [0u8; 3];
-        let out8 = |v: i64| self.out.round(v.clamp(0, self.accum_255)).0.clamp(0, 255) as u8;
-        if skipped {
-            for (c, o) in out.iter_mut().enumerate() {
-                let a = self.kd.rounder.round(self.kd_ii[c] * d);
-                ev[2] += a.1 as u64;
-                *o = out8(self.amb[c] + a.0);
-            }
-        } else {
-            let p = match memo.pow.get_mut(x as usize) {
-                Some(e) if *e != 0 => {
-                    ev[1] += ((*e >> 1) & 1) as u64;
-                    (*e >> 2) as i64
-                }
-                Some(e) => {
-                    let (mut ok1, mut e1) = (true, 0u64);
-                    let p = self.pow.apply(x, &mut ok1, &mut e1);
-                    if ok1 {
-                        *e = memo_pack(p, e1);
-                    }
-                    ok &= ok1;
-                    ev[1] += e1;
-                    p
-                }
-                None => self.pow.apply(x, &mut ok, &mut ev[1]),
-            };
-            for (c, o) in out.iter_mut().enumerate() {
-                let a = self.kd.rounder.round(self.kd_ii[c] * d);
-                let b = self.ks.rounder.round(self.ks_ii[c] * p);
-                ev[2] += a.1 as u64;
-                ev[3] += b.1 as u64;
-                *o = out8(self.amb[c] + a.0 + b.0);
-            }
-        }
+        let mut ev_dot = 0u64;
+        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev_dot);
+        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev_dot);
         if !ok {
             return None;
         }
-        fc.dot.ops += 2;
-        fc.dot.inexact += ev[0];
-        if !skipped {
-            fc.pow.ops += 1;
-            fc.pow.inexact += ev[1];
-            fc.ks_mul.ops += 3;
-            fc.ks_mul.inexact += ev[3];
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        // amb + round(kd·Ii·d) per channel and kd's rounding events.
+        let diffuse = |k: &Self| {
+            let mut ie = 0u64;
+            let v = [0, 1, 2].map(|c| {
+                let (a, e) = k.kd.rounder.round(k.kd_ii[c] * d);
+                ie += e as u64;
+                k.amb[c] + a
+            });
+            (v, ie)
+        };
+        let (tv, kd_ie) = match memo.diffuse.get_mut(d as usize) {
+            Some(e) if *e != 0 => (memo_unpack3(*e), (*e >> 1) & 7),
+            Some(e) => {
+                let (v, ie) = diffuse(self);
+                *e = memo_pack3(v, ie);
+                (v, ie)
+            }
+            None => diffuse(self),
+        };
+        t.colored += 1;
+        t.dot_ie += ev_dot;
+        t.kd_ie += kd_ie;
+        // The output stage: v ∈ [0, acc max] here, so clamping to 255.0 and rounding gives
+        // 0..=255 directly.
+        let out8 = |v: i64| self.out.round(v.min(self.accum_255)).0 as u8;
+        if skipped {
+            return Some(([out8(tv[0]), out8(tv[1]), out8(tv[2])], true));
         }
-        fc.kd_mul.ops += 3;
-        fc.kd_mul.inexact += ev[2];
-        fc.acc.ops += 6;
-        Some((out, skipped))
+        // round(ks·Ii·pow(x)) per channel; pow's event (bit 0) and ks's events (bits 1..).
+        let specular = |k: &Self| {
+            let (mut ok1, mut pe) = (true, 0u64);
+            let p = k.pow.apply(x, &mut ok1, &mut pe);
+            let mut ie = 0u64;
+            let v = [0, 1, 2].map(|c| {
+                let (b, e) = k.ks.rounder.round(k.ks_ii[c] * p);
+                ie += e as u64;
+                b
+            });
+            (v, pe | (ie << 1), ok1)
+        };
+        let (bv, sev) = match memo.specular.get_mut(x as usize) {
+            Some(e) if *e != 0 => (memo_unpack3(*e), (*e >> 1) & 7),
+            Some(e) => {
+                let (v, ev, ok1) = specular(self);
+                if !ok1 {
+                    t.colored -= 1;
+                    t.dot_ie -= ev_dot;
+                    t.kd_ie -= kd_ie;
+                    return None;
+                }
+                *e = memo_pack3(v, ev);
+                (v, ev)
+            }
+            None => {
+                let (v, ev, ok1) = specular(self);
+                if !ok1 {
+                    t.colored -= 1;
+                    t.dot_ie -= ev_dot;
+                    t.kd_ie -= kd_ie;
+                    return None;
+                }
+                (v, ev)
+            }
+        };
+        t.lit += 1;
+        t.pow_ie += sev & 1;
+        t.ks_ie += sev >> 1;
+        Some((
+            [
+                out8(tv[0] + bv[0]),
+                out8(tv[1] + bv[1]),
+                out8(tv[2] + bv[2]),
+            ],
+            false,
+        ))
     }
 
     /// [`Datapath::vertex_color`]: the same colour-format values and counts when the kernel
