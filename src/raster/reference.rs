@@ -12,7 +12,10 @@ use crate::hw::Functional;
 use crate::metrics::Image;
 use crate::scene::screen::ScreenMesh;
 use crate::scene::Scene;
-use crate::shade::datapath::{Datapath, FastCounts, KernelTally, PhongMemo, PixelKernel};
+use crate::shade::datapath::{
+    round_const, ConstRound, Datapath, DynRound, FastCounts, KernelRound, KernelTally, PhongMemo,
+    PixelKernel, UNIT_SHIFT,
+};
 use crate::shade::frame::Frame;
 use crate::shade::plane::{Plane, TriGeom};
 use crate::shade::setup::{setup_with, SetupCounters, TriSetup};
@@ -149,6 +152,10 @@ pub fn render(
         cfg.method,
         crate::shade::Method::Phong | crate::shade::Method::Adaptive
     );
+    let uniform = kernel
+        .as_ref()
+        .and_then(|k| k.uniform_rounding())
+        .filter(|&r| r == ri && ni.shift == UNIT_SHIFT && zi.shift == UNIT_SHIFT);
     let mut memo = kernel
         .as_ref()
         .filter(|_| uses_phong)
@@ -263,6 +270,7 @@ pub fn render(
                         xs,
                         ni: &ni,
                         zi: &zi,
+                        uniform,
                     };
                     let km = match (kernel.as_ref(), memo.as_mut()) {
                         (Some(k), Some(m)) => Some((k, m)),
@@ -530,6 +538,9 @@ struct PhongSpan<'a> {
     xs: i64,
     ni: &'a Interp,
     zi: &'a Interp,
+    /// The frame's uniform rounding when it also covers the normal and depth
+    /// interpolations (see [`PixelKernel::uniform_rounding`]).
+    uniform: Option<crate::fixed::Rounding>,
 }
 
 /// A Phong span with exact normalisation on the i64 path: per pixel, the normals and depth
@@ -568,31 +579,28 @@ fn phong_exact_span(
     let mut tally = KernelTally::default();
     match km {
         Some((k, memo)) if clean && k.lin_safe() => {
-            for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
-                let nrm = [
-                    p.ni.round_fast(nv[0]),
-                    p.ni.round_fast(nv[1]),
-                    p.ni.round_fast(nv[2]),
-                ];
-                let u = match k.normalize_memo(nrm, memo, &mut tally) {
-                    Some(u) => u,
-                    None => dp.normalize_exact(nrm)?,
-                };
-                let (c, sk) = match k.color_memo(u, memo, &mut tally) {
-                    Some(r) => r,
-                    None => dp.pixel_color(u, fr)?,
-                };
-                skipped += sk as u64;
-                let z = p.zi.round_fast(zv) as u32;
-                if z < *d {
-                    *d = z;
-                    *px = c;
-                    writes += 1;
-                }
-                nv[0] += ng[0];
-                nv[1] += ng[1];
-                nv[2] += ng[2];
-                zv += gz;
+            let mut st = CleanSpan {
+                nv,
+                ng,
+                zv,
+                gz,
+                tally: &mut tally,
+                skipped: &mut skipped,
+                writes: &mut writes,
+            };
+            use crate::fixed::mode::{HalfEven, HalfUp, Trunc};
+            use crate::fixed::Rounding as R;
+            match p.uniform {
+                Some(R::Truncate) => phong_clean::<ConstRound<Trunc>, ConstRound<Trunc>>(
+                    dp, fr, k, memo, p, &mut st, depth, px,
+                )?,
+                Some(R::HalfUp) => phong_clean::<ConstRound<HalfUp>, ConstRound<HalfUp>>(
+                    dp, fr, k, memo, p, &mut st, depth, px,
+                )?,
+                Some(R::HalfEven) => phong_clean::<ConstRound<HalfEven>, ConstRound<HalfEven>>(
+                    dp, fr, k, memo, p, &mut st, depth, px,
+                )?,
+                None => phong_clean::<DynRound, DynRound>(dp, fr, k, memo, p, &mut st, depth, px)?,
             }
         }
         km => {
@@ -607,7 +615,7 @@ fn phong_exact_span(
                 // returns the checked kernel's value and counts, or declines having counted
                 // nothing.
                 let u = match km.as_mut() {
-                    Some((k, m)) => k.normalize_memo(nrm, m, &mut tally),
+                    Some((k, m)) => k.normalize_memo::<DynRound>(nrm, m, &mut tally),
                     None => dp.normalize_fast(nrm, fc),
                 };
                 let u = match u {
@@ -615,7 +623,7 @@ fn phong_exact_span(
                     None => dp.normalize_exact(nrm)?,
                 };
                 let c = match km.as_mut() {
-                    Some((k, m)) if k.lin_safe() => k.color_memo(u, m, &mut tally),
+                    Some((k, m)) if k.lin_safe() => k.color_memo::<DynRound>(u, m, &mut tally),
                     Some((k, _)) => k.color(u, fc),
                     None => dp.pixel_color_fast(u, fr, fc),
                 };
@@ -640,6 +648,87 @@ fn phong_exact_span(
     tally.commit(fc);
     stats.specular_skipped += skipped;
     stats.writes += writes;
+    Ok(())
+}
+
+/// The walking state of a clean Phong span ([`phong_clean`]).
+struct CleanSpan<'a> {
+    nv: [i64; 3],
+    ng: [i64; 3],
+    zv: i64,
+    gz: i64,
+    tally: &'a mut KernelTally,
+    skipped: &'a mut u64,
+    writes: &'a mut u64,
+}
+
+/// Rounding of the span's interpolations: the interp's own constants, or (when the frame's
+/// uniform rounding covers them too) compile-time ones.
+trait InterpRound {
+    /// `round(v / 2^shift)` of `i` (no clamp: the span is proven in range).
+    fn interp(i: &Interp, v: i64) -> i64;
+}
+
+impl InterpRound for DynRound {
+    #[inline(always)]
+    fn interp(i: &Interp, v: i64) -> i64 {
+        i.round_fast(v)
+    }
+}
+
+impl<M: crate::fixed::mode::RoundMode> InterpRound for ConstRound<M> {
+    #[inline(always)]
+    fn interp(_: &Interp, v: i64) -> i64 {
+        round_const::<M, UNIT_SHIFT>(v).0
+    }
+}
+
+/// The per-pixel loop of a Phong span whose normals and depth are proven in range, with the
+/// memo kernels (`P`: their rounding; `I`: the interpolations').
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn phong_clean<P: KernelRound, I: InterpRound>(
+    dp: &mut Datapath,
+    fr: &Frame,
+    k: &PixelKernel,
+    memo: &mut PhongMemo,
+    p: &PhongSpan,
+    st: &mut CleanSpan,
+    depth: &mut [u32],
+    px: &mut [[u8; 3]],
+) -> Result<(), OverflowError> {
+    let (mut nv, ng, mut zv, gz) = (st.nv, st.ng, st.zv, st.gz);
+    let (mut skipped, mut writes) = (0u64, 0u64);
+    let mut tally = *st.tally;
+    for (d, px) in depth.iter_mut().zip(px.iter_mut()) {
+        let nrm = [
+            I::interp(p.ni, nv[0]),
+            I::interp(p.ni, nv[1]),
+            I::interp(p.ni, nv[2]),
+        ];
+        let u = match k.normalize_memo::<P>(nrm, memo, &mut tally) {
+            Some(u) => u,
+            None => dp.normalize_exact(nrm)?,
+        };
+        let (c, sk) = match k.color_memo::<P>(u, memo, &mut tally) {
+            Some(r) => r,
+            None => dp.pixel_color(u, fr)?,
+        };
+        skipped += sk as u64;
+        let z = I::interp(p.zi, zv) as u32;
+        if z < *d {
+            *d = z;
+            *px = c;
+            writes += 1;
+        }
+        nv[0] += ng[0];
+        nv[1] += ng[1];
+        nv[2] += ng[2];
+        zv += gz;
+    }
+    *st.tally = tally;
+    *st.skipped += skipped;
+    *st.writes += writes;
     Ok(())
 }
 

@@ -8,7 +8,8 @@ use crate::fixed::{
     AddUnit, Counters, Dot3Unit, Format, MulUnit, OverflowError, PowExact, PowSquareMultiply,
     PowTable, RecipUnit, RsqrtUnit, SqrtUnit,
 };
-use crate::fixed::{FastOp, PowSmFast, Rounder, RsqrtFast};
+use crate::fixed::mode::RoundMode;
+use crate::fixed::{FastOp, PowSmFast, Rounder, Rounding, RsqrtFast};
 use crate::hw::{Functional, PowConfig};
 use crate::scene::SpecularModel;
 
@@ -830,7 +831,7 @@ impl PixelKernel {
     /// [`PixelKernel::normalize`] with the rsqrt memo: the same value; the counts go to the
     /// span's tally.
     #[inline(always)]
-    pub fn normalize_memo(
+    pub fn normalize_memo<P: KernelRound>(
         &self,
         n: [i64; 3],
         memo: &mut PhongMemo,
@@ -838,7 +839,7 @@ impl PixelKernel {
     ) -> Option<[i64; 3]> {
         let mut ok = true;
         let mut ev = [0u64; 3];
-        let l2 = self.len2.apply(dot3(n, n), &mut ok, &mut ev[0]);
+        let l2 = P::apply(&self.len2, dot3(n, n), &mut ok, &mut ev[0]);
         let r = match memo.rsqrt.get_mut(l2 as usize) {
             Some(e) if ok => {
                 if *e != 0 {
@@ -857,9 +858,9 @@ impl PixelKernel {
             }
             _ => self.rsqrt.apply(l2, &mut ok, &mut ev[1]),
         };
-        let a = self.scale.apply(n[0].wrapping_mul(r), &mut ok, &mut ev[2]);
-        let b = self.scale.apply(n[1].wrapping_mul(r), &mut ok, &mut ev[2]);
-        let c = self.scale.apply(n[2].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let a = P::apply(&self.scale, n[0].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let b = P::apply(&self.scale, n[1].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let c = P::apply(&self.scale, n[2].wrapping_mul(r), &mut ok, &mut ev[2]);
         if !ok {
             return None;
         }
@@ -875,7 +876,7 @@ impl PixelKernel {
     /// without range checks, the diffuse and specular stages from the memo. The same colour
     /// and skip flag; the counts go to the span's tally.
     #[inline(always)]
-    pub fn color_memo(
+    pub fn color_memo<P: KernelRound>(
         &self,
         n: [i64; 3],
         memo: &mut PhongMemo,
@@ -884,8 +885,8 @@ impl PixelKernel {
         debug_assert!(self.lin_safe);
         let mut ok = true;
         let mut ev_dot = 0u64;
-        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev_dot);
-        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev_dot);
+        let d = P::apply(&self.dot, dot3(n, self.l), &mut ok, &mut ev_dot);
+        let s = P::apply(&self.dot, dot3(n, self.h), &mut ok, &mut ev_dot);
         if !ok {
             return None;
         }
@@ -916,7 +917,7 @@ impl PixelKernel {
         t.kd_ie += kd_ie;
         // The output stage: v ∈ [0, acc max] here, so clamping to 255.0 and rounding gives
         // 0..=255 directly.
-        let out8 = |v: i64| self.out.round(v.min(self.accum_255)).0 as u8;
+        let out8 = |v: i64| P::out(&self.out, v.min(self.accum_255)) as u8;
         if skipped {
             return Some(([out8(tv[0]), out8(tv[1]), out8(tv[2])], true));
         }
@@ -1027,6 +1028,84 @@ impl PixelKernel {
         // As in `vertex_color`: the conversion records its events, not an operation.
         fc.convert.inexact += ev[5];
         Some(out)
+    }
+}
+
+/// How the memo kernels round: through each unit's run-time [`Rounder`] ([`DynRound`]), or
+/// by shifts and a mode fixed at compile time ([`ConstRound`], for frames whose units all
+/// shift by the same amounts with one mode: see [`PixelKernel::uniform_rounding`]). The same
+/// function either way; the constant form keeps shifts and biases as immediates.
+pub trait KernelRound {
+    /// A normaliser or lighting unit's output stage ([`FastOp::apply`]).
+    fn apply(op: &FastOp, v: i64, ok: &mut bool, inexact: &mut u64) -> i64;
+    /// The 8-bit output rounding (no events).
+    fn out(r: &Rounder, v: i64) -> i64;
+}
+
+/// Run-time shifts: each unit's own rounder.
+#[derive(Debug, Clone, Copy)]
+pub struct DynRound;
+
+impl KernelRound for DynRound {
+    #[inline(always)]
+    fn apply(op: &FastOp, v: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        op.apply(v, ok, inexact)
+    }
+    #[inline(always)]
+    fn out(r: &Rounder, v: i64) -> i64 {
+        r.round(v).0
+    }
+}
+
+/// Compile-time shifts: every unit shifts by [`UNIT_SHIFT`], the output by [`OUT_SHIFT`],
+/// all with mode `R` (the caller checked [`PixelKernel::uniform_rounding`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ConstRound<R>(std::marker::PhantomData<R>);
+
+/// The shift of every unit under [`ConstRound`] (the default formats' 16 fraction bits).
+pub const UNIT_SHIFT: u32 = 16;
+/// The output shift under [`ConstRound`] (the default accumulator's 8 fraction bits).
+pub const OUT_SHIFT: u32 = 8;
+
+/// `round(v / 2^S)` with mode `R`, S ≥ 1: [`Rounder::round`] with constant shift and bias.
+#[inline(always)]
+pub fn round_const<R: RoundMode, const S: u32>(v: i64) -> (i64, bool) {
+    let (bias, lsb) = match R::MODE {
+        Rounding::Truncate => (0u64, 0u64),
+        Rounding::HalfUp => (1u64 << (S - 1), 0),
+        Rounding::HalfEven => ((1u64 << (S - 1)) - 1, 1),
+    };
+    let q = v >> S;
+    let rem = (v as u64) & ((1u64 << S) - 1);
+    let up = (rem + bias + ((q as u64) & lsb)) >> S;
+    (q + up as i64, rem != 0)
+}
+
+impl<R: RoundMode> KernelRound for ConstRound<R> {
+    #[inline(always)]
+    fn apply(op: &FastOp, v: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        let (q, e) = round_const::<R, UNIT_SHIFT>(v);
+        *inexact += e as u64;
+        *ok &= (q.wrapping_sub(op.lo) as u64) <= (op.hi.wrapping_sub(op.lo) as u64);
+        q
+    }
+    #[inline(always)]
+    fn out(_: &Rounder, v: i64) -> i64 {
+        round_const::<R, OUT_SHIFT>(v).0
+    }
+}
+
+impl PixelKernel {
+    /// The mode `r` when len2, scale and dot all round by [`UNIT_SHIFT`] with `r` and the
+    /// output by [`OUT_SHIFT`] with `r`: then [`ConstRound`] computes the same function.
+    pub fn uniform_rounding(&self) -> Option<Rounding> {
+        let r = Rounding::ALL.into_iter().find(|&r| {
+            let u = Rounder::new(UNIT_SHIFT, r);
+            let same = |x: &Rounder| x.shift() == UNIT_SHIFT && x.bias_lsb() == u.bias_lsb();
+            same(&self.len2.rounder) && same(&self.scale.rounder) && same(&self.dot.rounder)
+        })?;
+        let o = Rounder::new(OUT_SHIFT, r);
+        (self.out.shift() == OUT_SHIFT && self.out.bias_lsb() == o.bias_lsb()).then_some(r)
     }
 }
 
