@@ -325,6 +325,7 @@ pub fn render(
                         &mut stats,
                         kernel.as_ref(),
                         &mut fc,
+                        memo.as_mut(),
                         |i, color| {
                             let x = xs + i as i64;
                             let z = if fast {
@@ -732,6 +733,14 @@ fn phong_clean<P: KernelRound, I: InterpRound>(
     Ok(())
 }
 
+/// The fast kernels' counting context of a Phong span: deferred counts, the memo tables
+/// and the memo kernels' tally (committed at the span's end).
+struct Cx<'a> {
+    fc: &'a mut FastCounts,
+    memo: Option<&'a mut PhongMemo>,
+    tally: KernelTally,
+}
+
 /// Exact normalisation: the fast kernel, or the checked one wherever the fast kernel cannot
 /// prove its result (same value, same counts either way).
 #[inline(always)]
@@ -739,11 +748,12 @@ fn normalize(
     dp: &mut Datapath,
     k: Option<&PixelKernel>,
     n: [i64; 3],
-    fc: &mut FastCounts,
+    cx: &mut Cx,
 ) -> Result<[i64; 3], OverflowError> {
-    let fast = match k {
-        Some(k) => k.normalize(n, fc),
-        None => dp.normalize_fast(n, fc),
+    let fast = match (k, cx.memo.as_deref_mut()) {
+        (Some(k), Some(m)) => k.normalize_memo::<DynRound>(n, m, &mut cx.tally),
+        (Some(k), None) => k.normalize(n, cx.fc),
+        (None, _) => dp.normalize_fast(n, cx.fc),
     };
     match fast {
         Some(u) => Ok(u),
@@ -764,17 +774,25 @@ fn shade_phong_span(
     stats: &mut RenderStats,
     kernel: Option<&PixelKernel>,
     fc: &mut FastCounts,
+    memo: Option<&mut PhongMemo>,
     mut write: impl FnMut(usize, [u8; 3]) -> bool,
 ) -> Result<(), OverflowError> {
     let n = normals.len();
+    let cx = &mut Cx {
+        fc,
+        memo,
+        tally: KernelTally::default(),
+    };
+    let res = (|| -> Result<(), OverflowError> {
     let mut emit = |dp: &mut Datapath,
-                    fc: &mut FastCounts,
+                    cx: &mut Cx,
                     i: usize,
                     nrm: [i64; 3]|
      -> Result<(), OverflowError> {
-        let fast = match kernel {
-            Some(k) => k.color(nrm, fc),
-            None => dp.pixel_color_fast(nrm, fr, fc),
+        let fast = match (kernel, cx.memo.as_deref_mut()) {
+            (Some(k), Some(m)) if k.lin_safe() => k.color_memo::<DynRound>(nrm, m, &mut cx.tally),
+            (Some(k), _) => k.color(nrm, cx.fc),
+            (None, _) => dp.pixel_color_fast(nrm, fr, cx.fc),
         };
         let (c, skipped) = match fast {
             Some(r) => r,
@@ -787,16 +805,16 @@ fn shade_phong_span(
     match mode {
         Normalize::Exact | Normalize::Slerp => {
             for (i, &nv) in normals.iter().enumerate() {
-                let u = normalize(dp, kernel, nv, fc)?;
-                emit(dp, fc, i, u)?;
+                let u = normalize(dp, kernel, nv, cx)?;
+                emit(dp, cx, i, u)?;
             }
             Ok(())
         }
         Normalize::Znorm => {
             let len = (n - 1) as u32;
-            let na = normalize(dp, kernel, normals[0], fc)?;
+            let na = normalize(dp, kernel, normals[0], cx)?;
             let nb = if n > 1 {
-                normalize(dp, kernel, normals[n - 1], fc)?
+                normalize(dp, kernel, normals[n - 1], cx)?
             } else {
                 na
             };
@@ -806,9 +824,9 @@ fn shade_phong_span(
             match plan.fallback {
                 Some(Fallback::EndsOnly) => {
                     stats.znorm_spans_ends_only += 1;
-                    emit(dp, fc, 0, na)?;
+                    emit(dp, cx, 0, na)?;
                     if n > 1 {
-                        emit(dp, fc, 1, nb)?;
+                        emit(dp, cx, 1, nb)?;
                     }
                     Ok(())
                 }
@@ -818,12 +836,12 @@ fn shade_phong_span(
                         _ => stats.znorm_spans_depth_limit += 1,
                     }
                     // The ends are already normalised; the interior is normalised exactly.
-                    emit(dp, fc, 0, na)?;
+                    emit(dp, cx, 0, na)?;
                     for (i, &nv) in normals.iter().enumerate().take(n - 1).skip(1) {
-                        let u = normalize(dp, kernel, nv, fc)?;
-                        emit(dp, fc, i, u)?;
+                        let u = normalize(dp, kernel, nv, cx)?;
+                        emit(dp, cx, i, u)?;
                     }
-                    emit(dp, fc, n - 1, nb)
+                    emit(dp, cx, n - 1, nb)
                 }
                 None => {
                     stats.znorm_spans_recurrence += 1;
@@ -837,11 +855,14 @@ fn shade_phong_span(
                         } else {
                             znorm::lerp(dp, nodes[j as usize], nodes[j as usize + 1], u)?
                         };
-                        emit(dp, fc, i, nrm)?;
+                        emit(dp, cx, i, nrm)?;
                     }
                     Ok(())
                 }
             }
         }
     }
+    })();
+    cx.tally.commit(cx.fc);
+    res
 }
