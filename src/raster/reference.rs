@@ -156,10 +156,7 @@ pub fn render(
         .as_ref()
         .and_then(|k| k.uniform_rounding())
         .filter(|&r| r == ri && ni.shift == UNIT_SHIFT && zi.shift == UNIT_SHIFT);
-    let mut memo = kernel
-        .as_ref()
-        .filter(|_| uses_phong)
-        .map(|k| k.memo(&dp));
+    let mut memo = kernel.as_ref().filter(|_| uses_phong).map(|k| k.memo(&dp));
     let mut nodes: Vec<[i64; 3]> = Vec::new();
     let mut row_normals: Vec<[i64; 3]> = Vec::new();
     for t in &screen.tris {
@@ -453,9 +450,7 @@ fn gouraud_span(
     let cg = [cp[0].gx, cp[1].gx, cp[2].gx];
     let mut writes = 0u64;
     let xl = xs + depth.len() as i64 - 1;
-    if zi.span_in_range(zp, a, y, xs, xl)
-        && cp.iter().all(|p| ci.span_in_range(p, a, y, xs, xl))
-    {
+    if zi.span_in_range(zp, a, y, xs, xl) && cp.iter().all(|p| ci.span_in_range(p, a, y, xs, xl)) {
         let gz = zp.gx;
         let [mut c0, mut c1, mut c2] = cv;
         for (d, p) in depth.iter_mut().zip(px.iter_mut()) {
@@ -784,84 +779,86 @@ fn shade_phong_span(
         tally: KernelTally::default(),
     };
     let res = (|| -> Result<(), OverflowError> {
-    let mut emit = |dp: &mut Datapath,
-                    cx: &mut Cx,
-                    i: usize,
-                    nrm: [i64; 3]|
-     -> Result<(), OverflowError> {
-        let fast = match (kernel, cx.memo.as_deref_mut()) {
-            (Some(k), Some(m)) if k.lin_safe() => k.color_memo::<DynRound>(nrm, m, &mut cx.tally),
-            (Some(k), _) => k.color(nrm, cx.fc),
-            (None, _) => dp.pixel_color_fast(nrm, fr, cx.fc),
-        };
-        let (c, skipped) = match fast {
-            Some(r) => r,
-            None => dp.pixel_color(nrm, fr)?,
-        };
-        stats.specular_skipped += skipped as u64;
-        stats.writes += write(i, c) as u64;
-        Ok(())
-    };
-    match mode {
-        Normalize::Exact | Normalize::Slerp => {
-            for (i, &nv) in normals.iter().enumerate() {
-                let u = normalize(dp, kernel, nv, cx)?;
-                emit(dp, cx, i, u)?;
-            }
-            Ok(())
-        }
-        Normalize::Znorm => {
-            let len = (n - 1) as u32;
-            let na = normalize(dp, kernel, normals[0], cx)?;
-            let nb = if n > 1 {
-                normalize(dp, kernel, normals[n - 1], cx)?
-            } else {
-                na
+        let mut emit = |dp: &mut Datapath,
+                        cx: &mut Cx,
+                        i: usize,
+                        nrm: [i64; 3]|
+         -> Result<(), OverflowError> {
+            let fast = match (kernel, cx.memo.as_deref_mut()) {
+                (Some(k), Some(m)) if k.lin_safe() => {
+                    k.color_memo::<DynRound>(nrm, m, &mut cx.tally)
+                }
+                (Some(k), _) => k.color(nrm, cx.fc),
+                (None, _) => dp.pixel_color_fast(nrm, fr, cx.fc),
             };
-            // The plan's units are counted by the units themselves, in program order with the
-            // fast kernels' deferred counts: only totals are reported.
-            let plan = znorm::plan(dp, fr, na, nb, len)?;
-            match plan.fallback {
-                Some(Fallback::EndsOnly) => {
-                    stats.znorm_spans_ends_only += 1;
-                    emit(dp, cx, 0, na)?;
-                    if n > 1 {
-                        emit(dp, cx, 1, nb)?;
-                    }
-                    Ok(())
+            let (c, skipped) = match fast {
+                Some(r) => r,
+                None => dp.pixel_color(nrm, fr)?,
+            };
+            stats.specular_skipped += skipped as u64;
+            stats.writes += write(i, c) as u64;
+            Ok(())
+        };
+        match mode {
+            Normalize::Exact | Normalize::Slerp => {
+                for (i, &nv) in normals.iter().enumerate() {
+                    let u = normalize(dp, kernel, nv, cx)?;
+                    emit(dp, cx, i, u)?;
                 }
-                Some(f) => {
-                    match f {
-                        Fallback::Antiparallel => stats.znorm_spans_antiparallel += 1,
-                        _ => stats.znorm_spans_depth_limit += 1,
+                Ok(())
+            }
+            Normalize::Znorm => {
+                let len = (n - 1) as u32;
+                let na = normalize(dp, kernel, normals[0], cx)?;
+                let nb = if n > 1 {
+                    normalize(dp, kernel, normals[n - 1], cx)?
+                } else {
+                    na
+                };
+                // The plan's units are counted by the units themselves, in program order with the
+                // fast kernels' deferred counts: only totals are reported.
+                let plan = znorm::plan(dp, fr, na, nb, len)?;
+                match plan.fallback {
+                    Some(Fallback::EndsOnly) => {
+                        stats.znorm_spans_ends_only += 1;
+                        emit(dp, cx, 0, na)?;
+                        if n > 1 {
+                            emit(dp, cx, 1, nb)?;
+                        }
+                        Ok(())
                     }
-                    // The ends are already normalised; the interior is normalised exactly.
-                    emit(dp, cx, 0, na)?;
-                    for (i, &nv) in normals.iter().enumerate().take(n - 1).skip(1) {
-                        let u = normalize(dp, kernel, nv, cx)?;
-                        emit(dp, cx, i, u)?;
+                    Some(f) => {
+                        match f {
+                            Fallback::Antiparallel => stats.znorm_spans_antiparallel += 1,
+                            _ => stats.znorm_spans_depth_limit += 1,
+                        }
+                        // The ends are already normalised; the interior is normalised exactly.
+                        emit(dp, cx, 0, na)?;
+                        for (i, &nv) in normals.iter().enumerate().take(n - 1).skip(1) {
+                            let u = normalize(dp, kernel, nv, cx)?;
+                            emit(dp, cx, i, u)?;
+                        }
+                        emit(dp, cx, n - 1, nb)
                     }
-                    emit(dp, cx, n - 1, nb)
-                }
-                None => {
-                    stats.znorm_spans_recurrence += 1;
-                    stats.znorm_levels += plan.levels as u64;
-                    znorm::all_nodes(dp, &plan, na, nb, nodes)?;
-                    let ub = dp.func.formats.znorm_u.frac();
-                    for i in 0..n {
-                        let (j, rem, u) = znorm::param(i as u32, len, plan.levels, ub);
-                        let nrm = if rem == 0 {
-                            nodes[j as usize]
-                        } else {
-                            znorm::lerp(dp, nodes[j as usize], nodes[j as usize + 1], u)?
-                        };
-                        emit(dp, cx, i, nrm)?;
+                    None => {
+                        stats.znorm_spans_recurrence += 1;
+                        stats.znorm_levels += plan.levels as u64;
+                        znorm::all_nodes(dp, &plan, na, nb, nodes)?;
+                        let ub = dp.func.formats.znorm_u.frac();
+                        for i in 0..n {
+                            let (j, rem, u) = znorm::param(i as u32, len, plan.levels, ub);
+                            let nrm = if rem == 0 {
+                                nodes[j as usize]
+                            } else {
+                                znorm::lerp(dp, nodes[j as usize], nodes[j as usize + 1], u)?
+                            };
+                            emit(dp, cx, i, nrm)?;
+                        }
+                        Ok(())
                     }
-                    Ok(())
                 }
             }
         }
-    }
     })();
     cx.tally.commit(cx.fc);
     res

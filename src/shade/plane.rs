@@ -139,6 +139,46 @@ mod tests {
     use super::*;
 
     #[test]
+    fn i64_division_equals_div_round() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let lim = 1i128 << 62;
+        for r in Rounding::ALL {
+            let check = |n: i128, d: i128| {
+                assert_eq!(div_round_i64(n, d, r), div_round(n, d, r), "{r} {n}/{d}");
+            };
+            for n in -40..=40 {
+                for d in 1..=12 {
+                    check(n, d);
+                }
+            }
+            for (n, d) in [
+                (lim - 1, 1),
+                (-lim, 3),
+                (lim, 7),
+                (-lim - 1, 2),
+                (5, lim - 1),
+            ] {
+                check(n, d);
+                check(n, lim);
+            }
+            for _ in 0..20_000 {
+                let n = (next() as i64 >> (next() % 63)) as i128;
+                let d = (next() >> (1 + next() % 63)).max(1) as i128;
+                check(n, d);
+                // Exact ties (operands narrowed so the tie's numerator stays in range).
+                let (n, d) = (n >> 34, (d >> 34).max(1));
+                check(2 * n * d + d, 2 * d);
+            }
+        }
+    }
+
+    #[test]
     fn plane_reproduces_vertex_values_at_pixel_centres() {
         // Vertices on pixel centres: the plane must give the vertex values exactly.
         let s = 4;

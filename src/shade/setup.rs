@@ -47,7 +47,16 @@ pub fn setup(
     cfg: &ShadeConfig,
     counters: &mut SetupCounters,
 ) -> Result<TriSetup, OverflowError> {
-    setup_with(dp, fr, t, sub_bits, cfg, counters, None, &mut FastCounts::default())
+    setup_with(
+        dp,
+        fr,
+        t,
+        sub_bits,
+        cfg,
+        counters,
+        None,
+        &mut FastCounts::default(),
+    )
 }
 
 /// [`setup`] with the frame's fused kernel for the vertex colours (the same values; the
@@ -64,12 +73,11 @@ pub fn setup_with(
     kernel: Option<&PixelKernel>,
     fc: &mut FastCounts,
 ) -> Result<TriSetup, OverflowError> {
-    let mut vertex_color = |dp: &mut Datapath, n: [i64; 3]| match kernel
-        .and_then(|k| k.vertex_color(n, fc))
-    {
-        Some(c) => Ok(c),
-        None => dp.vertex_color(n, fr),
-    };
+    let mut vertex_color =
+        |dp: &mut Datapath, n: [i64; 3]| match kernel.and_then(|k| k.vertex_color(n, fc)) {
+            Some(c) => Ok(c),
+            None => dp.vertex_color(n, fr),
+        };
     let func = &dp.func;
     let (fmts, ri, rs, g) = (
         func.formats,
