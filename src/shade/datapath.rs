@@ -3,12 +3,13 @@
 //!
 //! Formats and rounding points are those of docs/pipeline.md; every kernel states them.
 
+use crate::fixed::mode::RoundMode;
 use crate::fixed::round::requantize;
 use crate::fixed::{
     AddUnit, Counters, Dot3Unit, Format, MulUnit, OverflowError, PowExact, PowSquareMultiply,
     PowTable, RecipUnit, RsqrtUnit, SqrtUnit,
 };
-use crate::fixed::{FastOp, PowSmFast, Rounder, RsqrtFast};
+use crate::fixed::{FastOp, PowSmFast, Rounder, Rounding, RsqrtFast};
 use crate::hw::{Functional, PowConfig};
 use crate::scene::SpecularModel;
 
@@ -513,6 +514,104 @@ pub struct PixelKernel {
     kd_ii: [i64; 3],
     ks_ii: [i64; 3],
     amb: [i64; 3],
+    /// Vertex colours: accumulator → colour format (lighting rounding), where that is a
+    /// right shift.
+    to_color: Option<FastOp>,
+    /// The frame proves that the kd and ks products and both accumulator adds can never leave
+    /// their ranges, and that the adds are exact (shift 0): [`PixelKernel::color_memo`] then
+    /// skips their checks (see [`Datapath::pixel_kernel`]).
+    lin_safe: bool,
+}
+
+/// Per-frame memo tables of the pure single-input stages of a Phong pixel: rsqrt (keyed by
+/// |N|² in the len2 format: `(r << 2) | (inexact << 1) | 1`), the diffuse stage (keyed by
+/// d = max(N·L, 0): the three `amb + round(kd·Ii·d)` and kd's rounding events) and the
+/// specular stage (keyed by x: the three `round(ks·Ii·pow(x))`, pow's and ks's rounding
+/// events). 0 means not yet computed. An entry caches the units' own outputs and events, so
+/// a hit returns — and counts — exactly what computing them would. Filled lazily; only
+/// results the fused kernel accepted are stored.
+#[derive(Debug, Clone)]
+pub struct PhongMemo {
+    rsqrt: Vec<u32>,
+    diffuse: Vec<u64>,
+    specular: Vec<u64>,
+}
+
+/// Per-span tallies of the memo kernels ([`PixelKernel::normalize_memo`],
+/// [`PixelKernel::color_memo`]): operation counts follow from how many pixels took each path,
+/// so only the rounding events are summed per pixel; [`KernelTally::commit`] adds them to a
+/// [`FastCounts`] once per span.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KernelTally {
+    normalized: u64,
+    len2_ie: u64,
+    rsqrt_ie: u64,
+    scale_ie: u64,
+    colored: u64,
+    lit: u64,
+    dot_ie: u64,
+    pow_ie: u64,
+    kd_ie: u64,
+    ks_ie: u64,
+}
+
+impl KernelTally {
+    /// Adds the tallies to `fc` as the per-pixel kernels would have counted them.
+    pub fn commit(&self, fc: &mut FastCounts) {
+        fc.len2.ops += self.normalized;
+        fc.len2.inexact += self.len2_ie;
+        fc.rsqrt.ops += self.normalized;
+        fc.rsqrt.inexact += self.rsqrt_ie;
+        fc.scale.ops += 3 * self.normalized;
+        fc.scale.inexact += self.scale_ie;
+        fc.roots += self.normalized;
+        fc.dot.ops += 2 * self.colored;
+        fc.dot.inexact += self.dot_ie;
+        fc.pow.ops += self.lit;
+        fc.pow.inexact += self.pow_ie;
+        fc.ks_mul.ops += 3 * self.lit;
+        fc.ks_mul.inexact += self.ks_ie;
+        fc.kd_mul.ops += 3 * self.colored;
+        fc.kd_mul.inexact += self.kd_ie;
+        // The adds are exact on this path (shift 0): operations only.
+        fc.acc.ops += 6 * self.colored;
+    }
+}
+
+/// Three 20-bit channel values and a 4-bit event field in a memo word:
+/// `(c2 << 44) | (c1 << 24) | (c0 << 4) | (events << 1) | 1`; 0 (do not store) when a value
+/// does not fit.
+#[inline(always)]
+fn memo_pack3(c: [i64; 3], events: u64) -> u64 {
+    if c.iter().all(|v| (0..1 << 20).contains(v)) && events < 8 {
+        ((c[2] as u64) << 44) | ((c[1] as u64) << 24) | ((c[0] as u64) << 4) | (events << 1) | 1
+    } else {
+        0
+    }
+}
+
+/// The channel values of a [`memo_pack3`] word.
+#[inline(always)]
+fn memo_unpack3(e: u64) -> [i64; 3] {
+    let m = (1u64 << 20) - 1;
+    [
+        ((e >> 4) & m) as i64,
+        ((e >> 24) & m) as i64,
+        ((e >> 44) & m) as i64,
+    ]
+}
+
+/// Largest memo table (entries): formats wider than this are computed every time.
+const MEMO_MAX: i64 = 1 << 20;
+
+/// Packs a memo entry, or 0 (do not store) when the value does not fit.
+#[inline(always)]
+fn memo_pack(v: i64, inexact: u64) -> u32 {
+    if (0..1 << 29).contains(&v) {
+        ((v as u32) << 2) | ((inexact as u32) << 1) | 1
+    } else {
+        0
+    }
 }
 
 impl Datapath {
@@ -532,14 +631,65 @@ impl Datapath {
         if out_shift > 62 {
             return None;
         }
+        let f = &self.func.formats;
+        let to_color = if f.accum.frac() >= f.color.frac() {
+            Some(FastOp {
+                rounder: Rounder::new((f.accum.frac() - f.color.frac()).min(63), rd.lighting),
+                lo: f.color.min_raw(),
+                hi: f.color.max_raw(),
+            })
+        } else {
+            None
+        };
+        let kd = self.kd_mul.fast_op()?;
+        let ks = self.ks_mul.fast_op()?;
+        // The linear part's proof. d = max(N·L, 0) ∈ [0, dot max]; p ∈ [0, pow(1)] (every
+        // pow unit is monotone on [0, 1], see `frame::skip_threshold`); the roundings are
+        // monotone, so with kd·Ii, ks·Ii ≥ 0 each product lies in [0, round(k·max)]. With
+        // amb ≥ 0, both adds stay in [amb, amb + a_max + b_max]; shift 0 makes them exact.
+        let mut probe_ok = true;
+        let mut probe_ev = 0;
+        let p_max = pow.apply(self.pow_one(), &mut probe_ok, &mut probe_ev);
+        let d_max = f.dot.max_raw();
+        let in_range = |op: &FastOp, k: i64, m: i64| -> Option<i64> {
+            let v = k.checked_mul(m)?;
+            let mut ok = true;
+            let mut e = 0;
+            let q = op.apply(v, &mut ok, &mut e);
+            (ok && op.lo <= 0 && k >= 0).then_some(q)
+        };
+        let mut lin_safe = probe_ok
+            && acc_sa == 0
+            && acc_sb == 0
+            && acc.rounder.shift() == 0
+            && acc.lo <= 0
+            && d_max < 1 << 31
+            && p_max < 1 << 31;
+        for c in 0..3 {
+            let (a, b) = (
+                in_range(&kd, fr.kd_ii[c], d_max),
+                in_range(&ks, fr.ks_ii[c], p_max),
+            );
+            lin_safe &= match (a, b) {
+                (Some(a), Some(b)) => {
+                    fr.amb[c] >= 0
+                        && fr.amb[c] >= acc.lo
+                        && fr.amb[c]
+                            .checked_add(a)
+                            .and_then(|t| t.checked_add(b))
+                            .is_some_and(|v| v <= acc.hi)
+                }
+                _ => false,
+            };
+        }
         Some(PixelKernel {
             len2: self.len2.fast_op()?,
             rsqrt: self.rsqrt.fast_op()?,
             scale: self.scale.fast_op()?,
             dot: self.dot.fast_op()?,
             pow,
-            kd: self.kd_mul.fast_op()?,
-            ks: self.ks_mul.fast_op()?,
+            kd,
+            ks,
             acc,
             acc_sa,
             acc_sb,
@@ -552,6 +702,8 @@ impl Datapath {
             kd_ii: fr.kd_ii,
             ks_ii: fr.ks_ii,
             amb: fr.amb,
+            to_color,
+            lin_safe,
         })
     }
 }
@@ -657,11 +809,394 @@ impl PixelKernel {
     }
 }
 
+impl PixelKernel {
+    /// Empty memo tables for this kernel's frame (sized by the len2 and pow input formats;
+    /// a format too wide for a table gets none and is computed every time).
+    pub fn memo(&self, dp: &Datapath) -> PhongMemo {
+        let l2max = dp.func.formats.len2.max_raw();
+        let size = |m: i64| {
+            if (0..MEMO_MAX).contains(&m) {
+                m as usize + 1
+            } else {
+                0
+            }
+        };
+        let lin = |m: i64| if self.lin_safe { size(m) } else { 0 };
+        PhongMemo {
+            rsqrt: vec![0; size(l2max)],
+            diffuse: vec![0; lin(self.dot.hi)],
+            specular: vec![0; lin(self.one)],
+        }
+    }
+
+    /// True when [`PixelKernel::color_memo`] applies (the frame proved the linear part safe).
+    pub fn lin_safe(&self) -> bool {
+        self.lin_safe
+    }
+
+    /// [`PixelKernel::normalize`] with the rsqrt memo: the same value; the counts go to the
+    /// span's tally.
+    #[inline(always)]
+    pub fn normalize_memo<P: KernelRound>(
+        &self,
+        n: [i64; 3],
+        memo: &mut PhongMemo,
+        t: &mut KernelTally,
+    ) -> Option<[i64; 3]> {
+        let mut ok = true;
+        let mut ev = [0u64; 3];
+        let l2 = P::apply(&self.len2, dot3(n, n), &mut ok, &mut ev[0]);
+        let r = match memo.rsqrt.get_mut(l2 as usize) {
+            Some(e) if ok => {
+                if *e != 0 {
+                    ev[1] += ((*e >> 1) & 1) as u64;
+                    (*e >> 2) as i64
+                } else {
+                    let (mut ok1, mut e1) = (true, 0u64);
+                    let r = self.rsqrt.apply(l2, &mut ok1, &mut e1);
+                    if ok1 {
+                        *e = memo_pack(r, e1);
+                    }
+                    ok &= ok1;
+                    ev[1] += e1;
+                    r
+                }
+            }
+            _ => self.rsqrt.apply(l2, &mut ok, &mut ev[1]),
+        };
+        let a = P::apply(&self.scale, n[0].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let b = P::apply(&self.scale, n[1].wrapping_mul(r), &mut ok, &mut ev[2]);
+        let c = P::apply(&self.scale, n[2].wrapping_mul(r), &mut ok, &mut ev[2]);
+        if !ok {
+            return None;
+        }
+        t.normalized += 1;
+        t.len2_ie += ev[0];
+        t.rsqrt_ie += ev[1];
+        t.scale_ie += ev[2];
+        Some([a, b, c])
+    }
+
+    /// [`PixelKernel::color`] where the frame proved the linear part safe
+    /// ([`PixelKernel::lin_safe`]; the caller checks): the kd and ks products and the adds
+    /// without range checks, the diffuse and specular stages from the memo. The same colour
+    /// and skip flag; the counts go to the span's tally.
+    #[inline(always)]
+    pub fn color_memo<P: KernelRound>(
+        &self,
+        n: [i64; 3],
+        memo: &mut PhongMemo,
+        t: &mut KernelTally,
+    ) -> Option<([u8; 3], bool)> {
+        debug_assert!(self.lin_safe);
+        let mut ok = true;
+        let mut ev_dot = 0u64;
+        let d = P::apply(&self.dot, dot3(n, self.l), &mut ok, &mut ev_dot);
+        let s = P::apply(&self.dot, dot3(n, self.h), &mut ok, &mut ev_dot);
+        if !ok {
+            return None;
+        }
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        // amb + round(kd·Ii·d) per channel and kd's rounding events.
+        let diffuse = |k: &Self| {
+            let mut ie = 0u64;
+            let v = [0, 1, 2].map(|c| {
+                let (a, e) = k.kd.rounder.round(k.kd_ii[c] * d);
+                ie += e as u64;
+                k.amb[c] + a
+            });
+            (v, ie)
+        };
+        let (tv, kd_ie) = match memo.diffuse.get_mut(d as usize) {
+            Some(e) if *e != 0 => (memo_unpack3(*e), (*e >> 1) & 7),
+            Some(e) => {
+                let (v, ie) = diffuse(self);
+                *e = memo_pack3(v, ie);
+                (v, ie)
+            }
+            None => diffuse(self),
+        };
+        t.colored += 1;
+        t.dot_ie += ev_dot;
+        t.kd_ie += kd_ie;
+        // The output stage: v ∈ [0, acc max] here, so clamping to 255.0 and rounding gives
+        // 0..=255 directly.
+        let out8 = |v: i64| P::out(&self.out, v.min(self.accum_255)) as u8;
+        if skipped {
+            return Some(([out8(tv[0]), out8(tv[1]), out8(tv[2])], true));
+        }
+        // round(ks·Ii·pow(x)) per channel; pow's event (bit 0) and ks's events (bits 1..).
+        let specular = |k: &Self| {
+            let (mut ok1, mut pe) = (true, 0u64);
+            let p = k.pow.apply(x, &mut ok1, &mut pe);
+            let mut ie = 0u64;
+            let v = [0, 1, 2].map(|c| {
+                let (b, e) = k.ks.rounder.round(k.ks_ii[c] * p);
+                ie += e as u64;
+                b
+            });
+            (v, pe | (ie << 1), ok1)
+        };
+        let (bv, sev) = match memo.specular.get_mut(x as usize) {
+            Some(e) if *e != 0 => (memo_unpack3(*e), (*e >> 1) & 7),
+            Some(e) => {
+                let (v, ev, ok1) = specular(self);
+                if !ok1 {
+                    t.colored -= 1;
+                    t.dot_ie -= ev_dot;
+                    t.kd_ie -= kd_ie;
+                    return None;
+                }
+                *e = memo_pack3(v, ev);
+                (v, ev)
+            }
+            None => {
+                let (v, ev, ok1) = specular(self);
+                if !ok1 {
+                    t.colored -= 1;
+                    t.dot_ie -= ev_dot;
+                    t.kd_ie -= kd_ie;
+                    return None;
+                }
+                (v, ev)
+            }
+        };
+        t.lit += 1;
+        t.pow_ie += sev & 1;
+        t.ks_ie += sev >> 1;
+        Some((
+            [
+                out8(tv[0] + bv[0]),
+                out8(tv[1] + bv[1]),
+                out8(tv[2] + bv[2]),
+            ],
+            false,
+        ))
+    }
+
+    /// [`Datapath::vertex_color`]: the same colour-format values and counts when the kernel
+    /// proves them (counts into `fc`), else `None` with nothing counted.
+    #[inline]
+    pub fn vertex_color(&self, n: [i64; 3], fc: &mut FastCounts) -> Option<[i64; 3]> {
+        let tc = self.to_color.as_ref()?;
+        let mut ok = true;
+        // Rounding events: dot, pow, kd, ks, acc, conversion.
+        let mut ev = [0u64; 6];
+        let d = self.dot.apply(dot3(n, self.l), &mut ok, &mut ev[0]);
+        let s = self.dot.apply(dot3(n, self.h), &mut ok, &mut ev[0]);
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        let (sa, sb) = (self.acc_sa, self.acc_sb);
+        let p = if skipped {
+            0
+        } else {
+            self.pow.apply(x, &mut ok, &mut ev[1])
+        };
+        let mut out = [0i64; 3];
+        for (c, o) in out.iter_mut().enumerate() {
+            let a = self
+                .kd
+                .apply(self.kd_ii[c].wrapping_mul(d), &mut ok, &mut ev[2]);
+            let b = if skipped {
+                0
+            } else {
+                self.ks
+                    .apply(self.ks_ii[c].wrapping_mul(p), &mut ok, &mut ev[3])
+            };
+            let t = self.acc.apply(
+                (self.amb[c] << sa).wrapping_add(a << sb),
+                &mut ok,
+                &mut ev[4],
+            );
+            let v = self
+                .acc
+                .apply((t << sa).wrapping_add(b << sb), &mut ok, &mut ev[4]);
+            *o = tc.apply(v.clamp(0, self.accum_255), &mut ok, &mut ev[5]);
+        }
+        if !ok {
+            return None;
+        }
+        fc.dot.ops += 2;
+        fc.dot.inexact += ev[0];
+        if !skipped {
+            fc.pow.ops += 1;
+            fc.pow.inexact += ev[1];
+            fc.ks_mul.ops += 3;
+            fc.ks_mul.inexact += ev[3];
+        }
+        fc.kd_mul.ops += 3;
+        fc.kd_mul.inexact += ev[2];
+        fc.acc.ops += 6;
+        fc.acc.inexact += ev[4];
+        // As in `vertex_color`: the conversion records its events, not an operation.
+        fc.convert.inexact += ev[5];
+        Some(out)
+    }
+}
+
+/// How the memo kernels round: through each unit's run-time [`Rounder`] ([`DynRound`]), or
+/// by shifts and a mode fixed at compile time ([`ConstRound`], for frames whose units all
+/// shift by the same amounts with one mode: see [`PixelKernel::uniform_rounding`]). The same
+/// function either way; the constant form keeps shifts and biases as immediates.
+pub trait KernelRound {
+    /// A normaliser or lighting unit's output stage ([`FastOp::apply`]).
+    fn apply(op: &FastOp, v: i64, ok: &mut bool, inexact: &mut u64) -> i64;
+    /// The 8-bit output rounding (no events).
+    fn out(r: &Rounder, v: i64) -> i64;
+}
+
+/// Run-time shifts: each unit's own rounder.
+#[derive(Debug, Clone, Copy)]
+pub struct DynRound;
+
+impl KernelRound for DynRound {
+    #[inline(always)]
+    fn apply(op: &FastOp, v: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        op.apply(v, ok, inexact)
+    }
+    #[inline(always)]
+    fn out(r: &Rounder, v: i64) -> i64 {
+        r.round(v).0
+    }
+}
+
+/// Compile-time shifts: every unit shifts by [`UNIT_SHIFT`], the output by [`OUT_SHIFT`],
+/// all with mode `R` (the caller checked [`PixelKernel::uniform_rounding`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ConstRound<R>(std::marker::PhantomData<R>);
+
+/// The shift of every unit under [`ConstRound`] (the default formats' 16 fraction bits).
+pub const UNIT_SHIFT: u32 = 16;
+/// The output shift under [`ConstRound`] (the default accumulator's 8 fraction bits).
+pub const OUT_SHIFT: u32 = 8;
+
+/// `round(v / 2^S)` with mode `R`, S ≥ 1: [`Rounder::round`] with constant shift and bias.
+#[inline(always)]
+pub fn round_const<R: RoundMode, const S: u32>(v: i64) -> (i64, bool) {
+    let (bias, lsb) = match R::MODE {
+        Rounding::Truncate => (0u64, 0u64),
+        Rounding::HalfUp => (1u64 << (S - 1), 0),
+        Rounding::HalfEven => ((1u64 << (S - 1)) - 1, 1),
+    };
+    let q = v >> S;
+    let rem = (v as u64) & ((1u64 << S) - 1);
+    let up = (rem + bias + ((q as u64) & lsb)) >> S;
+    (q + up as i64, rem != 0)
+}
+
+impl<R: RoundMode> KernelRound for ConstRound<R> {
+    #[inline(always)]
+    fn apply(op: &FastOp, v: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        let (q, e) = round_const::<R, UNIT_SHIFT>(v);
+        *inexact += e as u64;
+        *ok &= (q.wrapping_sub(op.lo) as u64) <= (op.hi.wrapping_sub(op.lo) as u64);
+        q
+    }
+    #[inline(always)]
+    fn out(_: &Rounder, v: i64) -> i64 {
+        round_const::<R, OUT_SHIFT>(v).0
+    }
+}
+
+impl PixelKernel {
+    /// The mode `r` when len2, scale and dot all round by [`UNIT_SHIFT`] with `r` and the
+    /// output by [`OUT_SHIFT`] with `r`: then [`ConstRound`] computes the same function.
+    pub fn uniform_rounding(&self) -> Option<Rounding> {
+        let r = Rounding::ALL.into_iter().find(|&r| {
+            let u = Rounder::new(UNIT_SHIFT, r);
+            let same = |x: &Rounder| x.shift() == UNIT_SHIFT && x.bias_lsb() == u.bias_lsb();
+            same(&self.len2.rounder) && same(&self.scale.rounder) && same(&self.dot.rounder)
+        })?;
+        let o = Rounder::new(OUT_SHIFT, r);
+        (self.out.shift() == OUT_SHIFT && self.out.bias_lsb() == o.bias_lsb()).then_some(r)
+    }
+}
+
 /// Aligns `a·2^−fa − b·2^−fb` to the finer fraction: (value, fraction bits).
 fn align_sub(a: i128, fa: u32, b: i128, fb: u32) -> (i128, u32) {
     if fa >= fb {
         (a - (b << (fa - fb)), fa)
     } else {
         ((a << (fb - fa)) - b, fb)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixed::mode::{HalfEven, HalfUp, Trunc};
+
+    #[test]
+    fn const_rounding_equals_the_rounder() {
+        fn check<R: RoundMode>() {
+            let (u, o) = (
+                Rounder::new(UNIT_SHIFT, R::MODE),
+                Rounder::new(OUT_SHIFT, R::MODE),
+            );
+            let mut vals: Vec<i64> = (-300_000..300_000).collect();
+            for k in 0..62 {
+                for d in -2..=2 {
+                    vals.push((1i64 << k) + d);
+                    vals.push(-(1i64 << k) + d);
+                    vals.push((3i64 << k) / 2 + d);
+                }
+            }
+            for v in vals {
+                assert_eq!(
+                    round_const::<R, UNIT_SHIFT>(v),
+                    u.round(v),
+                    "{} {v}",
+                    R::MODE
+                );
+                assert_eq!(
+                    round_const::<R, OUT_SHIFT>(v),
+                    o.round(v),
+                    "{} {v}",
+                    R::MODE
+                );
+            }
+        }
+        check::<Trunc>();
+        check::<HalfUp>();
+        check::<HalfEven>();
+    }
+
+    #[test]
+    fn memo_words_round_trip() {
+        for c in [
+            [0, 0, 0],
+            [1, 2, 3],
+            [(1 << 20) - 1, 0, 77],
+            [5, (1 << 20) - 1, 1 << 19],
+        ] {
+            for ev in 0..8 {
+                let e = memo_pack3(c, ev);
+                assert_ne!(e, 0);
+                assert_eq!(memo_unpack3(e), c);
+                assert_eq!((e >> 1) & 7, ev);
+            }
+        }
+        assert_eq!(memo_pack3([1 << 20, 0, 0], 0), 0);
+        assert_eq!(memo_pack3([-1, 0, 0], 0), 0);
+        assert_eq!(memo_pack(5, 1) >> 2, 5);
+        assert_eq!(memo_pack(1 << 29, 0), 0);
+    }
+
+    #[test]
+    fn default_frame_kernel_is_uniform_and_linear_safe() {
+        // The default device file takes the fastest path; the proof itself is exercised by the
+        // golden renders with narrow formats (where it fails and the checked path runs).
+        let func = crate::hw::DeviceFile::builtin_default().functional;
+        let scene = crate::scene::builtin::build("teapot").expect("builtin scene");
+        let dp = Datapath::new(&func, scene.material.n);
+        let fr = Frame::new(&scene, &func, &dp);
+        let k = dp
+            .pixel_kernel(&fr)
+            .expect("default formats have the fused kernel");
+        assert!(k.lin_safe());
+        assert_eq!(k.uniform_rounding(), Some(func.rounding.lighting));
     }
 }
