@@ -10,8 +10,8 @@
 use crate::fixed::round::div_round;
 use crate::fixed::{Counters, Rounding};
 
-/// Largest plane register value, 2^62 − 1: A0, gx and gy are 63-bit signed registers.
-pub const PLANE_MAX: i64 = (1 << 62) - 1;
+/// Largest plane register value: A0, gx and gy are 64-bit signed registers.
+pub const PLANE_MAX: i64 = i64::MAX;
 
 /// Snapped triangle geometry shared by every attribute's plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,7 +88,7 @@ impl Plane {
         let half = 1i64 << (s - 1);
         let cx = (t.anchor.0 << s) + half;
         let cy = (t.anchor.1 << s) + half;
-        // Plane registers are 63-bit signed (PLANE_MAX): a quotient beyond them (a needle
+        // Plane registers are 64-bit signed (PLANE_MAX): a quotient beyond them (a needle
         // triangle under extreme sub-pixel, guard-band and gradient widths) saturates and is
         // counted, never wraps.
         let mut div = |n: i128| {

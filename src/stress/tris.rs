@@ -46,7 +46,7 @@ fn same(p: &Plane, e: [i128; 3]) -> bool {
     p.a0 as i128 == e[0] && p.gx as i128 == e[1] && p.gy as i128 == e[2]
 }
 
-/// The stored plane is the exact one clamped to the 63-bit plane registers (a counted
+/// The stored plane is the exact one clamped to the 64-bit plane registers (a counted
 /// saturation of the setup unit, not a wrap).
 fn saturated(p: &Plane, e: [i128; 3]) -> bool {
     let m = crate::shade::plane::PLANE_MAX as i128;
@@ -134,7 +134,7 @@ pub fn judge_mesh(scenes: &[(&str, &Scene, &ScreenMesh)], f: &Functional) -> Mea
                 }
                 if sat > 0 {
                     limits.push(format!(
-                        "{name}: {sat} planes saturate the 63-bit plane registers (exact values need {bits} bits at these sub-pixel, guard-band and gradient widths)"
+                        "{name}: {sat} planes saturate the 64-bit plane registers (exact values need {bits} bits at these sub-pixel, guard-band and gradient widths)"
                     ));
                 }
                 parts.push(format!(
