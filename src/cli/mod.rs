@@ -18,10 +18,15 @@ pub mod verify;
 pub fn one_sentence(e: &anyhow::Error) -> String {
     let mut s = String::new();
     for (i, cause) in e.chain().enumerate() {
+        let text = cause.to_string();
+        // Many errors quote their source in their own message; say it once.
+        if i > 0 && s.contains(&text) {
+            continue;
+        }
         if i > 0 {
             s.push_str(": ");
         }
-        s.push_str(&cause.to_string());
+        s.push_str(&text);
     }
     // One line even when a message quotes input holding control characters (a scene-file key
     // with "\n" in it, found by fuzzing): escape them.

@@ -18,12 +18,12 @@ pub use timing::Timing;
 #[derive(Debug, thiserror::Error)]
 pub enum HwError {
     /// The file could not be read.
-    #[error("{path}: cannot read the device file: {source}")]
+    #[error("{path}: cannot read the device file: {reason}")]
     Io {
         /// The file.
         path: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The operating system's reason (kept as text so the message says it once).
+        reason: String,
     },
     /// The JSON is malformed or has an unknown, missing or mistyped field.
     #[error("{path}: {msg}")]
@@ -348,9 +348,9 @@ impl DeviceFile {
     /// Reads and validates a device file.
     pub fn load(path: &Path) -> Result<DeviceFile, HwError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| HwError::Io {
+        let text = std::fs::read_to_string(path).map_err(|e| HwError::Io {
             path: p.clone(),
-            source,
+            reason: e.to_string(),
         })?;
         Self::parse(&text, &p)
     }
