@@ -8,11 +8,10 @@
 //! sequencer) and `pix_out` (to the normaliser stage).
 
 use super::fifo::Pipe;
+use super::math::Math;
 use super::normalizer::Slots;
 use super::{Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL};
-use crate::fixed::round::round_shift;
 use crate::fixed::OverflowError;
-use crate::shade::datapath::Datapath;
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize};
 
@@ -60,20 +59,6 @@ impl Interp {
         self.cur.is_some()
     }
 
-    #[inline]
-    fn rc(&mut self, v: i128, shift: u32, r: crate::fixed::Rounding, lo: i64, hi: i64) -> i64 {
-        let q = round_shift(v, shift, r);
-        if q < lo as i128 {
-            self.saturations += 1;
-            lo
-        } else if q > hi as i128 {
-            self.saturations += 1;
-            hi
-        } else {
-            q as i64
-        }
-    }
-
     /// One cycle.
     #[inline]
     pub fn tick(
@@ -82,7 +67,7 @@ impl Interp {
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         slots: &mut Slots,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         // Fast paths, the same outcomes as the full tick's: interval running, or no span.
@@ -97,7 +82,7 @@ impl Interp {
             cx.set(self.stat, ST_IDLE);
             return Ok(());
         }
-        self.tick_full(cx, clocks, input, slots, dp, lane)
+        self.tick_full(cx, clocks, input, slots, m, lane)
     }
 
     #[inline(never)]
@@ -107,7 +92,7 @@ impl Interp {
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         slots: &mut Slots,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
@@ -154,7 +139,7 @@ impl Interp {
         }
         let Some(t) = self.cur else { return Ok(()) };
         let ready = clk.issue(now, self.stat as u16);
-        let p = self.pixel(cx, &t, slots, dp)?;
+        let p = self.pixel(cx, &t, slots, m)?;
         if cx.debug_hit(p.x, p.y) {
             cx.event(
                 "interpolator",
@@ -191,19 +176,11 @@ impl Interp {
         cx: &mut Ctx,
         t: &SpanTok,
         slots: &Slots,
-        dp: &mut Datapath,
+        m: &mut Math,
     ) -> Result<Pix, OverflowError> {
-        let f = &dp.func;
-        let g = f.gradient_extra_bits;
-        let ri = f.rounding.interp;
-        let (cfrac, nmin, nmax, ub) = (
-            f.formats.color.frac(),
-            f.formats.normal.min_raw(),
-            f.formats.normal.max_raw(),
-            f.formats.znorm_u.frac(),
-        );
-        let zmax = f.formats.depth.max_raw();
-        let z = self.rc(self.vals[0], g, ri, 0, zmax) as u32;
+        let ub = m.dp.func.formats.znorm_u.frac();
+        let sat = &mut self.saturations;
+        let z = m.zconv.apply(self.vals[0], sat) as u32;
         let mut p = Pix {
             seq: t.seq,
             x: self.x as u32,
@@ -214,15 +191,15 @@ impl Interp {
         match self.class {
             Class::Flat => p.color = self.flat,
             Class::Gouraud => {
-                let sh = g + cfrac;
+                let c = m.cconv;
                 for k in 0..3 {
-                    p.color[k] = self.rc(self.vals[1 + k], sh, ri, 0, 255) as u8;
+                    p.color[k] = c.apply(self.vals[1 + k], sat) as u8;
                 }
             }
             Class::Phong => {
-                let (lo, hi) = (nmin, nmax);
+                let c = m.nconv;
                 let v = self.vals;
-                let n = [0, 1, 2].map(|k| self.rc(v[1 + k], g, ri, lo, hi));
+                let n = [0, 1, 2].map(|k| c.apply(v[1 + k], sat));
                 p.flags = F_LIGHT;
                 if cx.cfg.normalize != Normalize::Znorm {
                     p.n = n;
@@ -251,7 +228,7 @@ impl Interp {
                             if rem == 0 {
                                 p.n = sl.nodes[j];
                             } else {
-                                p.n = znorm::lerp(dp, sl.nodes[j], sl.nodes[j + 1], u)?;
+                                p.n = m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?;
                                 p.flags |= F_LERP;
                             }
                         }

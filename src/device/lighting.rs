@@ -9,11 +9,11 @@
 //! `pix_out` (this stage's pipeline, read by the next).
 
 use super::fifo::Pipe;
+use super::math::Math;
 use super::{
     Clock, Ctx, Pix, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
-use crate::shade::datapath::Datapath;
 
 /// Which stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,7 +79,7 @@ impl PixStage {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         // Fast path, the same outcome as the full tick's: nothing ready at the input.
@@ -87,7 +87,7 @@ impl PixStage {
         let waiting = match input.head() {
             None => None,
             Some(&(r, _)) if r > now => Some(r),
-            Some(_) => return self.tick_full(cx, clocks, input, dp, lane),
+            Some(_) => return self.tick_full(cx, clocks, input, m, lane),
         };
         let c = &clocks[self.clock];
         let own_busy = !c.free(now) && c.owner == self.stat as u16;
@@ -107,7 +107,7 @@ impl PixStage {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
@@ -163,11 +163,11 @@ impl PixStage {
         match self.kind {
             Kind::Norm => {
                 if p.flags & F_EXACT != 0 {
-                    p.n = dp.normalize_exact(p.n)?;
+                    p.n = m.normalize(p.n)?;
                 }
             }
             Kind::Light => {
-                let (c, skipped) = dp.pixel_color(p.n, cx.fr)?;
+                let (c, skipped) = m.color(p.n, cx.fr)?;
                 p.color = c;
                 if !skipped {
                     p.flags |= F_POW;

@@ -22,6 +22,7 @@ pub mod edge_walker;
 pub mod fifo;
 pub mod interp;
 pub mod lighting;
+pub mod math;
 pub mod normalizer;
 pub mod probe;
 pub mod setup;
@@ -305,8 +306,8 @@ pub struct Lane {
     pub interp: Interp,
     /// Normaliser, lighting and pow stages.
     pub stages: [PixStage; 3],
-    /// The lane's datapath (its own counters).
-    pub dp: Datapath,
+    /// The lane's datapath (its own counters) with its fast kernels.
+    pub dp: math::Math,
 }
 
 impl Lane {
@@ -533,7 +534,7 @@ impl<'s> Device<'s> {
                 seq,
                 interp,
                 stages,
-                dp: dp.clone(),
+                dp: math::Math::new(dp.clone(), &fr),
             });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
@@ -797,6 +798,9 @@ impl<'s> Device<'s> {
             }
         }
         let host = t0.elapsed().as_secs_f64();
+        for lane in &mut self.lanes {
+            lane.dp.flush();
+        }
         for (i, &s) in states.iter().enumerate() {
             acc[i][s as usize] += now - since[i];
         }

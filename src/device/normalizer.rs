@@ -13,10 +13,9 @@
 //! through in one cycle.
 
 use super::fifo::Pipe;
+use super::math::Math;
 use super::{Clock, Ctx, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
-use crate::fixed::round::round_shift;
 use crate::fixed::OverflowError;
-use crate::shade::datapath::Datapath;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
 use crate::shade::{Class, Normalize};
 
@@ -137,14 +136,14 @@ impl ZnormSeq {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
-        dp: &mut Datapath,
+        m: &mut Math,
     ) -> Result<(), OverflowError> {
         // Fast path, the same outcome as the full tick's: no span held, none arriving.
         if self.cur.is_none() && input.is_empty() {
             cx.set(self.stat, ST_IDLE);
             return Ok(());
         }
-        self.tick_full(cx, clocks, input, dp)
+        self.tick_full(cx, clocks, input, m)
     }
 
     #[inline(never)]
@@ -153,7 +152,7 @@ impl ZnormSeq {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
-        dp: &mut Datapath,
+        m: &mut Math,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         if self.cur.is_none() {
@@ -181,7 +180,7 @@ impl ZnormSeq {
             let mut t = t;
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
-            self.plan_span(cx, &t, dp)?;
+            self.plan_span(cx, &t, m)?;
             self.cur = Some(t);
             self.phase = 0;
             self.dep_ready = now;
@@ -244,30 +243,26 @@ impl ZnormSeq {
     }
 
     /// The functional work for span `t` and its micro-operation schedule.
-    fn plan_span(
-        &mut self,
-        cx: &mut Ctx,
-        t: &SpanTok,
-        dp: &mut Datapath,
-    ) -> Result<(), OverflowError> {
+    fn plan_span(&mut self, cx: &mut Ctx, t: &SpanTok, m: &mut Math) -> Result<(), OverflowError> {
         self.spans += 1;
         let s = &cx.sb.slot(t.seq).setup;
-        let f = dp.func.clone();
-        let g = f.gradient_extra_bits;
-        let (lo, hi) = (f.formats.normal.min_raw(), f.formats.normal.max_raw());
-        let ri = f.rounding.interp;
+        let ub = m.dp.func.formats.znorm_u.frac();
         let len = (t.pxr - t.pxl) as u32;
-        let clampn = |v: i128| round_shift(v, g, ri).clamp(lo as i128, hi as i128) as i64;
-        let nl = [0, 1, 2].map(|k| clampn(t.pstart[k]));
-        let nr = [0, 1, 2].map(|k| clampn(t.pstart[k] + s.normal[k].gx as i128 * len as i128));
+        // The span ends' normals as the interpolator rounds them (a clamp here is not a
+        // counted saturation: the interpolator counts its own).
+        let nc = m.nconv;
+        let mut no_count = 0;
+        let nl = [0, 1, 2].map(|k| nc.apply(t.pstart[k], &mut no_count));
+        let nr = [0, 1, 2].map(|k| {
+            nc.apply(
+                t.pstart[k] + s.normal[k].gx as i128 * len as i128,
+                &mut no_count,
+            )
+        });
         let slot = &mut self.slots.s[t.slot as usize];
-        slot.na = dp.normalize_exact(nl)?;
-        slot.nb = if len > 0 {
-            dp.normalize_exact(nr)?
-        } else {
-            slot.na
-        };
-        let plan = znorm::plan(dp, cx.fr, slot.na, slot.nb, len)?;
+        slot.na = m.normalize(nl)?;
+        slot.nb = if len > 0 { m.normalize(nr)? } else { slot.na };
+        let plan = znorm::plan(&mut m.dp, cx.fr, slot.na, slot.nb, len)?;
         slot.plan = plan;
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {
@@ -298,7 +293,6 @@ impl ZnormSeq {
         // Nodes this lane needs: its pixels' pieces and their ancestors.
         let k = plan.levels;
         let n = 1usize << k;
-        let ub = f.formats.znorm_u.frac();
         let (j0, _, _) = znorm::param((t.xl - t.pxl) as u32, len, k, ub);
         let (j1, rem1, _) = znorm::param((t.xr - t.pxl) as u32, len, k, ub);
         let j1 = j1 as usize + (rem1 > 0) as usize;
@@ -323,8 +317,7 @@ impl ZnormSeq {
             let mut count = 0;
             while pos < n {
                 if slot.mark[pos] == gen {
-                    slot.nodes[pos] =
-                        znorm::node(dp, slot.nodes[pos - step], slot.nodes[pos + step], w)?;
+                    slot.nodes[pos] = m.node(slot.nodes[pos - step], slot.nodes[pos + step], w)?;
                     count += 1;
                 }
                 pos += 2 * step;

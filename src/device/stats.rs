@@ -322,7 +322,7 @@ pub(super) fn collect(
     }
     add("setup_div", d.setup.sc.div);
     for l in &d.lanes {
-        for (n, c) in l.dp.unit_counters() {
+        for (n, c) in l.dp.dp.unit_counters() {
             add(n, c);
         }
     }

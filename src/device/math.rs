@@ -1,0 +1,169 @@
+//! A lane's arithmetic: the shared datapath with the per-frame fused kernels in front of it.
+//!
+//! Every kernel here returns exactly what the checked kernel of [`crate::shade`] returns and
+//! leaves every counter as the checked kernel would: the fast path either proves its result
+//! (every step in range on the i64 path; counts kept in [`FastCounts`] and local counters) or
+//! declines having counted nothing, and then the checked kernel runs (saturating, counting or
+//! erroring as configured). [`Math::flush`] adds the fast counts to the units before the
+//! statistics are read.
+
+use crate::fixed::round::{round_shift, Rounder};
+use crate::fixed::{Counters, OverflowError, Rounding};
+use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
+use crate::shade::frame::Frame;
+
+/// Rounding of a wide interpolated value into a consumer format: `round(v / 2^shift)`
+/// clamped to `[lo, hi]` (a clamp counts a saturation).
+#[derive(Debug, Clone, Copy)]
+pub struct Conv {
+    shift: u32,
+    r: Rounding,
+    /// The i64 rounder (valid when `shift ≤ 63`).
+    rounder: Option<Rounder>,
+    lo: i64,
+    hi: i64,
+}
+
+impl Conv {
+    /// The conversion by `shift` bits with `r` into `[lo, hi]`.
+    pub fn new(shift: u32, r: Rounding, lo: i64, hi: i64) -> Conv {
+        Conv {
+            shift,
+            r,
+            rounder: (shift <= 63).then(|| Rounder::new(shift, r)),
+            lo,
+            hi,
+        }
+    }
+
+    /// The converted value; `sat` counts a clamp.
+    #[inline(always)]
+    pub fn apply(&self, v: i128, sat: &mut u64) -> i64 {
+        // The i64 rounder is `round_shift` for every i64, so only the width is checked.
+        let q = match self.rounder {
+            Some(rd) if v as i64 as i128 == v => rd.round(v as i64).0 as i128,
+            _ => round_shift(v, self.shift, self.r),
+        };
+        if q < self.lo as i128 {
+            *sat += 1;
+            self.lo
+        } else if q > self.hi as i128 {
+            *sat += 1;
+            self.hi
+        } else {
+            q as i64
+        }
+    }
+}
+
+/// One lane's datapath with its fast kernels and their pending counts.
+#[derive(Debug, Clone)]
+pub struct Math {
+    /// The checked units and their counters.
+    pub dp: Datapath,
+    kernel: Option<PixelKernel>,
+    fc: FastCounts,
+    zlerp: Counters,
+    zadd: Counters,
+    znode: Counters,
+    /// Depth conversion.
+    pub zconv: Conv,
+    /// Gouraud colour conversion (to 8 bits).
+    pub cconv: Conv,
+    /// Normal-component conversion.
+    pub nconv: Conv,
+}
+
+impl Math {
+    /// The lane's arithmetic for frame `fr`.
+    pub fn new(dp: Datapath, fr: &Frame) -> Math {
+        let f = &dp.func;
+        let g = f.gradient_extra_bits;
+        let ri = f.rounding.interp;
+        let fm = f.formats;
+        let zconv = Conv::new(g, ri, 0, fm.depth.max_raw());
+        let cconv = Conv::new(g + fm.color.frac(), ri, 0, 255);
+        let nconv = Conv::new(g, ri, fm.normal.min_raw(), fm.normal.max_raw());
+        Math {
+            kernel: dp.pixel_kernel(fr),
+            dp,
+            fc: FastCounts::default(),
+            zlerp: Counters::default(),
+            zadd: Counters::default(),
+            znode: Counters::default(),
+            zconv,
+            cconv,
+            nconv,
+        }
+    }
+
+    /// [`Datapath::normalize_exact`].
+    #[inline]
+    pub fn normalize(&mut self, n: [i64; 3]) -> Result<[i64; 3], OverflowError> {
+        let fast = match &self.kernel {
+            Some(k) => k.normalize(n, &mut self.fc),
+            None => self.dp.normalize_fast(n, &mut self.fc),
+        };
+        match fast {
+            Some(u) => Ok(u),
+            None => self.dp.normalize_exact(n),
+        }
+    }
+
+    /// [`Datapath::pixel_color`].
+    #[inline]
+    pub fn color(&mut self, n: [i64; 3], fr: &Frame) -> Result<([u8; 3], bool), OverflowError> {
+        let fast = match &self.kernel {
+            Some(k) => k.color(n, &mut self.fc),
+            None => self.dp.pixel_color_fast(n, fr, &mut self.fc),
+        };
+        match fast {
+            Some(r) => Ok(r),
+            None => self.dp.pixel_color(n, fr),
+        }
+    }
+
+    /// [`crate::shade::znorm::lerp`].
+    #[inline]
+    pub fn lerp(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
+        let dp = &self.dp;
+        let one = |c: usize| {
+            let (d, e0) = dp.zlerp.mul_try(nr[c] - nl[c], u)?;
+            let (s, e1) = dp.zadd.add_try(nl[c], d)?;
+            Some((s, e0 as u64, e1 as u64))
+        };
+        if let (Some(a), Some(b), Some(c)) = (one(0), one(1), one(2)) {
+            self.zlerp.ops += 3;
+            self.zlerp.inexact += a.1 + b.1 + c.1;
+            self.zadd.ops += 3;
+            self.zadd.inexact += a.2 + b.2 + c.2;
+            return Ok([a.0, b.0, c.0]);
+        }
+        crate::shade::znorm::lerp(&mut self.dp, nl, nr, u)
+    }
+
+    /// [`crate::shade::znorm::node`].
+    #[inline]
+    pub fn node(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
+        let dp = &self.dp;
+        let one = |c: usize| dp.znode.mul_try(l[c] + r[c], w);
+        if let (Some(a), Some(b), Some(c)) = (one(0), one(1), one(2)) {
+            self.znode.ops += 3;
+            self.znode.inexact += a.1 as u64 + b.1 as u64 + c.1 as u64;
+            return Ok([a.0, b.0, c.0]);
+        }
+        crate::shade::znorm::node(&mut self.dp, l, r, w)
+    }
+
+    /// Adds the pending fast counts to the units (idempotent: the pending counts are zeroed).
+    pub fn flush(&mut self) {
+        self.dp.add_fast_counts(&self.fc);
+        self.dp.zlerp.add_fast_counts(&self.zlerp);
+        self.dp.zadd.add_fast_counts(&self.zadd);
+        self.dp.znode.add_fast_counts(&self.znode);
+        self.fc = FastCounts::default();
+        self.zlerp = Counters::default();
+        self.zadd = Counters::default();
+        self.znode = Counters::default();
+    }
+}
