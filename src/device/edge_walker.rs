@@ -12,7 +12,7 @@
 //! quotient and remainder that a row step advances with two adds and a compare.
 
 use super::fifo::{Fifo, Pipe};
-use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL};
+use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
 use crate::shade::plane::Plane;
 use crate::shade::{Class, Normalize};
 
@@ -248,40 +248,30 @@ impl EdgeWalker {
 
     /// One cycle: start an item from `input` or walk one row of the current one.
     #[inline]
-    pub fn tick(
-        &mut self,
-        cx: &mut Ctx,
-        clocks: &mut [Clock],
-        input: &mut Fifo<WorkItem>,
-        lane: u16,
-    ) {
+    pub fn tick(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
         // Fast paths, the same outcomes as the full tick's: interval running, or no item.
         let clk = &clocks[self.clock];
         if !clk.free(cx.now) {
-            cx.set(self.stat, ST_BUSY);
             cx.wake(clk.next_issue);
+            let st = self.taken_state(clk, input);
+            cx.set(self.stat, st);
             return;
         }
         if self.cur.is_none() && input.is_empty() {
             cx.set(self.stat, ST_IDLE);
             return;
         }
-        self.tick_full(cx, clocks, input, lane)
+        self.tick_full(cx, clocks, input)
     }
 
     #[inline(never)]
-    fn tick_full(
-        &mut self,
-        cx: &mut Ctx,
-        clocks: &mut [Clock],
-        input: &mut Fifo<WorkItem>,
-        lane: u16,
-    ) {
+    fn tick_full(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
-            cx.set(self.stat, ST_BUSY);
             cx.wake(clk.next_issue);
+            let st = self.taken_state(clk, input);
+            cx.set(self.stat, st);
             return;
         }
         if self.cur.is_none() {
@@ -297,10 +287,26 @@ impl EdgeWalker {
             cx.set(self.stat, ST_OUT_FULL);
             return;
         }
-        let ready = clk.issue(now, lane);
+        let ready = clk.issue(now, self.stat as u16);
         cx.set(self.stat, ST_BUSY);
         cx.fire(self.stat);
         self.emit_row(cx, ready);
+    }
+
+    /// The state while the unit's issue port is taken: `busy` in its own interval; with a
+    /// shared unit taken by another lane, `idle` without work, else stalled on the full
+    /// output or on the resource.
+    #[inline]
+    fn taken_state(&self, clk: &Clock, input: &Fifo<WorkItem>) -> u8 {
+        if clk.owner == self.stat as u16 {
+            ST_BUSY
+        } else if self.cur.is_none() && input.is_empty() {
+            ST_IDLE
+        } else if self.out.is_full() {
+            ST_OUT_FULL
+        } else {
+            ST_RESOURCE
+        }
     }
 
     fn start(&mut self, cx: &mut Ctx, item: WorkItem) {

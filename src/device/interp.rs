@@ -10,7 +10,9 @@
 use super::fifo::Pipe;
 use super::math::Math;
 use super::normalizer::Slots;
-use super::{Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL};
+use super::{
+    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+};
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize};
@@ -59,6 +61,29 @@ impl Interp {
         self.cur.is_some()
     }
 
+    /// The state while the unit's issue port is taken: `busy` in its own interval; with a
+    /// shared unit taken by another lane, `idle` without a span to work on, else stalled on
+    /// the full output or on the resource.
+    #[inline]
+    fn taken_state(&self, cx: &mut Ctx, clk: &Clock, input: &Pipe<SpanTok>) -> u8 {
+        let now = cx.now;
+        if self.cur.is_none() {
+            // A span arriving while the port is taken changes `idle` to `stalled_resource`.
+            if let Some(w) = input.pending(now) {
+                cx.wake(w);
+            }
+        }
+        if clk.owner == self.stat as u16 {
+            ST_BUSY
+        } else if self.cur.is_none() && input.ready(now).is_none() {
+            ST_IDLE
+        } else if self.pipe.is_full() {
+            ST_OUT_FULL
+        } else {
+            ST_RESOURCE
+        }
+    }
+
     /// One cycle.
     #[inline]
     pub fn tick(
@@ -75,7 +100,8 @@ impl Interp {
         let clk = &clocks[self.clock];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(self.stat, ST_BUSY);
+            let st = self.taken_state(cx, clk, input);
+            cx.set(self.stat, st);
             return Ok(());
         }
         if self.cur.is_none() && input.is_empty() {
@@ -99,7 +125,8 @@ impl Interp {
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(self.stat, ST_BUSY);
+            let st = self.taken_state(cx, clk, input);
+            cx.set(self.stat, st);
             return Ok(());
         }
         if self.cur.is_none() {

@@ -698,7 +698,7 @@ impl<'s> Device<'s> {
                     )
                     .map_err(ov)?;
                 lane.walker
-                    .tick(&mut cx, &mut self.clocks, &mut lane.fifo, lu);
+                    .tick(&mut cx, &mut self.clocks, &mut lane.fifo);
             }
             let mut ports = LaneFifos {
                 lanes: &mut self.lanes,
