@@ -1,10 +1,14 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod bench;
 pub mod common;
 pub mod compare;
 pub mod render;
+pub mod reproduce;
 pub mod scenes;
 pub mod simulate;
+pub mod stress;
+pub mod sweep;
 pub mod throughput;
 pub mod units;
 pub mod verify;
@@ -18,5 +22,15 @@ pub fn one_sentence(e: &anyhow::Error) -> String {
         }
         s.push_str(&cause.to_string());
     }
-    s
+    // One line even when a message quotes input holding control characters (a scene-file key
+    // with "\n" in it, found by fuzzing): escape them.
+    s.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }
