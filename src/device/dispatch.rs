@@ -55,6 +55,8 @@ pub struct Dispatcher {
     rr: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Items sent.
     pub sent: u64,
     /// Pieces dropped for having no pixel centre.
@@ -74,6 +76,7 @@ impl Dispatcher {
             seq: 0,
             rr: 0,
             stat,
+            st: 0,
             sent: 0,
             dropped: 0,
         }
@@ -97,11 +100,11 @@ impl Dispatcher {
                 if let Some(w) = input.pending(now) {
                     cx.wake(w);
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return;
             };
             if !cx.sb.can_alloc() {
-                cx.set(self.stat, ST_ORDER);
+                cx.put(&mut self.st, self.stat, ST_ORDER);
                 return;
             }
             let s = s.0;
@@ -135,11 +138,16 @@ impl Dispatcher {
             slot.items = self.items.len() as u32;
             if self.items.is_empty() {
                 slot.dispatched = true;
-                cx.set(self.stat, ST_BUSY);
+                cx.put(&mut self.st, self.stat, ST_BUSY);
                 return;
             }
         }
         let n = lanes.len();
+        if (0..n).all(|l| lanes.fifo(l).is_full()) {
+            // Nothing can be sent this cycle (the loop below would send nothing).
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            return;
+        }
         let mut sent = false;
         for i in 0..n {
             if self.next >= self.items.len() {
@@ -159,9 +167,9 @@ impl Dispatcher {
         }
         if sent {
             cx.progress();
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
         } else {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
         }
     }
 }

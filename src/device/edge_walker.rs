@@ -220,6 +220,8 @@ pub struct EdgeWalker {
     pub clock: usize,
     /// Statistics index.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Output: spans to the z-recurrence sequencer.
     pub out: Pipe<SpanTok>,
     /// Items started.
@@ -235,6 +237,7 @@ impl EdgeWalker {
             cur: None,
             clock,
             stat,
+            st: 0,
             out: Pipe::new(Pipe::<SpanTok>::regs(lat, ii)),
             items: 0,
             rows: 0,
@@ -254,12 +257,19 @@ impl EdgeWalker {
         if !clk.free(cx.now) {
             cx.wake(clk.next_issue);
             let st = self.taken_state(clk, input);
-            cx.set(self.stat, st);
+            cx.put(&mut self.st, self.stat, st);
             return;
         }
-        if self.cur.is_none() && input.is_empty() {
-            cx.set(self.stat, ST_IDLE);
-            return;
+        match self.cur {
+            None if input.is_empty() => {
+                cx.put(&mut self.st, self.stat, ST_IDLE);
+                return;
+            }
+            Some(_) if self.out.is_full() => {
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+                return;
+            }
+            _ => {}
         }
         self.tick_full(cx, clocks, input)
     }
@@ -271,12 +281,12 @@ impl EdgeWalker {
         if !clk.free(now) {
             cx.wake(clk.next_issue);
             let st = self.taken_state(clk, input);
-            cx.set(self.stat, st);
+            cx.put(&mut self.st, self.stat, st);
             return;
         }
         if self.cur.is_none() {
             if input.is_empty() {
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return;
             }
             let item = input.pop();
@@ -284,11 +294,11 @@ impl EdgeWalker {
             self.items += 1;
         }
         if self.out.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return;
         }
         let ready = clk.issue(now, self.stat as u16);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         cx.fire(self.stat);
         self.emit_row(cx, ready);
     }

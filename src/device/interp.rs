@@ -30,6 +30,8 @@ pub struct Interp {
     pub clock: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Pixels to the normaliser stage.
     pub pipe: Pipe<Pix>,
     /// Pixels emitted.
@@ -50,6 +52,7 @@ impl Interp {
             flat: [0; 3],
             clock,
             stat,
+            st: 0,
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             pixels: 0,
             saturations: 0,
@@ -101,11 +104,11 @@ impl Interp {
         if !clk.free(now) {
             cx.wake(clk.next_issue);
             let st = self.taken_state(cx, clk, input);
-            cx.set(self.stat, st);
+            cx.put(&mut self.st, self.stat, st);
             return Ok(());
         }
         if self.cur.is_none() && input.is_empty() {
-            cx.set(self.stat, ST_IDLE);
+            cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
         self.tick_full(cx, clocks, input, slots, m, lane)
@@ -126,7 +129,7 @@ impl Interp {
         if !clk.free(now) {
             cx.wake(clk.next_issue);
             let st = self.taken_state(cx, clk, input);
-            cx.set(self.stat, st);
+            cx.put(&mut self.st, self.stat, st);
             return Ok(());
         }
         if self.cur.is_none() {
@@ -134,7 +137,7 @@ impl Interp {
                 if let Some(w) = input.pending(now) {
                     cx.wake(w);
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             };
             input.pop();
@@ -144,7 +147,7 @@ impl Interp {
                 if t.last {
                     cx.sb.slot_mut(t.seq).items -= 1;
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
             let s = &cx.sb.slot(t.seq).setup;
@@ -161,7 +164,7 @@ impl Interp {
             self.cur = Some(t);
         }
         if self.pipe.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         let Some(t) = self.cur else { return Ok(()) };
@@ -180,7 +183,7 @@ impl Interp {
         self.pixels += 1;
         cx.sb.slot_mut(t.seq).frags += 1;
         cx.fire(self.stat);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
         let n = if self.class == Class::Flat { 1 } else { 4 };
         for i in 0..n {

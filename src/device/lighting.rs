@@ -37,6 +37,8 @@ pub struct PixStage {
     pub lerp_clock: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Pixels in this stage.
     pub pipe: Pipe<Pix>,
     /// Unit operations issued.
@@ -58,6 +60,7 @@ impl PixStage {
             clock,
             lerp_clock,
             stat,
+            st: 0,
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             ops: 0,
         }
@@ -97,7 +100,11 @@ impl PixStage {
         if let Some(r) = waiting {
             cx.wake(r);
         }
-        cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+        cx.put(
+            &mut self.st,
+            self.stat,
+            if own_busy { ST_BUSY } else { ST_IDLE },
+        );
         Ok(())
     }
 
@@ -123,11 +130,15 @@ impl PixStage {
             if let Some(t) = input.pending(now) {
                 cx.wake(t);
             }
-            cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+            cx.put(
+                &mut self.st,
+                self.stat,
+                if own_busy { ST_BUSY } else { ST_IDLE },
+            );
             return Ok(());
         };
         if self.pipe.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         // Only the flags are read before the token moves: one copy per stage, not three.
@@ -136,7 +147,11 @@ impl PixStage {
             let p = input.pop();
             self.pipe.push(now, p);
             cx.fire(self.stat);
-            cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+            cx.put(
+                &mut self.st,
+                self.stat,
+                if own_busy { ST_BUSY } else { ST_IDLE },
+            );
             return Ok(());
         }
         let ci = if self.kind == Kind::Norm && flags & F_LERP != 0 {
@@ -147,7 +162,8 @@ impl PixStage {
         let clk = &mut clocks[ci];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(
+            cx.put(
+                &mut self.st,
                 self.stat,
                 if clk.owner == me {
                     ST_BUSY
@@ -193,7 +209,7 @@ impl PixStage {
         }
         self.pipe.push(ready, p);
         cx.fire(self.stat);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }
 }

@@ -186,6 +186,21 @@ impl Clock {
     }
 }
 
+/// One unit's held state and statistics, kept on state change.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UnitAcc {
+    /// Current state (`ST_*`, held until the unit sets another).
+    pub state: u8,
+    /// The cycle the current state began (earlier cycles are in `acc`).
+    pub since: u64,
+    /// Cycles spent in each state before `since` (8 slots: a masked index needs no check).
+    pub acc: [u64; 8],
+    /// 1 + the last cycle with a handshake (0: never).
+    pub fire_at: u64,
+    /// Cycles with a handshake.
+    pub fires: u64,
+}
+
 /// What a unit's tick sees of the rest of the device.
 pub struct Ctx<'a> {
     /// Current cycle.
@@ -202,16 +217,8 @@ pub struct Ctx<'a> {
     pub sb: &'a mut Scoreboard,
     /// Per-frame constants.
     pub fr: &'a Frame,
-    /// Unit states (held until a unit sets another).
-    pub states: &'a mut [u8],
-    /// Per unit: the cycle its current state began (its earlier cycles are in `acc`).
-    pub since: &'a mut [u64],
-    /// Per unit: cycles spent in each state before `since`.
-    pub acc: &'a mut [[u64; N_STATES]],
-    /// Per unit: 1 + the last cycle it had a handshake (0: never).
-    pub fire_at: &'a mut [u64],
-    /// Per unit: cycles with a handshake.
-    pub fires: &'a mut [u64],
+    /// Per unit: its held state and its accounting (one record, one bounds check).
+    pub units: &'a mut [UnitAcc],
     /// Something moved this cycle.
     pub moved: bool,
     /// Earliest future cycle at which a latency or interval expires.
@@ -230,11 +237,22 @@ impl Ctx<'_> {
     pub fn set(&mut self, i: usize, s: u8) {
         // Accounting on change only: a state held for many cycles (or over a fast-forward
         // jump) costs one compare per cycle, and the per-cycle totals are unchanged.
-        let old = self.states[i];
-        if old != s {
-            self.acc[i][old as usize] += self.now - self.since[i];
-            self.since[i] = self.now;
-            self.states[i] = s;
+        let now = self.now;
+        let u = &mut self.units[i];
+        if u.state != s {
+            u.acc[(u.state & 7) as usize] += now - u.since;
+            u.since = now;
+            u.state = s;
+        }
+    }
+
+    /// Sets unit `i`'s state, `held` being the unit's own copy of it: a repeated state (the
+    /// common case) costs one compare of a field the unit already has at hand.
+    #[inline(always)]
+    pub fn put(&mut self, held: &mut u8, i: usize, s: u8) {
+        if *held != s {
+            *held = s;
+            self.set(i, s);
         }
     }
 
@@ -243,9 +261,10 @@ impl Ctx<'_> {
     pub fn fire(&mut self, i: usize) {
         // A unit may fire twice in a cycle (take a span, emit a pixel): one handshake cycle.
         let stamp = self.now + 1;
-        if self.fire_at[i] != stamp {
-            self.fire_at[i] = stamp;
-            self.fires[i] += 1;
+        let u = &mut self.units[i];
+        if u.fire_at != stamp {
+            u.fire_at = stamp;
+            u.fires += 1;
         }
         self.moved = true;
     }
@@ -320,6 +339,19 @@ impl Lane {
             || !self.interp.pipe.is_empty()
             || self.stages.iter().any(|s| !s.pipe.is_empty())
     }
+}
+
+/// A lane's record of its last tick, for skipping ticks that would repeat it.
+#[derive(Debug, Clone, Copy, Default)]
+struct LaneSleep {
+    /// Nothing in the lane moved at its last tick.
+    asleep: bool,
+    /// The earliest timer the lane reported then.
+    until: u64,
+    /// Its item FIFO's level after that tick.
+    items: usize,
+    /// Its pixel FIFO's level after that tick.
+    pixels: usize,
 }
 
 /// Run options.
@@ -592,11 +624,8 @@ impl<'s> Device<'s> {
         let t0 = Instant::now();
         let nu = self.names.len();
         let nl = self.lanes.len();
+        let mut units = vec![UnitAcc::default(); nu];
         let mut states = vec![ST_IDLE; nu];
-        let mut since = vec![0u64; nu];
-        let mut acc = vec![[0u64; N_STATES]; nu];
-        let mut fire_at = vec![0u64; nu];
-        let mut fires = vec![0u64; nu];
         // Only probes attached by the caller see per-cycle views; the statistics are kept in
         // plain counters (on state change, per handshake cycle, per FIFO level).
         let probing = !opts.probes.is_empty();
@@ -610,6 +639,10 @@ impl<'s> Device<'s> {
         for p in opts.probes.iter_mut() {
             p.start(&self.names, &fifo_names, nl);
         }
+        // Lanes sleep only when they share no unit with another lane: then a lane's ticks
+        // depend on nothing outside it but its item FIFO and its pixel FIFO.
+        let sleepy = self.lanes_independent();
+        let mut sleep = vec![LaneSleep::default(); nl];
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
         let ff = !opts.no_fast_forward;
         let mut now: u64 = 0;
@@ -629,11 +662,7 @@ impl<'s> Device<'s> {
                 fault: opts.fault,
                 sb: &mut self.sb,
                 fr: &self.fr,
-                states: &mut states,
-                since: &mut since,
-                acc: &mut acc,
-                fire_at: &mut fire_at,
-                fires: &mut fires,
+                units: &mut units,
                 moved: false,
                 wake_at: u64::MAX,
                 debug: opts.debug_pixel,
@@ -653,6 +682,24 @@ impl<'s> Device<'s> {
                 let l = if l0 + k >= nl { l0 + k - nl } else { l0 + k };
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
+                let zz = &mut sleep[l];
+                if zz.asleep
+                    && now < zz.until
+                    && lane.fifo.len() == zz.items
+                    && self.pix_fifos[l].len() == zz.pixels
+                {
+                    // Nothing in the lane moved at its last tick, nothing at its borders
+                    // changed since and no timer of its own has expired: this tick would
+                    // repeat the last one (same states, no handshake, same wake-up).
+                    if zz.until != u64::MAX {
+                        cx.wake(zz.until);
+                    }
+                    continue;
+                }
+                let (moved0, wake0) = (cx.moved, cx.wake_at);
+                cx.moved = false;
+                cx.wake_at = u64::MAX;
+                let items0 = lane.fifo.len();
                 {
                     let pf = &mut self.pix_fifos[l];
                     let pow = &mut lane.stages[2].pipe;
@@ -697,8 +744,17 @@ impl<'s> Device<'s> {
                         &mut lane.dp,
                     )
                     .map_err(ov)?;
-                lane.walker
-                    .tick(&mut cx, &mut self.clocks, &mut lane.fifo);
+                lane.walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
+                // The walker may take an item without a handshake (its output full).
+                let lane_moved = cx.moved || lane.fifo.len() != items0;
+                *zz = LaneSleep {
+                    asleep: sleepy && !lane_moved,
+                    until: cx.wake_at,
+                    items: lane.fifo.len(),
+                    pixels: self.pix_fifos[l].len(),
+                };
+                cx.moved |= moved0;
+                cx.wake_at = cx.wake_at.min(wake0);
             }
             let mut ports = LaneFifos {
                 lanes: &mut self.lanes,
@@ -759,8 +815,9 @@ impl<'s> Device<'s> {
             st.skipped += repeat - 1;
             if probing {
                 let stamp = now + 1;
-                for (f, &t) in fired.iter_mut().zip(&fire_at) {
-                    *f = t == stamp;
+                for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(&units) {
+                    *f = u.fire_at == stamp;
+                    *s = u.state;
                 }
                 let view = CycleView {
                     cycle: now,
@@ -786,8 +843,8 @@ impl<'s> Device<'s> {
                 let units = self
                     .names
                     .iter()
-                    .zip(&states)
-                    .map(|(n, &s)| format!("{n}={}", STATE_NAMES[s as usize]))
+                    .zip(&units)
+                    .map(|(n, u)| format!("{n}={}", STATE_NAMES[u.state as usize]))
                     .collect::<Vec<_>>()
                     .join(", ");
                 return Err(DeviceError::Deadlock {
@@ -801,11 +858,14 @@ impl<'s> Device<'s> {
         for lane in &mut self.lanes {
             lane.dp.flush();
         }
-        for (i, &s) in states.iter().enumerate() {
-            acc[i][s as usize] += now - since[i];
+        for u in units.iter_mut() {
+            u.acc[(u.state & 7) as usize] += now - u.since;
         }
-        st.states = acc;
-        st.fires = fires;
+        st.states = units
+            .iter()
+            .map(|u| std::array::from_fn(|k| u.acc[k]))
+            .collect();
+        st.fires = units.iter().map(|u| u.fires).collect();
         for p in opts.probes.iter_mut() {
             p.finish(now);
         }
@@ -822,6 +882,28 @@ impl<'s> Device<'s> {
             writer_cycle: std::mem::take(&mut self.fb.writer_cycle),
             stats,
         })
+    }
+
+    /// True when no lane unit's clock is shared by two lanes.
+    fn lanes_independent(&self) -> bool {
+        let mut users = vec![0u32; self.clocks.len()];
+        for lane in &self.lanes {
+            let mut mine = vec![
+                lane.walker.clock,
+                lane.interp.clock,
+                lane.stages[0].clock,
+                lane.stages[0].lerp_clock,
+                lane.stages[1].clock,
+                lane.stages[2].clock,
+            ];
+            mine.extend(lane.seq.clocks);
+            mine.sort_unstable();
+            mine.dedup();
+            for c in mine {
+                users[c] += 1;
+            }
+        }
+        users.iter().all(|&u| u <= 1)
     }
 
     /// FIFO names in the order of [`CycleView::fifo_levels`].

@@ -96,6 +96,8 @@ pub struct ZnormSeq {
     pub clocks: [usize; 3],
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Spans to the interpolator.
     pub out: Pipe<SpanTok>,
     /// Operations issued per unit (normaliser, level, node).
@@ -118,6 +120,7 @@ impl ZnormSeq {
             done_at: 0,
             clocks,
             stat,
+            st: 0,
             out: Pipe::new(SLOTS),
             ops: [0; 3],
             spans: 0,
@@ -139,9 +142,28 @@ impl ZnormSeq {
         m: &mut Math,
     ) -> Result<(), OverflowError> {
         // Fast path, the same outcome as the full tick's: no span held, none arriving.
-        if self.cur.is_none() && input.is_empty() {
-            cx.set(self.stat, ST_IDLE);
-            return Ok(());
+        if self.cur.is_none() {
+            if input.is_empty() {
+                cx.put(&mut self.st, self.stat, ST_IDLE);
+                return Ok(());
+            }
+        } else {
+            // Waiting for a previous result (or the last one) with the next step known.
+            let now = cx.now;
+            let wait = if self.phase < self.nphases {
+                if self.phases[self.phase].count != 0 {
+                    self.dep_ready
+                } else {
+                    0
+                }
+            } else {
+                self.done_at
+            };
+            if now < wait {
+                cx.wake(wait);
+                cx.put(&mut self.st, self.stat, ST_BUSY);
+                return Ok(());
+            }
         }
         self.tick_full(cx, clocks, input, m)
     }
@@ -160,21 +182,21 @@ impl ZnormSeq {
                 if let Some(w) = input.pending(now) {
                     cx.wake(w);
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             };
             let class = cx.sb.slot(t.seq).setup.class;
             let needs =
                 t.xl <= t.xr && class == Class::Phong && cx.cfg.normalize == Normalize::Znorm;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
-                cx.set(self.stat, ST_OUT_FULL);
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
             input.pop();
             cx.fire(self.stat);
             if !needs {
                 self.out.push(now, t);
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
             let mut t = t;
@@ -195,7 +217,7 @@ impl ZnormSeq {
         if self.phase < self.nphases {
             if now < self.dep_ready {
                 cx.wake(self.dep_ready);
-                cx.set(self.stat, ST_BUSY);
+                cx.put(&mut self.st, self.stat, ST_BUSY);
                 return Ok(());
             }
             let ph = &mut self.phases[self.phase];
@@ -203,7 +225,8 @@ impl ZnormSeq {
             let me = self.stat as u16;
             if !clk.free(now) {
                 cx.wake(clk.next_issue);
-                cx.set(
+                cx.put(
+                    &mut self.st,
                     self.stat,
                     if clk.owner == me {
                         ST_BUSY
@@ -222,23 +245,23 @@ impl ZnormSeq {
                 self.dep_ready = r;
             }
             cx.progress();
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
             return Ok(());
         }
         if now < self.done_at {
             cx.wake(self.done_at);
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
             return Ok(());
         }
         if self.out.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         if let Some(t) = self.cur.take() {
             self.out.push(now, t);
             cx.progress();
         }
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }
 

@@ -52,6 +52,8 @@ pub struct VertexLight {
     pub clock: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Triangles (input indices) to setup.
     pub pipe: Pipe<u32>,
     /// Vertex lighting operations.
@@ -64,6 +66,7 @@ impl VertexLight {
         VertexLight {
             clock,
             stat,
+            st: 0,
             pipe: Pipe::new(Pipe::<u32>::regs(lat, ii)),
             ops: 0,
         }
@@ -75,15 +78,15 @@ impl VertexLight {
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
             return;
         }
         if input.is_empty() {
-            cx.set(self.stat, ST_IDLE);
+            cx.put(&mut self.st, self.stat, ST_IDLE);
             return;
         }
         if self.pipe.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return;
         }
         let t = input.pop();
@@ -95,13 +98,13 @@ impl VertexLight {
         cx.fire(self.stat);
         if ops == 0 {
             self.pipe.push(now, t);
-            cx.set(self.stat, ST_IDLE);
+            cx.put(&mut self.st, self.stat, ST_IDLE);
             return;
         }
         self.ops += ops as u64;
         let ready = clk.issue_n(now, self.stat as u16, ops);
         self.pipe.push(ready, t);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
     }
 }
 
@@ -112,6 +115,8 @@ pub struct Setup {
     pub clock: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Set-up triangles to dispatch.
     pub pipe: Pipe<SetupTok>,
     /// Its datapath (vertex lighting and classifier dot products, plane divisions).
@@ -128,6 +133,7 @@ impl Setup {
         Setup {
             clock,
             stat,
+            st: 0,
             pipe: Pipe::new(Pipe::<SetupTok>::regs(lat, ii)),
             dp,
             sc: SetupCounters::default(),
@@ -148,18 +154,18 @@ impl Setup {
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
             return Ok(());
         }
         let Some(&i) = input.ready(now) else {
             if let Some(w) = input.pending(now) {
                 cx.wake(w);
             }
-            cx.set(self.stat, ST_IDLE);
+            cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         };
         if self.pipe.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         input.pop();
@@ -179,7 +185,7 @@ impl Setup {
         let ready = clk.issue(now, self.stat as u16);
         self.pipe.push(ready, SetupTok(s));
         cx.fire(self.stat);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }
 }
