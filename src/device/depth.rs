@@ -267,6 +267,23 @@ impl DepthUnit {
         for (l, f) in fifos.iter().enumerate() {
             nonempty |= (!f.is_empty() as u32) << l;
         }
+        if nonempty == 0 {
+            // No head fragment anywhere: each port is busy in its interval, or output-full,
+            // or idle (the same outcome as the loop below, without the lane search).
+            for (port, (&ci, &stat)) in self.clocks.iter().zip(&self.stats).enumerate() {
+                let clk = &clocks[ci];
+                let st = if !clk.free(now) {
+                    cx.wake(clk.next_issue);
+                    ST_BUSY
+                } else if self.pipes[port].is_full() {
+                    super::ST_OUT_FULL
+                } else {
+                    ST_IDLE
+                };
+                cx.set(stat, st);
+            }
+            return;
+        }
         let mut waiting = false;
         for port in 0..self.clocks.len() {
             let stat = self.stats[port];
