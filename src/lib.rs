@@ -18,3 +18,4 @@ pub mod scene;
 pub mod shade;
 pub mod stress;
 pub mod util;
+pub mod vectors;

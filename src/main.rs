@@ -37,6 +37,8 @@ enum Cmd {
     Throughput(cli::throughput::ThroughputArgs),
     /// Numerical stress suite and bit-width search (docs/stress.md).
     Stress(cli::stress::StressArgs),
+    /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
+    Vectors(cli::vectors::VectorsArgs),
 }
 
 fn main() {
@@ -53,6 +55,7 @@ fn main() {
         Cmd::Reproduce(a) => cli::reproduce::run(&a),
         Cmd::Throughput(a) => cli::throughput::run(&a),
         Cmd::Stress(a) => cli::stress::run(&a),
+        Cmd::Vectors(a) => cli::vectors::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

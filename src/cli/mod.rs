@@ -11,6 +11,7 @@ pub mod stress;
 pub mod sweep;
 pub mod throughput;
 pub mod units;
+pub mod vectors;
 pub mod verify;
 
 /// Joins an error chain into one sentence: "outer: inner: root".

@@ -10,6 +10,9 @@
 use crate::fixed::round::div_round;
 use crate::fixed::{Counters, Rounding};
 
+/// Largest plane register value, 2^62 − 1: A0, gx and gy are 63-bit signed registers.
+pub const PLANE_MAX: i64 = (1 << 62) - 1;
+
 /// Snapped triangle geometry shared by every attribute's plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TriGeom {
@@ -35,6 +38,27 @@ impl TriGeom {
             anchor,
         }
     }
+}
+
+/// [`div_round`] through an i64 division where numerator and (positive) divisor fit 62 bits:
+/// the same quotient and event (floor quotient, remainder in [0, d), the same tie rules).
+#[inline]
+fn div_round_i64(n: i128, d: i128, r: Rounding) -> (i128, bool) {
+    const LIM: i128 = 1 << 62;
+    if !(1..LIM).contains(&d) || !(-LIM..LIM).contains(&n) {
+        return div_round(n, d, r);
+    }
+    let (n, d) = (n as i64, d as i64);
+    let q = n.div_euclid(d);
+    let rem = n.rem_euclid(d);
+    // rem < d < 2^62: 2·rem fits.
+    let twice = 2 * rem;
+    let up = match r {
+        Rounding::Truncate => false,
+        Rounding::HalfUp => twice >= d,
+        Rounding::HalfEven => twice > d || (twice == d && q & 1 != 0),
+    };
+    ((q + up as i64) as i128, rem != 0)
 }
 
 /// One attribute's plane; values are raw attribute LSBs · 2^−G.
@@ -64,11 +88,19 @@ impl Plane {
         let half = 1i64 << (s - 1);
         let cx = (t.anchor.0 << s) + half;
         let cy = (t.anchor.1 << s) + half;
+        // Plane registers are 63-bit signed (PLANE_MAX): a quotient beyond them (a needle
+        // triangle under extreme sub-pixel, guard-band and gradient widths) saturates and is
+        // counted, never wraps.
         let mut div = |n: i128| {
-            let (q, inexact) = div_round(n, d, r);
+            let (q, inexact) = div_round_i64(n, d, r);
             c.ops += 1;
             c.inexact += inexact as u64;
-            q
+            if q > PLANE_MAX as i128 || q < -(PLANE_MAX as i128) - 1 {
+                c.saturations += 1;
+                q.clamp(-(PLANE_MAX as i128) - 1, PLANE_MAX as i128)
+            } else {
+                q
+            }
         };
         let gx = div(numx << (s + g));
         let gy = div(numy << (s + g));
@@ -116,6 +148,46 @@ impl Plane {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn i64_division_equals_div_round() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let lim = 1i128 << 62;
+        for r in Rounding::ALL {
+            let check = |n: i128, d: i128| {
+                assert_eq!(div_round_i64(n, d, r), div_round(n, d, r), "{r} {n}/{d}");
+            };
+            for n in -40..=40 {
+                for d in 1..=12 {
+                    check(n, d);
+                }
+            }
+            for (n, d) in [
+                (lim - 1, 1),
+                (-lim, 3),
+                (lim, 7),
+                (-lim - 1, 2),
+                (5, lim - 1),
+            ] {
+                check(n, d);
+                check(n, lim);
+            }
+            for _ in 0..20_000 {
+                let n = (next() as i64 >> (next() % 63)) as i128;
+                let d = (next() >> (1 + next() % 63)).max(1) as i128;
+                check(n, d);
+                // Exact ties (operands narrowed so the tie's numerator stays in range).
+                let (n, d) = (n >> 34, (d >> 34).max(1));
+                check(2 * n * d + d, 2 * d);
+            }
+        }
+    }
 
     #[test]
     fn plane_reproduces_vertex_values_at_pixel_centres() {
