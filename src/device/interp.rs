@@ -8,11 +8,12 @@
 //! sequencer) and `pix_out` (to the normaliser stage).
 
 use super::fifo::Pipe;
+use super::math::Math;
 use super::normalizer::Slots;
-use super::{Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL};
-use crate::fixed::round::round_shift;
+use super::{
+    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+};
 use crate::fixed::OverflowError;
-use crate::shade::datapath::Datapath;
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize};
 
@@ -54,6 +55,8 @@ pub struct Interp {
     pub clock: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Pixels to the normaliser stage.
     pub pipe: Pipe<Pix>,
     /// Pixels emitted.
@@ -74,6 +77,7 @@ impl Interp {
             flat: [0; 3],
             clock,
             stat,
+            st: 0,
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             pixels: 0,
             saturations: 0,
@@ -85,17 +89,26 @@ impl Interp {
         self.cur.is_some()
     }
 
+    /// The state while the unit's issue port is taken: `busy` in its own interval; with a
+    /// shared unit taken by another lane, `idle` without a span to work on, else stalled on
+    /// the full output or on the resource.
     #[inline]
-    fn rc(&mut self, v: i128, shift: u32, r: crate::fixed::Rounding, lo: i64, hi: i64) -> i64 {
-        let q = round_shift(v, shift, r);
-        if q < lo as i128 {
-            self.saturations += 1;
-            lo
-        } else if q > hi as i128 {
-            self.saturations += 1;
-            hi
+    fn taken_state(&self, cx: &mut Ctx, clk: &Clock, input: &Pipe<SpanTok>) -> u8 {
+        let now = cx.now;
+        if self.cur.is_none() {
+            // A span arriving while the port is taken changes `idle` to `stalled_resource`.
+            if let Some(w) = input.pending(now) {
+                cx.wake(w);
+            }
+        }
+        if clk.owner == self.stat as u16 {
+            ST_BUSY
+        } else if self.cur.is_none() && input.ready(now).is_none() {
+            ST_IDLE
+        } else if self.pipe.is_full() {
+            ST_OUT_FULL
         } else {
-            q as i64
+            ST_RESOURCE
         }
     }
 
@@ -107,7 +120,7 @@ impl Interp {
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         slots: &mut Slots,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         // Fast paths, the same outcomes as the full tick's: interval running, or no span.
@@ -115,14 +128,15 @@ impl Interp {
         let clk = &clocks[self.clock];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(self.stat, ST_BUSY);
+            let st = self.taken_state(cx, clk, input);
+            cx.put(&mut self.st, self.stat, st);
             return Ok(());
         }
         if self.cur.is_none() && input.is_empty() {
-            cx.set(self.stat, ST_IDLE);
+            cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        self.tick_full(cx, clocks, input, slots, dp, lane)
+        self.tick_full(cx, clocks, input, slots, m, lane)
     }
 
     #[inline(never)]
@@ -132,14 +146,15 @@ impl Interp {
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         slots: &mut Slots,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(self.stat, ST_BUSY);
+            let st = self.taken_state(cx, clk, input);
+            cx.put(&mut self.st, self.stat, st);
             return Ok(());
         }
         if self.cur.is_none() {
@@ -147,7 +162,7 @@ impl Interp {
                 if let Some(w) = input.pending(now) {
                     cx.wake(w);
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             };
             input.pop();
@@ -160,7 +175,7 @@ impl Interp {
                 if t.last {
                     cx.sb.slot_mut(t.seq).items -= 1;
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
             let s = &cx.sb.slot(t.seq).setup;
@@ -177,12 +192,12 @@ impl Interp {
             self.cur = Some(t);
         }
         if self.pipe.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         let Some(t) = self.cur else { return Ok(()) };
         let ready = clk.issue(now, self.stat as u16);
-        let p = self.pixel(cx, &t, slots, dp)?;
+        let p = self.pixel(cx, &t, slots, m)?;
         if cx.debug_hit(p.x, p.y) {
             cx.event(
                 "interpolator",
@@ -196,7 +211,7 @@ impl Interp {
         self.pixels += 1;
         cx.sb.slot_mut(t.seq).frags += 1;
         cx.fire(self.stat);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
         let n = if self.class == Class::Flat { 1 } else { 4 };
         for i in 0..n {
@@ -219,19 +234,11 @@ impl Interp {
         cx: &mut Ctx,
         t: &SpanTok,
         slots: &Slots,
-        dp: &mut Datapath,
+        m: &mut Math,
     ) -> Result<Pix, OverflowError> {
-        let f = &dp.func;
-        let g = f.gradient_extra_bits;
-        let ri = f.rounding.interp;
-        let (cfrac, nmin, nmax, ub) = (
-            f.formats.color.frac(),
-            f.formats.normal.min_raw(),
-            f.formats.normal.max_raw(),
-            f.formats.znorm_u.frac(),
-        );
-        let zmax = f.formats.depth.max_raw();
-        let z = self.rc(self.vals[0], g, ri, 0, zmax) as u32;
+        let ub = m.dp.func.formats.znorm_u.frac();
+        let sat = &mut self.saturations;
+        let z = m.zconv.apply(self.vals[0], sat) as u32;
         let mut p = Pix {
             seq: t.seq,
             x: self.x as u32,
@@ -242,15 +249,15 @@ impl Interp {
         match self.class {
             Class::Flat => p.color = self.flat,
             Class::Gouraud => {
-                let sh = g + cfrac;
+                let c = m.cconv;
                 for k in 0..3 {
-                    p.color[k] = self.rc(self.vals[1 + k], sh, ri, 0, 255) as u8;
+                    p.color[k] = c.apply(self.vals[1 + k], sat) as u8;
                 }
             }
             Class::Phong => {
-                let (lo, hi) = (nmin, nmax);
+                let c = m.nconv;
                 let v = self.vals;
-                let n = [0, 1, 2].map(|k| self.rc(v[1 + k], g, ri, lo, hi));
+                let n = [0, 1, 2].map(|k| c.apply(v[1 + k], sat));
                 p.flags = F_LIGHT;
                 if cx.cfg.normalize != Normalize::Znorm {
                     p.n = n;
@@ -279,7 +286,7 @@ impl Interp {
                             if rem == 0 {
                                 p.n = sl.nodes[j];
                             } else {
-                                p.n = znorm::lerp(dp, sl.nodes[j], sl.nodes[j + 1], u)?;
+                                p.n = m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?;
                                 p.flags |= F_LERP;
                             }
                         }

@@ -9,12 +9,12 @@
 //! `pix_out` (this stage's pipeline, read by the next).
 
 use super::fifo::Pipe;
+use super::math::Math;
 use super::{
     Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
     ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
-use crate::shade::datapath::Datapath;
 
 /// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).
 pub fn tap_pix(cx: &mut Ctx, tap: Tap, p: &Pix, lane: u16) {
@@ -76,6 +76,8 @@ pub struct PixStage {
     pub lerp_clock: usize,
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Pixels in this stage.
     pub pipe: Pipe<Pix>,
     /// Unit operations issued.
@@ -97,6 +99,7 @@ impl PixStage {
             clock,
             lerp_clock,
             stat,
+            st: 0,
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             ops: 0,
         }
@@ -130,7 +133,7 @@ impl PixStage {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         // Fast path, the same outcome as the full tick's: nothing ready at the input.
@@ -138,7 +141,7 @@ impl PixStage {
         let waiting = match input.head() {
             None => None,
             Some(&(r, _)) if r > now => Some(r),
-            Some(_) => return self.tick_full(cx, clocks, input, dp, lane),
+            Some(_) => return self.tick_full(cx, clocks, input, m, lane),
         };
         let c = &clocks[self.clock];
         let own_busy = !c.free(now) && c.owner == self.stat as u16;
@@ -148,7 +151,11 @@ impl PixStage {
         if let Some(r) = waiting {
             cx.wake(r);
         }
-        cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+        cx.put(
+            &mut self.st,
+            self.stat,
+            if own_busy { ST_BUSY } else { ST_IDLE },
+        );
         Ok(())
     }
 
@@ -158,7 +165,7 @@ impl PixStage {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
@@ -174,11 +181,15 @@ impl PixStage {
             if let Some(t) = input.pending(now) {
                 cx.wake(t);
             }
-            cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+            cx.put(
+                &mut self.st,
+                self.stat,
+                if own_busy { ST_BUSY } else { ST_IDLE },
+            );
             return Ok(());
         };
         if self.pipe.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         // Only the flags are read before the token moves: one copy per stage, not three.
@@ -190,7 +201,11 @@ impl PixStage {
             }
             self.pipe.push(now, p);
             cx.fire(self.stat);
-            cx.set(self.stat, if own_busy { ST_BUSY } else { ST_IDLE });
+            cx.put(
+                &mut self.st,
+                self.stat,
+                if own_busy { ST_BUSY } else { ST_IDLE },
+            );
             return Ok(());
         }
         let ci = if self.kind == Kind::Norm && flags & F_LERP != 0 {
@@ -201,7 +216,8 @@ impl PixStage {
         let clk = &mut clocks[ci];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
-            cx.set(
+            cx.put(
+                &mut self.st,
                 self.stat,
                 if clk.owner == me {
                     ST_BUSY
@@ -226,11 +242,11 @@ impl PixStage {
         match self.kind {
             Kind::Norm => {
                 if p.flags & F_EXACT != 0 {
-                    p.n = dp.normalize_exact(p.n)?;
+                    p.n = m.normalize(p.n)?;
                 }
             }
             Kind::Light => {
-                let (c, skipped) = dp.pixel_color(p.n, cx.fr)?;
+                let (c, skipped) = m.color(p.n, cx.fr)?;
                 p.color = c;
                 if !skipped {
                     p.flags |= F_POW;
@@ -256,7 +272,7 @@ impl PixStage {
         }
         self.pipe.push(ready, p);
         cx.fire(self.stat);
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }
 }

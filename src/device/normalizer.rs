@@ -13,10 +13,9 @@
 //! through in one cycle.
 
 use super::fifo::Pipe;
+use super::math::Math;
 use super::{Clock, Ctx, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
-use crate::fixed::round::round_shift;
 use crate::fixed::OverflowError;
-use crate::shade::datapath::Datapath;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
 use crate::shade::{Class, Normalize};
 
@@ -97,6 +96,8 @@ pub struct ZnormSeq {
     pub clocks: [usize; 3],
     /// Statistics slot.
     pub stat: usize,
+    /// The state last set (a copy of the statistics' record: a repeat costs one compare).
+    st: u8,
     /// Spans to the interpolator.
     pub out: Pipe<SpanTok>,
     /// Operations issued per unit (normaliser, level, node).
@@ -119,6 +120,7 @@ impl ZnormSeq {
             done_at: 0,
             clocks,
             stat,
+            st: 0,
             out: Pipe::new(SLOTS),
             ops: [0; 3],
             spans: 0,
@@ -137,15 +139,34 @@ impl ZnormSeq {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         // Fast path, the same outcome as the full tick's: no span held, none arriving.
-        if self.cur.is_none() && input.is_empty() {
-            cx.set(self.stat, ST_IDLE);
-            return Ok(());
+        if self.cur.is_none() {
+            if input.is_empty() {
+                cx.put(&mut self.st, self.stat, ST_IDLE);
+                return Ok(());
+            }
+        } else {
+            // Waiting for a previous result (or the last one) with the next step known.
+            let now = cx.now;
+            let wait = if self.phase < self.nphases {
+                if self.phases[self.phase].count != 0 {
+                    self.dep_ready
+                } else {
+                    0
+                }
+            } else {
+                self.done_at
+            };
+            if now < wait {
+                cx.wake(wait);
+                cx.put(&mut self.st, self.stat, ST_BUSY);
+                return Ok(());
+            }
         }
-        self.tick_full(cx, clocks, input, dp, lane)
+        self.tick_full(cx, clocks, input, m, lane)
     }
 
     #[inline(never)]
@@ -154,7 +175,7 @@ impl ZnormSeq {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
-        dp: &mut Datapath,
+        m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
@@ -163,27 +184,27 @@ impl ZnormSeq {
                 if let Some(w) = input.pending(now) {
                     cx.wake(w);
                 }
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             };
             let class = cx.sb.slot(t.seq).setup.class;
             let needs =
                 t.xl <= t.xr && class == Class::Phong && cx.cfg.normalize == Normalize::Znorm;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
-                cx.set(self.stat, ST_OUT_FULL);
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
             input.pop();
             cx.fire(self.stat);
             if !needs {
                 self.out.push(now, t);
-                cx.set(self.stat, ST_IDLE);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
             let mut t = t;
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
-            self.plan_span(cx, &t, dp)?;
+            self.plan_span(cx, &t, m)?;
             if cx.want_transfers {
                 let sl = &self.slots.s[t.slot as usize];
                 let (a, b) = (sl.na.map(|c| c as i128), sl.nb.map(|c| c as i128));
@@ -215,7 +236,7 @@ impl ZnormSeq {
         if self.phase < self.nphases {
             if now < self.dep_ready {
                 cx.wake(self.dep_ready);
-                cx.set(self.stat, ST_BUSY);
+                cx.put(&mut self.st, self.stat, ST_BUSY);
                 return Ok(());
             }
             let ph = &mut self.phases[self.phase];
@@ -223,7 +244,8 @@ impl ZnormSeq {
             let me = self.stat as u16;
             if !clk.free(now) {
                 cx.wake(clk.next_issue);
-                cx.set(
+                cx.put(
+                    &mut self.st,
                     self.stat,
                     if clk.owner == me {
                         ST_BUSY
@@ -242,16 +264,16 @@ impl ZnormSeq {
                 self.dep_ready = r;
             }
             cx.progress();
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
             return Ok(());
         }
         if now < self.done_at {
             cx.wake(self.done_at);
-            cx.set(self.stat, ST_BUSY);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
             return Ok(());
         }
         if self.out.is_full() {
-            cx.set(self.stat, ST_OUT_FULL);
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
         if let Some(t) = self.cur.take() {
@@ -262,35 +284,31 @@ impl ZnormSeq {
             self.out.push(now, t);
             cx.progress();
         }
-        cx.set(self.stat, ST_BUSY);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }
 
     /// The functional work for span `t` and its micro-operation schedule.
-    fn plan_span(
-        &mut self,
-        cx: &mut Ctx,
-        t: &SpanTok,
-        dp: &mut Datapath,
-    ) -> Result<(), OverflowError> {
+    fn plan_span(&mut self, cx: &mut Ctx, t: &SpanTok, m: &mut Math) -> Result<(), OverflowError> {
         self.spans += 1;
         let s = &cx.sb.slot(t.seq).setup;
-        let f = dp.func.clone();
-        let g = f.gradient_extra_bits;
-        let (lo, hi) = (f.formats.normal.min_raw(), f.formats.normal.max_raw());
-        let ri = f.rounding.interp;
+        let ub = m.dp.func.formats.znorm_u.frac();
         let len = (t.pxr - t.pxl) as u32;
-        let clampn = |v: i128| round_shift(v, g, ri).clamp(lo as i128, hi as i128) as i64;
-        let nl = [0, 1, 2].map(|k| clampn(t.pstart[k]));
-        let nr = [0, 1, 2].map(|k| clampn(t.pstart[k] + s.normal[k].gx as i128 * len as i128));
+        // The span ends' normals as the interpolator rounds them (a clamp here is not a
+        // counted saturation: the interpolator counts its own).
+        let nc = m.nconv;
+        let mut no_count = 0;
+        let nl = [0, 1, 2].map(|k| nc.apply(t.pstart[k], &mut no_count));
+        let nr = [0, 1, 2].map(|k| {
+            nc.apply(
+                t.pstart[k] + s.normal[k].gx as i128 * len as i128,
+                &mut no_count,
+            )
+        });
         let slot = &mut self.slots.s[t.slot as usize];
-        slot.na = dp.normalize_exact(nl)?;
-        slot.nb = if len > 0 {
-            dp.normalize_exact(nr)?
-        } else {
-            slot.na
-        };
-        let plan = znorm::plan(dp, cx.fr, slot.na, slot.nb, len)?;
+        slot.na = m.normalize(nl)?;
+        slot.nb = if len > 0 { m.normalize(nr)? } else { slot.na };
+        let plan = znorm::plan(&mut m.dp, cx.fr, slot.na, slot.nb, len)?;
         slot.plan = plan;
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {
@@ -321,7 +339,6 @@ impl ZnormSeq {
         // Nodes this lane needs: its pixels' pieces and their ancestors.
         let k = plan.levels;
         let n = 1usize << k;
-        let ub = f.formats.znorm_u.frac();
         let (j0, _, _) = znorm::param((t.xl - t.pxl) as u32, len, k, ub);
         let (j1, rem1, _) = znorm::param((t.xr - t.pxl) as u32, len, k, ub);
         let j1 = j1 as usize + (rem1 > 0) as usize;
@@ -346,8 +363,7 @@ impl ZnormSeq {
             let mut count = 0;
             while pos < n {
                 if slot.mark[pos] == gen {
-                    slot.nodes[pos] =
-                        znorm::node(dp, slot.nodes[pos - step], slot.nodes[pos + step], w)?;
+                    slot.nodes[pos] = m.node(slot.nodes[pos - step], slot.nodes[pos + step], w)?;
                     count += 1;
                 }
                 pos += 2 * step;
