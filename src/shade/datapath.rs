@@ -793,18 +793,7 @@ impl PixelKernel {
         if !ok {
             return None;
         }
-        fc.dot.ops += 2;
-        fc.dot.inexact += ev[0];
-        if !skipped {
-            fc.pow.ops += 1;
-            fc.pow.inexact += ev[1];
-            fc.ks_mul.ops += 3;
-            fc.ks_mul.inexact += ev[3];
-        }
-        fc.kd_mul.ops += 3;
-        fc.kd_mul.inexact += ev[2];
-        fc.acc.ops += 6;
-        fc.acc.inexact += ev[4];
+        tally_light(fc, &ev, skipped);
         Some((out, skipped))
     }
 }
@@ -1019,18 +1008,7 @@ impl PixelKernel {
         if !ok {
             return None;
         }
-        fc.dot.ops += 2;
-        fc.dot.inexact += ev[0];
-        if !skipped {
-            fc.pow.ops += 1;
-            fc.pow.inexact += ev[1];
-            fc.ks_mul.ops += 3;
-            fc.ks_mul.inexact += ev[3];
-        }
-        fc.kd_mul.ops += 3;
-        fc.kd_mul.inexact += ev[2];
-        fc.acc.ops += 6;
-        fc.acc.inexact += ev[4];
+        tally_light(fc, &ev, skipped);
         // As in `vertex_color`: the conversion records its events, not an operation.
         fc.convert.inexact += ev[5];
         Some(out)
@@ -1199,4 +1177,22 @@ mod tests {
         assert!(k.lin_safe());
         assert_eq!(k.uniform_rounding(), Some(func.rounding.lighting));
     }
+}
+
+/// Adds one lit fragment's operations and rounding events (`ev`: dot, pow, kd, ks, accumulator)
+/// to the fast counts, exactly as the checked lighting kernel would count them.
+#[inline(always)]
+fn tally_light(fc: &mut FastCounts, ev: &[u64], skipped: bool) {
+    fc.dot.ops += 2;
+    fc.dot.inexact += ev[0];
+    if !skipped {
+        fc.pow.ops += 1;
+        fc.pow.inexact += ev[1];
+        fc.ks_mul.ops += 3;
+        fc.ks_mul.inexact += ev[3];
+    }
+    fc.kd_mul.ops += 3;
+    fc.kd_mul.inexact += ev[2];
+    fc.acc.ops += 6;
+    fc.acc.inexact += ev[4];
 }
