@@ -1102,6 +1102,24 @@ fn align_sub(a: i128, fa: u32, b: i128, fb: u32) -> (i128, u32) {
     }
 }
 
+/// Adds one lit fragment's operations and rounding events (`ev`: dot, pow, kd, ks, accumulator)
+/// to the fast counts, exactly as the checked lighting kernel would count them.
+#[inline(always)]
+fn tally_light(fc: &mut FastCounts, ev: &[u64], skipped: bool) {
+    fc.dot.ops += 2;
+    fc.dot.inexact += ev[0];
+    if !skipped {
+        fc.pow.ops += 1;
+        fc.pow.inexact += ev[1];
+        fc.ks_mul.ops += 3;
+        fc.ks_mul.inexact += ev[3];
+    }
+    fc.kd_mul.ops += 3;
+    fc.kd_mul.inexact += ev[2];
+    fc.acc.ops += 6;
+    fc.acc.inexact += ev[4];
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1177,22 +1195,4 @@ mod tests {
         assert!(k.lin_safe());
         assert_eq!(k.uniform_rounding(), Some(func.rounding.lighting));
     }
-}
-
-/// Adds one lit fragment's operations and rounding events (`ev`: dot, pow, kd, ks, accumulator)
-/// to the fast counts, exactly as the checked lighting kernel would count them.
-#[inline(always)]
-fn tally_light(fc: &mut FastCounts, ev: &[u64], skipped: bool) {
-    fc.dot.ops += 2;
-    fc.dot.inexact += ev[0];
-    if !skipped {
-        fc.pow.ops += 1;
-        fc.pow.inexact += ev[1];
-        fc.ks_mul.ops += 3;
-        fc.ks_mul.inexact += ev[3];
-    }
-    fc.kd_mul.ops += 3;
-    fc.kd_mul.inexact += ev[2];
-    fc.acc.ops += 6;
-    fc.acc.inexact += ev[4];
 }
