@@ -7,10 +7,36 @@
 //! erroring as configured). [`Math::flush`] adds the fast counts to the units before the
 //! statistics are read.
 
-use crate::fixed::round::{round_shift, Rounder};
-use crate::fixed::{Counters, OverflowError, Rounding};
+use crate::fixed::round::{round_shift, round_shift_i64, Rounder};
+use crate::fixed::{Counters, Format, OverflowError, Rounding};
 use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
 use crate::shade::frame::Frame;
+use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
+
+/// [`crate::fixed::round::requantize`] of `v · 2^−from` into `to` on i64, when the result is
+/// in range: `(raw, inexact)`; `None` where the checked conversion would saturate or the
+/// shift leaves the i64 path (then the checked conversion runs).
+#[inline(always)]
+fn requant64(v: i64, from: u32, to: Format, r: Rounding) -> Option<(i64, bool)> {
+    let tf = to.frac();
+    let (q, inexact) = if tf >= from {
+        let k = tf - from;
+        if k >= 62 || v.unsigned_abs() >= (1u64 << 62) >> k {
+            return None;
+        }
+        (v << k, false)
+    } else {
+        let s = from - tf;
+        if s > 63 {
+            return None;
+        }
+        (
+            round_shift_i64(v, s, r),
+            (v as u64) & ((1u64 << s) - 1) != 0,
+        )
+    };
+    (q <= to.max_raw() && q >= to.min_raw()).then_some((q, inexact))
+}
 
 /// Rounding of a wide interpolated value into a consumer format: `round(v / 2^shift)`
 /// clamped to `[lo, hi]` (a clamp counts a saturation).
@@ -153,6 +179,87 @@ impl Math {
             return Ok([a.0, b.0, c.0]);
         }
         crate::shade::znorm::node(&mut self.dp, l, r, w)
+    }
+
+    /// [`crate::shade::znorm::plan`]: the same plan and counts on the units' i64 paths,
+    /// else (some step would saturate, error or leave i64) the checked plan from scratch.
+    #[inline]
+    pub fn plan(
+        &mut self,
+        fr: &Frame,
+        na: [i64; 3],
+        nb: [i64; 3],
+        len: u32,
+    ) -> Result<ZPlan, OverflowError> {
+        if len > 1 {
+            if let Some(p) = self.plan_fast(fr, na, nb, len) {
+                return Ok(p);
+            }
+        }
+        znorm::plan(&mut self.dp, fr, na, nb, len)
+    }
+
+    /// The checked plan's steps in the same order, each by its unit's `*_try`; counts are
+    /// gathered locally and committed only when every step succeeded.
+    fn plan_fast(&mut self, fr: &Frame, na: [i64; 3], nb: [i64; 3], len: u32) -> Option<ZPlan> {
+        let dp = &self.dp;
+        let (c, dot_inexact) = dp.dot.dot_try(na, nb)?;
+        let mut p = ZPlan {
+            levels: 0,
+            fallback: None,
+            recips: [0; MAX_LEVELS + 1],
+        };
+        let mut conv_inexact = 0u64;
+        let mut sq = Counters::default();
+        let mut rc = Counters::default();
+        if c < fr.fallback_cos {
+            p.fallback = Some(Fallback::Antiparallel);
+        } else {
+            let fd = dp.func.formats.dot.frac();
+            let fz = dp.func.formats.znorm_z.frac();
+            if fd > 60 || fz > 60 {
+                return None;
+            }
+            let zin = dp.zsqrt.in_format();
+            let rn = dp.func.rounding.normalize;
+            let mut zstep = |v: i64, from: u32| -> Option<i64> {
+                let (arg, ai) = requant64(v, from, zin, rn)?;
+                let (z, zi) = dp.zsqrt.sqrt_try(arg)?;
+                conv_inexact += ai as u64;
+                sq.ops += 1;
+                sq.inexact += zi as u64;
+                Some(z)
+            };
+            let kmax = znorm::max_levels(len);
+            let mut z = zstep(((2i64 << fd) + 2 * c).max(0), fd)?;
+            let mut k = 0u32;
+            while !znorm::reached(fr, z) {
+                if k == kmax {
+                    p.fallback = Some(Fallback::DepthLimit);
+                    break;
+                }
+                k += 1;
+                let (r, ri) = dp.zrecip.recip_try(z)?;
+                rc.ops += 1;
+                rc.inexact += ri as u64;
+                p.recips[k as usize] = r;
+                z = zstep((2i64 << fz) + z, fz)?;
+            }
+            if p.fallback.is_none() {
+                p.levels = k;
+            }
+        }
+        let dp = &mut self.dp;
+        dp.dot.add_fast_counts(&Counters {
+            ops: 1,
+            saturations: 0,
+            inexact: dot_inexact as u64,
+        });
+        dp.convert.inexact += conv_inexact;
+        dp.roots += sq.ops;
+        dp.zsqrt.add_fast_counts(&sq);
+        dp.zrecip.add_fast_counts(&rc);
+        Some(p)
     }
 
     /// Adds the pending fast counts to the units (idempotent: the pending counts are zeroed).

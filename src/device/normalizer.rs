@@ -308,7 +308,7 @@ impl ZnormSeq {
         let slot = &mut self.slots.s[t.slot as usize];
         slot.na = m.normalize(nl)?;
         slot.nb = if len > 0 { m.normalize(nr)? } else { slot.na };
-        let plan = znorm::plan(&mut m.dp, cx.fr, slot.na, slot.nb, len)?;
+        let plan = m.plan(cx.fr, slot.na, slot.nb, len)?;
         slot.plan = plan;
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {

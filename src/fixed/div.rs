@@ -61,6 +61,35 @@ impl RecipUnit {
         let (q, inexact) = div_round(1i128 << self.e, x as i128, self.out.r);
         self.out.finish_rounded(q, inexact)
     }
+
+    /// `1/x` as `(raw, inexact)` when the checked [`RecipUnit::recip`] would return it
+    /// without a special case or saturation, nothing counted; `None` otherwise (then call
+    /// `recip`). The same quotient and tie rules as [`div_round`], in i64 (2^e ≤ 2^61 and
+    /// |x| < 2^62, so neither the negations nor twice the remainder overflow).
+    #[inline(always)]
+    pub fn recip_try(&self, x: i64) -> Option<(i64, bool)> {
+        if x == 0 || self.e > 61 || x.unsigned_abs() >= 1u64 << 62 {
+            return None;
+        }
+        let (n, d) = if x < 0 {
+            (-(1i64 << self.e), -x)
+        } else {
+            (1i64 << self.e, x)
+        };
+        let q = n.div_euclid(d);
+        let rem = n.rem_euclid(d);
+        let twice = 2 * rem;
+        let up = match self.out.r {
+            Rounding::Truncate => false,
+            Rounding::HalfUp => twice >= d,
+            Rounding::HalfEven => twice > d || (twice == d && q & 1 != 0),
+        };
+        let v = q + up as i64;
+        if v > self.out.fmt.max_raw() || v < self.out.fmt.min_raw() {
+            return None;
+        }
+        Some((v, rem != 0))
+    }
 }
 unit_common!(RecipUnit);
 
@@ -133,3 +162,43 @@ impl DivUnit {
     }
 }
 unit_common!(DivUnit);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `recip_try` agrees with `recip` (value and inexact count) wherever it answers, and
+    /// declines only where `recip` saturates.
+    #[test]
+    fn recip_try_matches_recip() {
+        let cases = [
+            ((false, 2, 16), (false, 2, 16)),
+            ((true, 3, 12), (true, 4, 14)),
+            ((false, 2, 20), (false, 1, 24)),
+        ];
+        for (i, o) in cases {
+            let inp = Format::new(i.0, i.1, i.2).unwrap();
+            let out = Format::new(o.0, o.1, o.2).unwrap();
+            for r in [Rounding::Truncate, Rounding::HalfUp, Rounding::HalfEven] {
+                let mut u = RecipUnit::new(inp, out, r, Overflow::Saturate).unwrap();
+                let (lo, hi) = (inp.min_raw(), inp.max_raw());
+                let step = ((hi - lo) / 200_000).max(1);
+                let mut x = lo;
+                while x <= hi {
+                    let before = u.counters();
+                    let want = u.recip(x).unwrap();
+                    let c = u.counters();
+                    match u.recip_try(x) {
+                        Some((v, inexact)) => {
+                            assert_eq!(v, want, "{inp}->{out} {r:?} x={x}");
+                            assert_eq!(c.saturations, before.saturations);
+                            assert_eq!(inexact as u64, c.inexact - before.inexact);
+                        }
+                        None => assert!(c.saturations > before.saturations, "declined {x}"),
+                    }
+                    x += step;
+                }
+            }
+        }
+    }
+}

@@ -127,6 +127,58 @@ impl SqrtUnit {
         let v = round_shift_sticky(q as i128, 1, sticky, self.out.r);
         self.out.finish_rounded(v, sticky || q & 1 != 0)
     }
+
+    /// `sqrt(x)` as `(raw, inexact)` when the checked [`SqrtUnit::sqrt`] would return it
+    /// without a special case or saturation, nothing counted; `None` otherwise (then call
+    /// `sqrt`). Takes radicands `M < 2^62`: an IEEE f64 seed (correctly rounded, so
+    /// deterministic) is within one of `floor(sqrt(M))` there, and exact integer comparisons
+    /// fix it up.
+    #[inline(always)]
+    pub fn sqrt_try(&self, x: i64) -> Option<(i64, bool)> {
+        if x < 0 {
+            return None;
+        }
+        let a = x as u64;
+        let (m, exact_m) = if self.e2 >= 0 {
+            let e2 = self.e2 as u32;
+            if e2 >= 62 || a >= (1u64 << 62) >> e2 {
+                return None;
+            }
+            (a << e2, true)
+        } else {
+            let s = (-self.e2) as u32;
+            if s >= 64 {
+                (0, a == 0)
+            } else {
+                (a >> s, a & ((1u64 << s) - 1) == 0)
+            }
+        };
+        if m >= 1u64 << 62 {
+            return None;
+        }
+        // q ≤ 2^31, so (q + 1)² fits a u64.
+        let mut q = (m as f64).sqrt() as u64;
+        q -= (q * q > m) as u64;
+        q += ((q + 1) * (q + 1) <= m) as u64;
+        while q * q > m {
+            q -= 1;
+        }
+        while (q + 1) * (q + 1) <= m {
+            q += 1;
+        }
+        let sticky = !(exact_m && q * q == m);
+        let q = q as i64;
+        let up = match self.out.r {
+            Rounding::Truncate => false,
+            Rounding::HalfUp => q & 1 != 0,
+            Rounding::HalfEven => q & 1 != 0 && (sticky || q & 2 != 0),
+        };
+        let v = (q >> 1) + up as i64;
+        if v > self.out.fmt.max_raw() || v < self.out.fmt.min_raw() {
+            return None;
+        }
+        Some((v, sticky || q & 1 != 0))
+    }
 }
 unit_common!(SqrtUnit);
 
@@ -257,5 +309,48 @@ impl RsqrtFast {
         *ok &= (v.wrapping_sub(self.lo) as u64) <= (self.hi.wrapping_sub(self.lo) as u64);
         *inexact += (sticky || q & 1 != 0) as u64;
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sqrt_try` agrees with `sqrt` (value and inexact count) wherever it answers, and
+    /// answers for every in-range input of formats whose radicand fits.
+    #[test]
+    fn sqrt_try_matches_sqrt() {
+        let cases = [
+            ((false, 3, 16), (false, 2, 16)),
+            ((false, 3, 10), (false, 2, 12)),
+            ((true, 4, 8), (false, 3, 6)),
+            ((false, 3, 24), (false, 2, 8)),
+        ];
+        for (i, o) in cases {
+            let inp = Format::new(i.0, i.1, i.2).unwrap();
+            let out = Format::new(o.0, o.1, o.2).unwrap();
+            for r in [Rounding::Truncate, Rounding::HalfUp, Rounding::HalfEven] {
+                let mut u = SqrtUnit::new(inp, out, r, Overflow::Saturate).unwrap();
+                let (lo, hi) = (inp.min_raw(), inp.max_raw());
+                let step = ((hi - lo) / 200_000).max(1);
+                let mut x = lo;
+                while x <= hi {
+                    let before = u.counters();
+                    let want = u.sqrt(x).unwrap();
+                    let c = u.counters();
+                    match u.sqrt_try(x) {
+                        Some((v, inexact)) => {
+                            assert_eq!(v, want, "{inp}->{out} {r:?} x={x}");
+                            assert_eq!(c.saturations, before.saturations);
+                            assert_eq!(inexact as u64, c.inexact - before.inexact);
+                        }
+                        None => {
+                            assert!(x < 0 || c.saturations > before.saturations, "declined {x}")
+                        }
+                    }
+                    x += step;
+                }
+            }
+        }
     }
 }
