@@ -257,7 +257,7 @@ impl Interp {
             Class::Phong => {
                 let c = m.nconv;
                 let v = self.vals;
-                let n = [0, 1, 2].map(|k| c.apply(v[1 + k], sat));
+                let n = [c.apply(v[1], sat), c.apply(v[2], sat), c.apply(v[3], sat)];
                 p.flags = F_LIGHT;
                 if cx.cfg.normalize != Normalize::Znorm {
                     p.n = n;

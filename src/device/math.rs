@@ -222,16 +222,34 @@ impl Math {
             }
             let zin = dp.zsqrt.in_format();
             let rn = dp.func.rounding.normalize;
-            let mut zstep = |v: i64, from: u32| -> Option<i64> {
+            let zs = &dp.zsqrt;
+            #[inline(always)]
+            fn zstep(
+                zs: &crate::fixed::SqrtUnit,
+                zin: Format,
+                rn: Rounding,
+                v: i64,
+                from: u32,
+                conv_inexact: &mut u64,
+                sq: &mut Counters,
+            ) -> Option<i64> {
                 let (arg, ai) = requant64(v, from, zin, rn)?;
-                let (z, zi) = dp.zsqrt.sqrt_try(arg)?;
-                conv_inexact += ai as u64;
+                let (z, zi) = zs.sqrt_try(arg)?;
+                *conv_inexact += ai as u64;
                 sq.ops += 1;
                 sq.inexact += zi as u64;
                 Some(z)
-            };
+            }
             let kmax = znorm::max_levels(len);
-            let mut z = zstep(((2i64 << fd) + 2 * c).max(0), fd)?;
+            let mut z = zstep(
+                zs,
+                zin,
+                rn,
+                ((2i64 << fd) + 2 * c).max(0),
+                fd,
+                &mut conv_inexact,
+                &mut sq,
+            )?;
             let mut k = 0u32;
             while !znorm::reached(fr, z) {
                 if k == kmax {
@@ -243,7 +261,15 @@ impl Math {
                 rc.ops += 1;
                 rc.inexact += ri as u64;
                 p.recips[k as usize] = r;
-                z = zstep((2i64 << fz) + z, fz)?;
+                z = zstep(
+                    zs,
+                    zin,
+                    rn,
+                    (2i64 << fz) + z,
+                    fz,
+                    &mut conv_inexact,
+                    &mut sq,
+                )?;
             }
             if p.fallback.is_none() {
                 p.levels = k;

@@ -298,13 +298,15 @@ impl ZnormSeq {
         // counted saturation: the interpolator counts its own).
         let nc = m.nconv;
         let mut no_count = 0;
-        let nl = [0, 1, 2].map(|k| nc.apply(t.pstart[k], &mut no_count));
-        let nr = [0, 1, 2].map(|k| {
-            nc.apply(
+        let mut nl = [0i64; 3];
+        let mut nr = [0i64; 3];
+        for k in 0..3 {
+            nl[k] = nc.apply(t.pstart[k], &mut no_count);
+            nr[k] = nc.apply(
                 t.pstart[k] + s.normal[k].gx as i128 * len as i128,
                 &mut no_count,
-            )
-        });
+            );
+        }
         let slot = &mut self.slots.s[t.slot as usize];
         slot.na = m.normalize(nl)?;
         slot.nb = if len > 0 { m.normalize(nr)? } else { slot.na };
