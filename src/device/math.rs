@@ -153,17 +153,28 @@ impl Math {
     #[inline]
     pub fn lerp(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
         let dp = &self.dp;
-        let one = |c: usize| {
-            let (d, e0) = dp.zlerp.mul_try(nr[c] - nl[c], u)?;
-            let (s, e1) = dp.zadd.add_try(nl[c], d)?;
-            Some((s, e0 as u64, e1 as u64))
-        };
-        if let (Some(a), Some(b), Some(c)) = (one(0), one(1), one(2)) {
+        let mut out = [0i64; 3];
+        let (mut e0, mut e1) = (0u64, 0u64);
+        let mut ok = true;
+        for c in 0..3 {
+            match dp.zlerp.mul_try(nr[c] - nl[c], u) {
+                Some((d, i0)) => match dp.zadd.add_try(nl[c], d) {
+                    Some((s, i1)) => {
+                        out[c] = s;
+                        e0 += i0 as u64;
+                        e1 += i1 as u64;
+                    }
+                    None => ok = false,
+                },
+                None => ok = false,
+            }
+        }
+        if ok {
             self.zlerp.ops += 3;
-            self.zlerp.inexact += a.1 + b.1 + c.1;
+            self.zlerp.inexact += e0;
             self.zadd.ops += 3;
-            self.zadd.inexact += a.2 + b.2 + c.2;
-            return Ok([a.0, b.0, c.0]);
+            self.zadd.inexact += e1;
+            return Ok(out);
         }
         crate::shade::znorm::lerp(&mut self.dp, nl, nr, u)
     }
@@ -172,11 +183,22 @@ impl Math {
     #[inline]
     pub fn node(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
         let dp = &self.dp;
-        let one = |c: usize| dp.znode.mul_try(l[c] + r[c], w);
-        if let (Some(a), Some(b), Some(c)) = (one(0), one(1), one(2)) {
+        let mut out = [0i64; 3];
+        let mut e = 0u64;
+        let mut ok = true;
+        for c in 0..3 {
+            match dp.znode.mul_try(l[c] + r[c], w) {
+                Some((v, i)) => {
+                    out[c] = v;
+                    e += i as u64;
+                }
+                None => ok = false,
+            }
+        }
+        if ok {
             self.znode.ops += 3;
-            self.znode.inexact += a.1 as u64 + b.1 as u64 + c.1 as u64;
-            return Ok([a.0, b.0, c.0]);
+            self.znode.inexact += e;
+            return Ok(out);
         }
         crate::shade::znorm::node(&mut self.dp, l, r, w)
     }
