@@ -345,6 +345,17 @@ pub fn apply_transform(mesh: &mut Mesh, t: &TransformSpec) -> Result<(), String>
     for p in mesh.positions.iter_mut() {
         *p = rotate(*p * s) + tr;
     }
+    // Say so here, rather than later as a camera or framing problem.
+    if let Some(p) = mesh
+        .positions
+        .iter()
+        .find(|p| !p.is_finite() || p.abs().max_element() > 1e150)
+    {
+        return Err(format!(
+            "field `transform` takes a vertex to {:?}, beyond the ±1e150 that the camera and projection can handle",
+            p.to_array()
+        ));
+    }
     if let Some(ns) = mesh.normals.as_mut() {
         for n in ns.iter_mut() {
             *n = unit(rotate(*n / s));
