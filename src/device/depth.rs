@@ -203,8 +203,9 @@ pub struct DepthUnit {
     pub clocks: Vec<usize>,
     /// Per port: statistics slot.
     pub stats: Vec<usize>,
-    /// Per port: fragments in flight (pixel, lane).
-    pub pipes: Vec<Pipe<Pix>>,
+    /// Per port: sequence numbers of the fragments in flight (all a retiring write needs, so
+    /// the pipeline does not copy whole pixel tokens).
+    pub pipes: Vec<Pipe<u32>>,
     rr: usize,
     /// Fragments tested.
     pub tested: u64,
@@ -221,7 +222,7 @@ impl DepthUnit {
     pub fn new(clocks: Vec<usize>, stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
         let pipes = clocks
             .iter()
-            .map(|_| Pipe::new(Pipe::<Pix>::regs(lat, ii)))
+            .map(|_| Pipe::new(Pipe::<u32>::regs(lat, ii)))
             .collect();
         DepthUnit {
             clocks,
@@ -245,9 +246,9 @@ impl DepthUnit {
     ) {
         let now = cx.now;
         for p in &mut self.pipes {
-            while let Some(&px) = p.ready(now) {
+            while let Some(&seq) = p.ready(now) {
                 p.pop();
-                cx.sb.slot_mut(px.seq).frags -= 1;
+                cx.sb.slot_mut(seq).frags -= 1;
                 cx.progress();
             }
             if let Some(w) = p.pending(now) {
@@ -379,7 +380,7 @@ impl DepthUnit {
                     "z, written, r, g<<8|b",
                 );
             }
-            self.pipes[port].push(ready, p);
+            self.pipes[port].push(ready, p.seq);
             cx.fire(stat);
             cx.set(stat, ST_BUSY);
         }
