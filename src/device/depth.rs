@@ -215,6 +215,9 @@ pub struct DepthUnit {
     pub order_waits: u64,
     /// Per lane: the head fragment (seq, x, y) last found blocked, and by which triangle.
     memo: Vec<((u32, u32, u32), u32)>,
+    /// Per port: its copy of the state last set (u8::MAX: none yet), so that re-setting the
+    /// same state costs one compare.
+    held: Vec<u8>,
 }
 
 impl DepthUnit {
@@ -225,7 +228,6 @@ impl DepthUnit {
             .map(|_| Pipe::new(Pipe::<u32>::regs(lat, ii)))
             .collect();
         DepthUnit {
-            clocks,
             stats,
             pipes,
             rr: 0,
@@ -233,6 +235,8 @@ impl DepthUnit {
             writes: 0,
             order_waits: 0,
             memo: Vec::new(),
+            held: vec![u8::MAX; clocks.len()],
+            clocks,
         }
     }
 
@@ -281,7 +285,7 @@ impl DepthUnit {
                 } else {
                     ST_IDLE
                 };
-                cx.set(stat, st);
+                cx.put(&mut self.held[port], stat, st);
             }
             return;
         }
@@ -291,11 +295,11 @@ impl DepthUnit {
             let clk = &mut clocks[self.clocks[port]];
             if !clk.free(now) {
                 cx.wake(clk.next_issue);
-                cx.set(stat, ST_BUSY);
+                cx.put(&mut self.held[port], stat, ST_BUSY);
                 continue;
             }
             if self.pipes[port].is_full() {
-                cx.set(stat, super::ST_OUT_FULL);
+                cx.put(&mut self.held[port], stat, super::ST_OUT_FULL);
                 continue;
             }
             let mut pick = None;
@@ -341,7 +345,11 @@ impl DepthUnit {
                 if waiting {
                     self.order_waits += 1;
                 }
-                cx.set(stat, if waiting { ST_ORDER } else { ST_IDLE });
+                cx.put(
+                    &mut self.held[port],
+                    stat,
+                    if waiting { ST_ORDER } else { ST_IDLE },
+                );
                 continue;
             };
             taken |= 1 << l;
@@ -382,7 +390,7 @@ impl DepthUnit {
             }
             self.pipes[port].push(ready, p.seq);
             cx.fire(stat);
-            cx.set(stat, ST_BUSY);
+            cx.put(&mut self.held[port], stat, ST_BUSY);
         }
     }
 }
