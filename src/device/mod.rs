@@ -121,6 +121,26 @@ pub struct SpanTok {
     pub slot: u8,
 }
 
+/// Records FIFO levels `lens` for one observed step of `repeat` cycles: the level seen,
+/// the occupancy sum and the maximum.
+#[inline]
+fn observe(
+    lv: &mut [u32],
+    sum: &mut [u64],
+    max: &mut [u32],
+    lens: impl IntoIterator<Item = usize>,
+    repeat: u64,
+) {
+    for (((v, s), m), l) in lv.iter_mut().zip(sum).zip(max).zip(lens) {
+        let l = l as u32;
+        *v = l;
+        *s += l as u64 * repeat;
+        if l > *m {
+            *m = l;
+        }
+    }
+}
+
 /// A pixel in flight.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Pix {
@@ -814,18 +834,34 @@ impl<'s> Device<'s> {
                 wake_at - now
             };
             {
-                let mut obs = |i: usize, l: u32| {
-                    levels[i] = l;
-                    st.occ_sum[i] += l as u64 * repeat;
-                    if l > st.occ_max[i] {
-                        st.occ_max[i] = l;
-                    }
-                };
-                obs(0, self.tri_fifo.len() as u32);
-                for l in 0..nl {
-                    obs(1 + l, self.lanes[l].fifo.len() as u32);
-                    obs(1 + nl + l, self.pix_fifos[l].len() as u32);
-                }
+                // Level slots: the triangle FIFO, then the lanes' item FIFOs, then their pixel
+                // FIFOs; each group through zipped slices, so no per-FIFO bounds checks.
+                let (ls, ss, ms) = (&mut levels[..], &mut st.occ_sum[..], &mut st.occ_max[..]);
+                observe(
+                    &mut ls[..1],
+                    &mut ss[..1],
+                    &mut ms[..1],
+                    [self.tri_fifo.len()],
+                    repeat,
+                );
+                let r = 1..1 + nl;
+                let lens = self.lanes.iter().map(|l| l.fifo.len());
+                observe(
+                    &mut ls[r.clone()],
+                    &mut ss[r.clone()],
+                    &mut ms[r],
+                    lens,
+                    repeat,
+                );
+                let r = 1 + nl..1 + 2 * nl;
+                let lens = self.pix_fifos.iter().map(|f| f.len());
+                observe(
+                    &mut ls[r.clone()],
+                    &mut ss[r.clone()],
+                    &mut ms[r],
+                    lens,
+                    repeat,
+                );
             }
             for ((la, sa), lane) in lane_active
                 .iter_mut()
