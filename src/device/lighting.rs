@@ -82,6 +82,9 @@ pub struct PixStage {
     pub pipe: Pipe<Pix>,
     /// Unit operations issued.
     pub ops: u64,
+    /// The pixel flags that make this stage use its unit (fixed by `kind`; kept as a mask so
+    /// the per-pixel test is one AND).
+    need_mask: u8,
 }
 
 impl PixStage {
@@ -102,16 +105,17 @@ impl PixStage {
             st: 0,
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             ops: 0,
+            need_mask: match kind {
+                Kind::Norm => F_EXACT | F_LERP,
+                Kind::Light => F_LIGHT,
+                Kind::Pow => F_POW,
+            },
         }
     }
 
     #[inline]
     fn needs(&self, flags: u8) -> bool {
-        match self.kind {
-            Kind::Norm => flags & (F_EXACT | F_LERP) != 0,
-            Kind::Light => flags & F_LIGHT != 0,
-            Kind::Pow => flags & F_POW != 0,
-        }
+        flags & self.need_mask != 0
     }
 
     /// Records the upstream unit's output word for the pixel this stage takes.
@@ -141,7 +145,27 @@ impl PixStage {
         let waiting = match input.head() {
             None => None,
             Some(&(r, _)) if r > now => Some(r),
-            Some(_) => return self.tick_full(cx, clocks, input, m, lane),
+            Some((_, h)) => {
+                if cx.want_transfers || self.pipe.is_full() || self.needs(h.flags) {
+                    return self.tick_full(cx, clocks, input, m, lane);
+                }
+                // A pixel passing through without the unit: the full tick's outcome, without
+                // its (large) frame.
+                let c = &clocks[self.clock];
+                let own_busy = !c.free(now) && c.owner == self.stat as u16;
+                if own_busy {
+                    cx.wake(c.next_issue);
+                }
+                let p = input.pop();
+                self.pipe.push(now, p);
+                cx.fire(self.stat);
+                cx.put(
+                    &mut self.st,
+                    self.stat,
+                    if own_busy { ST_BUSY } else { ST_IDLE },
+                );
+                return Ok(());
+            }
         };
         let c = &clocks[self.clock];
         let own_busy = !c.free(now) && c.owner == self.stat as u16;
