@@ -199,13 +199,8 @@ pub struct Framebuffer {
 /// The depth-test and write-arbiter unit with its ports.
 #[derive(Debug, Clone)]
 pub struct DepthUnit {
-    /// Per port: clock index.
-    pub clocks: Vec<usize>,
-    /// Per port: statistics slot.
-    pub stats: Vec<usize>,
-    /// Per port: sequence numbers of the fragments in flight (all a retiring write needs, so
-    /// the pipeline does not copy whole pixel tokens).
-    pub pipes: Vec<Pipe<u32>>,
+    /// The write ports (one record each: one bounds check per port and cycle).
+    ports: Vec<Port>,
     rr: usize,
     /// Fragments tested.
     pub tested: u64,
@@ -215,28 +210,43 @@ pub struct DepthUnit {
     pub order_waits: u64,
     /// Per lane: the head fragment (seq, x, y) last found blocked, and by which triangle.
     memo: Vec<((u32, u32, u32), u32)>,
-    /// Per port: its copy of the state last set (u8::MAX: none yet), so that re-setting the
-    /// same state costs one compare.
-    held: Vec<u8>,
+}
+
+/// One write port of the depth unit.
+#[derive(Debug, Clone)]
+struct Port {
+    /// Clock index.
+    clock: usize,
+    /// Statistics slot.
+    stat: usize,
+    /// Its copy of the state last set (u8::MAX: none yet), so that re-setting the same state
+    /// costs one compare.
+    held: u8,
+    /// Sequence numbers of the fragments in flight (all a retiring write needs, so the
+    /// pipeline does not copy whole pixel tokens).
+    pipe: Pipe<u32>,
 }
 
 impl DepthUnit {
     /// `ports` ports with their clocks and statistics slots.
     pub fn new(clocks: Vec<usize>, stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
-        let pipes = clocks
+        let ports = clocks
             .iter()
-            .map(|_| Pipe::new(Pipe::<u32>::regs(lat, ii)))
+            .zip(&stats)
+            .map(|(&clock, &stat)| Port {
+                clock,
+                stat,
+                held: u8::MAX,
+                pipe: Pipe::new(Pipe::<u32>::regs(lat, ii)),
+            })
             .collect();
         DepthUnit {
-            stats,
-            pipes,
+            ports,
             rr: 0,
             tested: 0,
             writes: 0,
             order_waits: 0,
             memo: Vec::new(),
-            held: vec![u8::MAX; clocks.len()],
-            clocks,
         }
     }
 
@@ -249,7 +259,8 @@ impl DepthUnit {
         fb: &mut Framebuffer,
     ) {
         let now = cx.now;
-        for p in &mut self.pipes {
+        for pt in &mut self.ports {
+            let p = &mut pt.pipe;
             while let Some(&seq) = p.ready(now) {
                 p.pop();
                 cx.sb.slot_mut(seq).frags -= 1;
@@ -275,31 +286,31 @@ impl DepthUnit {
         if nonempty == 0 {
             // No head fragment anywhere: each port is busy in its interval, or output-full,
             // or idle (the same outcome as the loop below, without the lane search).
-            for (port, (&ci, &stat)) in self.clocks.iter().zip(&self.stats).enumerate() {
-                let clk = &clocks[ci];
+            for pt in &mut self.ports {
+                let clk = &clocks[pt.clock];
                 let st = if !clk.free(now) {
                     cx.wake(clk.next_issue);
                     ST_BUSY
-                } else if self.pipes[port].is_full() {
+                } else if pt.pipe.is_full() {
                     super::ST_OUT_FULL
                 } else {
                     ST_IDLE
                 };
-                cx.put(&mut self.held[port], stat, st);
+                cx.put(&mut pt.held, pt.stat, st);
             }
             return;
         }
         let mut waiting = false;
-        for port in 0..self.clocks.len() {
-            let stat = self.stats[port];
-            let clk = &mut clocks[self.clocks[port]];
+        for pt in &mut self.ports {
+            let stat = pt.stat;
+            let clk = &mut clocks[pt.clock];
             if !clk.free(now) {
                 cx.wake(clk.next_issue);
-                cx.put(&mut self.held[port], stat, ST_BUSY);
+                cx.put(&mut pt.held, stat, ST_BUSY);
                 continue;
             }
-            if self.pipes[port].is_full() {
-                cx.put(&mut self.held[port], stat, super::ST_OUT_FULL);
+            if pt.pipe.is_full() {
+                cx.put(&mut pt.held, stat, super::ST_OUT_FULL);
                 continue;
             }
             let mut pick = None;
@@ -345,11 +356,7 @@ impl DepthUnit {
                 if waiting {
                     self.order_waits += 1;
                 }
-                cx.put(
-                    &mut self.held[port],
-                    stat,
-                    if waiting { ST_ORDER } else { ST_IDLE },
-                );
+                cx.put(&mut pt.held, stat, if waiting { ST_ORDER } else { ST_IDLE });
                 continue;
             };
             taken |= 1 << l;
@@ -388,9 +395,9 @@ impl DepthUnit {
                     "z, written, r, g<<8|b",
                 );
             }
-            self.pipes[port].push(ready, p.seq);
+            pt.pipe.push(ready, p.seq);
             cx.fire(stat);
-            cx.put(&mut self.held[port], stat, ST_BUSY);
+            cx.put(&mut pt.held, stat, ST_BUSY);
         }
     }
 }
