@@ -8,10 +8,10 @@ use crate::scene::primitives;
 use crate::scene::screen::ScreenTri;
 use crate::shade::{Method, Normalize};
 
-use super::memory::{reset_peak, status_bytes, LEVEL, SIDE, SLACK_BYTES};
+use super::memory::{judge_growth, reset_peak, status_bytes, LEVEL, SIDE, SLACK_BYTES};
 use super::util::{cfg, g, look_scene, screen_of};
 use super::walk::slivers;
-use super::{Measured, Outcome, Variant};
+use super::{Measured, Variant};
 
 /// `span_walk` on the device: the eight 8192-px slivers through the device's incremental
 /// walkers, bit-identical image and depth buffer to the reference's direct evaluation, for
@@ -135,27 +135,5 @@ pub fn mesh_1m(v: &Variant) -> Measured {
             mib(bound)
         )
     };
-    match (base, peak, reset) {
-        (Some(b), Some(p), true) => {
-            let growth = p.saturating_sub(b);
-            Measured::judge(
-                growth as f64,
-                bound as f64,
-                "bytes",
-                problems,
-                detail(&mib(growth)),
-            )
-        }
-        _ => {
-            let mut m = Measured::judge(0.0, bound as f64, "bytes", problems, detail("unmeasured"));
-            if m.outcome == Outcome::Pass {
-                m.outcome = Outcome::Limit;
-                m.detail = format!(
-                    "no /proc/self/status or clear_refs: memory not measured; {}",
-                    m.detail
-                );
-            }
-            m
-        }
-    }
+    judge_growth(base, peak, reset, bound, problems, detail)
 }

@@ -71,16 +71,24 @@ pub fn case(v: &Variant) -> Measured {
             mib(bound)
         )
     };
+    judge_growth(base, peak, reset, bound, problems, detail)
+}
+
+/// The verdict of a memory case: peak growth over the baseline against `bound`, or a
+/// documented limit where the system cannot measure it (no /proc/self/status or clear_refs).
+pub fn judge_growth(
+    base: Option<u64>,
+    peak: Option<u64>,
+    reset: bool,
+    bound: u64,
+    problems: Vec<String>,
+    detail: impl Fn(&str) -> String,
+) -> Measured {
     match (base, peak, reset) {
         (Some(b), Some(p), true) => {
             let growth = p.saturating_sub(b);
-            Measured::judge(
-                growth as f64,
-                bound as f64,
-                "bytes",
-                problems,
-                detail(&mib(growth)),
-            )
+            let mib = g(growth as f64 / (1 << 20) as f64);
+            Measured::judge(growth as f64, bound as f64, "bytes", problems, detail(&mib))
         }
         _ => {
             let mut m = Measured::judge(0.0, bound as f64, "bytes", problems, detail("unmeasured"));
