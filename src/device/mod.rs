@@ -121,6 +121,44 @@ pub struct SpanTok {
     pub slot: u8,
 }
 
+/// Ticks unit `$i` of a chain unless its nap says the tick would repeat the last one.
+///
+/// `$nap[i]` is the cycle until which the unit's last outcome holds: after a tick that moved
+/// nothing, its earliest timer (its state is held, so the accounting is unchanged); after a
+/// tick that moved something, 0. A move also clears the naps of the chain neighbours
+/// `i − 1` (downstream, ticked earlier this cycle: it sees the change next cycle) and `i + 1`
+/// (upstream, ticked later this cycle), since only a neighbour's move changes a unit's ports;
+/// `$on_move` clears any other unit that reads what this one changed. `$sig` is a port
+/// level read before and after the tick, so that a take without a handshake counts as a move.
+macro_rules! napped {
+    ($cx:ident, $nap:expr, $i:expr, $sig:expr, $tick:block, $on_move:block) => {{
+        let i: usize = $i;
+        if $cx.now < $nap[i] {
+            $cx.wake($nap[i]);
+        } else {
+            let s0: usize = $sig;
+            let (m0, w0) = ($cx.moved, $cx.wake_at);
+            $cx.moved = false;
+            $cx.wake_at = u64::MAX;
+            $tick
+            if $cx.moved || $sig != s0 {
+                $nap[i] = 0;
+                if i > 0 {
+                    $nap[i - 1] = 0;
+                }
+                $nap[i + 1] = 0;
+                $on_move
+            } else {
+                $nap[i] = $cx.wake_at;
+            }
+            $cx.moved |= m0;
+            if w0 < $cx.wake_at {
+                $cx.wake_at = w0;
+            }
+        }
+    }};
+}
+
 /// Records FIFO levels `lens` for one observed step of `repeat` cycles: the level seen,
 /// the occupancy sum and the maximum.
 #[inline]
@@ -682,6 +720,11 @@ impl<'s> Device<'s> {
         // depend on nothing outside it but its item FIFO and its pixel FIFO.
         let sleepy = self.lanes_independent();
         let mut sleep = vec![LaneSleep::default(); nl];
+        // Per lane: pixel-FIFO writer, pow, lighting, normaliser, interpolator, sequencer,
+        // edge walker (downstream to upstream; slot 7 is spare); then dispatch, setup,
+        // vertex lighting.
+        let mut naps = vec![[0u64; 8]; nl];
+        let mut front = [0u64; 4];
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
         let ff = !opts.no_fast_forward;
         let mut now: u64 = 0;
@@ -717,6 +760,14 @@ impl<'s> Device<'s> {
             // Downstream first, so a slot freed this cycle is refilled next cycle.
             self.depth
                 .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
+            if cx.moved {
+                // A write issued (a pixel FIFO entry freed) or retired (a scoreboard entry
+                // may have freed): the FIFOs' writers and dispatch look again.
+                for n in naps.iter_mut() {
+                    n[0] = 0;
+                }
+                front[0] = 0;
+            }
             // Rotate lane priority for shared units.
             let l0 = (now % nl as u64) as usize;
             for k in 0..nl {
@@ -741,55 +792,120 @@ impl<'s> Device<'s> {
                 cx.moved = false;
                 cx.wake_at = u64::MAX;
                 let items0 = lane.fifo.len();
-                {
-                    let pf = &mut self.pix_fifos[l];
-                    let pow = &mut lane.stages[2].pipe;
-                    if let Some(&p) = pow.ready(now) {
-                        if !pf.is_full() {
-                            pow.pop();
-                            if cx.want_transfers && p.flags & F_POW != 0 {
-                                lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
+                let nap = &mut naps[l];
+                let pf = &mut self.pix_fifos[l];
+                napped!(
+                    cx,
+                    nap,
+                    0,
+                    0,
+                    {
+                        let pow = &mut lane.stages[2].pipe;
+                        if let Some(&p) = pow.ready(now) {
+                            if !pf.is_full() {
+                                pow.pop();
+                                if cx.want_transfers && p.flags & F_POW != 0 {
+                                    lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
+                                }
+                                pf.push(p);
+                                cx.progress();
                             }
-                            pf.push(p);
-                            cx.progress();
+                        } else if let Some(t) = pow.pending(now) {
+                            cx.wake(t);
                         }
-                    } else if let Some(t) = pow.pending(now) {
-                        cx.wake(t);
-                    }
-                }
+                    },
+                    {}
+                );
                 let [s0, s1, s2] = &mut lane.stages;
-                s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
-                    .map_err(ov)?;
-                s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
-                    .map_err(ov)?;
-                s0.tick(
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut lane.interp.pipe,
-                    &mut lane.dp,
-                    lu,
-                )
-                .map_err(ov)?;
-                lane.interp
-                    .tick(
-                        &mut cx,
-                        &mut self.clocks,
-                        &mut lane.seq.out,
-                        &mut lane.seq.slots,
-                        &mut lane.dp,
-                        lu,
-                    )
-                    .map_err(ov)?;
-                lane.seq
-                    .tick(
-                        &mut cx,
-                        &mut self.clocks,
-                        &mut lane.walker.out,
-                        &mut lane.dp,
-                        lu,
-                    )
-                    .map_err(ov)?;
-                lane.walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
+                napped!(
+                    cx,
+                    nap,
+                    1,
+                    0,
+                    {
+                        s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
+                            .map_err(ov)?;
+                    },
+                    {}
+                );
+                napped!(
+                    cx,
+                    nap,
+                    2,
+                    0,
+                    {
+                        s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
+                            .map_err(ov)?;
+                    },
+                    {}
+                );
+                napped!(
+                    cx,
+                    nap,
+                    3,
+                    0,
+                    {
+                        s0.tick(
+                            &mut cx,
+                            &mut self.clocks,
+                            &mut lane.interp.pipe,
+                            &mut lane.dp,
+                            lu,
+                        )
+                        .map_err(ov)?;
+                    },
+                    {}
+                );
+                napped!(
+                    cx,
+                    nap,
+                    4,
+                    0,
+                    {
+                        lane.interp
+                            .tick(
+                                &mut cx,
+                                &mut self.clocks,
+                                &mut lane.seq.out,
+                                &mut lane.seq.slots,
+                                &mut lane.dp,
+                                lu,
+                            )
+                            .map_err(ov)?;
+                    },
+                    {}
+                );
+                napped!(
+                    cx,
+                    nap,
+                    5,
+                    0,
+                    {
+                        lane.seq
+                            .tick(
+                                &mut cx,
+                                &mut self.clocks,
+                                &mut lane.walker.out,
+                                &mut lane.dp,
+                                lu,
+                            )
+                            .map_err(ov)?;
+                    },
+                    {}
+                );
+                napped!(
+                    cx,
+                    nap,
+                    6,
+                    lane.fifo.len(),
+                    {
+                        lane.walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
+                    },
+                    {
+                        // It freed an item entry: dispatch may send again.
+                        front[0] = 0;
+                    }
+                );
                 // The walker may take an item without a handshake (its output full).
                 let lane_moved = cx.moved || lane.fifo.len() != items0;
                 *zz = LaneSleep {
@@ -801,26 +917,58 @@ impl<'s> Device<'s> {
                 cx.moved |= moved0;
                 cx.wake_at = cx.wake_at.min(wake0);
             }
-            let mut ports = LaneFifos {
-                lanes: &mut self.lanes,
-            };
-            self.dispatch
-                .tick(&mut cx, &mut self.setup.pipe, &mut ports);
-            self.setup
-                .tick(
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut self.vlight.pipe,
-                    &self.screen.tris,
-                    sub_bits,
-                )
-                .map_err(ov)?;
-            self.vlight
-                .tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
+            napped!(
+                cx,
+                front,
+                0,
+                0,
+                {
+                    let mut lf = LaneFifos {
+                        lanes: &mut self.lanes,
+                    };
+                    self.dispatch.tick(&mut cx, &mut self.setup.pipe, &mut lf);
+                },
+                {
+                    // It filled lane item FIFOs.
+                    for n in naps.iter_mut() {
+                        n[6] = 0;
+                    }
+                }
+            );
+            napped!(
+                cx,
+                front,
+                1,
+                0,
+                {
+                    self.setup
+                        .tick(
+                            &mut cx,
+                            &mut self.clocks,
+                            &mut self.vlight.pipe,
+                            &self.screen.tris,
+                            sub_bits,
+                        )
+                        .map_err(ov)?;
+                },
+                {}
+            );
+            napped!(
+                cx,
+                front,
+                2,
+                0,
+                {
+                    self.vlight
+                        .tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
+                },
+                {}
+            );
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
                 self.tri_fifo.push(self.next_tri as u32);
                 self.next_tri += 1;
                 cx.progress();
+                front[2] = 0;
             }
             let moved = cx.moved;
             let wake_at = cx.wake_at;

@@ -67,6 +67,18 @@ impl Slots {
         }
     }
 
+    /// Slots in use.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when no slot is in use.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
     /// Frees the oldest slot (the interpolator finished its span).
     pub fn free(&mut self) {
         self.head = (self.head + 1) % SLOTS;
