@@ -45,6 +45,9 @@ impl SbSlot {
 #[derive(Debug, Clone)]
 pub struct Scoreboard {
     slots: Vec<SbSlot>,
+    /// Each entry's pixel box again, packed (`x_lo, x_hi, y_lo, y_hi`; clipped to the
+    /// viewport, so i32): the order search scans these and touches an entry only on a hit.
+    boxes: Vec<[i32; 4]>,
     /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
     mask: usize,
     /// Oldest unretired sequence number.
@@ -71,6 +74,7 @@ impl Scoreboard {
         );
         Scoreboard {
             slots: vec![s; cap],
+            boxes: vec![[1, 0, 1, 0]; cap],
             mask: cap - 1,
             head: 0,
             tail: 0,
@@ -105,6 +109,8 @@ impl Scoreboard {
     /// Takes an entry for a new triangle; returns its sequence number.
     pub fn alloc(&mut self, setup: TriSetup, bbox: (i64, i64, i64, i64)) -> u32 {
         let seq = self.tail;
+        let c = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        self.boxes[seq as usize & self.mask] = [c(bbox.0), c(bbox.1), c(bbox.2), c(bbox.3)];
         *self.slot_mut(seq) = SbSlot {
             setup,
             bbox,
@@ -140,18 +146,19 @@ impl Scoreboard {
     /// its last blocker instead of from the head.
     #[inline]
     pub fn blocker(&self, seq: u32, x: u32, y: u32, from: u32) -> Option<u32> {
-        let (x, y) = (x as i64, y as i64);
+        // Pixel coordinates are below 16384 (the viewport limit), so i32 holds them.
+        let (xi, yi) = (x as i32, y as i32);
         let mut s = from.max(self.head);
         while s < seq {
-            let e = self.slot(s);
-            if !e.finished()
-                && x >= e.bbox.0
-                && x <= e.bbox.1
-                && y >= e.bbox.2
-                && y <= e.bbox.3
-                && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x, y)
-            {
-                return Some(s);
+            let i = s as usize & self.mask;
+            let b = self.boxes[i];
+            if xi >= b[0] && xi <= b[1] && yi >= b[2] && yi <= b[3] {
+                let e = &self.slots[i];
+                if !e.finished()
+                    && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x as i64, y as i64)
+                {
+                    return Some(s);
+                }
             }
             s += 1;
         }

@@ -42,14 +42,42 @@ fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
     cx.tap(super::Tap::InterpIn, lane, &v);
 }
 
+/// How the current span's pixels are formed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+enum Mode {
+    /// The triangle's flat colour.
+    #[default]
+    Flat,
+    /// Intensities.
+    Gouraud,
+    /// Normals, normalised exactly downstream.
+    PhongExact,
+    /// Normals by the z-recurrence (nodes and in-piece lerps).
+    PhongZnorm,
+}
+
+/// The span being interpolated: only what its pixels need (the token is not copied per
+/// pixel).
+#[derive(Debug, Clone, Copy, Default)]
+struct Cur {
+    seq: u32,
+    y: u32,
+    xr: i32,
+    pxl: i32,
+    pxr: i32,
+    slot: u8,
+    last: bool,
+    mode: Mode,
+}
+
 /// The interpolator unit of one lane.
 #[derive(Debug, Clone)]
 pub struct Interp {
-    cur: Option<SpanTok>,
+    active: bool,
+    cur: Cur,
     x: i32,
     vals: [i128; 4],
     gx: [i128; 4],
-    class: Class,
     flat: [u8; 3],
     /// Clock index.
     pub clock: usize,
@@ -69,11 +97,11 @@ impl Interp {
     /// An interpolator with its pipeline.
     pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> Interp {
         Interp {
-            cur: None,
+            active: false,
+            cur: Cur::default(),
             x: 0,
             vals: [0; 4],
             gx: [0; 4],
-            class: Class::Flat,
             flat: [0; 3],
             clock,
             stat,
@@ -86,7 +114,7 @@ impl Interp {
 
     /// True when it holds a span.
     pub fn active(&self) -> bool {
-        self.cur.is_some()
+        self.active
     }
 
     /// The state while the unit's issue port is taken: `busy` in its own interval; with a
@@ -95,7 +123,7 @@ impl Interp {
     #[inline]
     fn taken_state(&self, cx: &mut Ctx, clk: &Clock, input: &Pipe<SpanTok>) -> u8 {
         let now = cx.now;
-        if self.cur.is_none() {
+        if !self.active {
             // A span arriving while the port is taken changes `idle` to `stalled_resource`.
             if let Some(w) = input.pending(now) {
                 cx.wake(w);
@@ -103,7 +131,7 @@ impl Interp {
         }
         if clk.owner == self.stat as u16 {
             ST_BUSY
-        } else if self.cur.is_none() && input.ready(now).is_none() {
+        } else if !self.active && input.ready(now).is_none() {
             ST_IDLE
         } else if self.pipe.is_full() {
             ST_OUT_FULL
@@ -123,7 +151,6 @@ impl Interp {
         m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
-        // Fast paths, the same outcomes as the full tick's: interval running, or no span.
         let now = cx.now;
         let clk = &clocks[self.clock];
         if !clk.free(now) {
@@ -132,15 +159,24 @@ impl Interp {
             cx.put(&mut self.st, self.stat, st);
             return Ok(());
         }
-        if self.cur.is_none() && input.is_empty() {
+        if self.active {
+            // Streaming a span: the common case, without the span-start path.
+            if self.pipe.is_full() {
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+                return Ok(());
+            }
+            return self.emit(cx, clocks, slots, m, lane);
+        }
+        if input.is_empty() {
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        self.tick_full(cx, clocks, input, slots, m, lane)
+        self.start(cx, clocks, input, slots, m, lane)
     }
 
+    /// Takes a span from `input` (if one is ready) and emits its first pixel.
     #[inline(never)]
-    fn tick_full(
+    fn start(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -150,55 +186,77 @@ impl Interp {
         lane: u16,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
-        let clk = &mut clocks[self.clock];
-        if !clk.free(now) {
-            cx.wake(clk.next_issue);
-            let st = self.taken_state(cx, clk, input);
-            cx.put(&mut self.st, self.stat, st);
+        let Some(t) = input.ready(now) else {
+            if let Some(w) = input.pending(now) {
+                cx.wake(w);
+            }
+            cx.put(&mut self.st, self.stat, ST_IDLE);
+            return Ok(());
+        };
+        let t = *t;
+        input.pop();
+        cx.fire(self.stat);
+        if cx.want_transfers {
+            tap_span(cx, &t, lane);
+        }
+        if t.xl > t.xr {
+            // An item's empty last row: the item is done.
+            if t.last {
+                cx.sb.slot_mut(t.seq).items -= 1;
+            }
+            cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        if self.cur.is_none() {
-            let Some(&t) = input.ready(now) else {
-                if let Some(w) = input.pending(now) {
-                    cx.wake(w);
-                }
-                cx.put(&mut self.st, self.stat, ST_IDLE);
-                return Ok(());
-            };
-            input.pop();
-            cx.fire(self.stat);
-            if cx.want_transfers {
-                tap_span(cx, &t, lane);
-            }
-            if t.xl > t.xr {
-                // An item's empty last row: the item is done.
-                if t.last {
-                    cx.sb.slot_mut(t.seq).items -= 1;
-                }
-                cx.put(&mut self.st, self.stat, ST_IDLE);
-                return Ok(());
-            }
-            let s = &cx.sb.slot(t.seq).setup;
-            self.class = s.class;
-            self.flat = s.flat;
-            let planes = match s.class {
-                Class::Flat => [s.depth, s.depth, s.depth, s.depth],
-                Class::Gouraud => [s.depth, s.color[0], s.color[1], s.color[2]],
-                Class::Phong => [s.depth, s.normal[0], s.normal[1], s.normal[2]],
-            };
-            self.gx = planes.map(|p| p.gx as i128);
-            self.vals = t.start;
-            self.x = t.xl;
-            self.cur = Some(t);
+        let s = &cx.sb.slot(t.seq).setup;
+        self.flat = s.flat;
+        let (planes, mode) = match s.class {
+            Class::Flat => ([s.depth, s.depth, s.depth, s.depth], Mode::Flat),
+            Class::Gouraud => ([s.depth, s.color[0], s.color[1], s.color[2]], Mode::Gouraud),
+            Class::Phong => (
+                [s.depth, s.normal[0], s.normal[1], s.normal[2]],
+                if cx.cfg.normalize == Normalize::Znorm {
+                    Mode::PhongZnorm
+                } else {
+                    Mode::PhongExact
+                },
+            ),
+        };
+        for k in 0..4 {
+            self.gx[k] = planes[k].gx as i128;
         }
+        self.vals = t.start;
+        self.x = t.xl;
+        self.cur = Cur {
+            seq: t.seq,
+            y: t.y,
+            xr: t.xr,
+            pxl: t.pxl,
+            pxr: t.pxr,
+            slot: t.slot,
+            last: t.last,
+            mode,
+        };
+        self.active = true;
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
-        let Some(t) = self.cur else { return Ok(()) };
-        let ready = clk.issue(now, self.stat as u16);
-        let p = self.pixel(cx, &t, slots, m)?;
-        if cx.debug_hit(p.x, p.y) {
+        self.emit(cx, clocks, slots, m, lane)
+    }
+
+    /// Issues the current pixel (the port is free and the pipeline has room).
+    #[inline(always)]
+    fn emit(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        slots: &mut Slots,
+        m: &mut Math,
+        lane: u16,
+    ) -> Result<(), OverflowError> {
+        let ready = clocks[self.clock].issue(cx.now, self.stat as u16);
+        let p = self.pixel(slots, m)?;
+        if cx.debug.is_some() && cx.debug_hit(p.x, p.y) {
             cx.event(
                 "interpolator",
                 lane,
@@ -209,86 +267,93 @@ impl Interp {
         }
         self.pipe.push(ready, p);
         self.pixels += 1;
-        cx.sb.slot_mut(t.seq).frags += 1;
+        let c = self.cur;
+        cx.sb.slot_mut(c.seq).frags += 1;
         cx.fire(self.stat);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
-        let n = if self.class == Class::Flat { 1 } else { 4 };
-        for i in 0..n {
-            self.vals[i] += self.gx[i];
+        if c.mode == Mode::Flat {
+            self.vals[0] += self.gx[0];
+        } else {
+            for i in 0..4 {
+                self.vals[i] += self.gx[i];
+            }
         }
-        if self.x > t.xr {
-            if self.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm {
+        if self.x > c.xr {
+            if c.mode == Mode::PhongZnorm {
                 slots.free();
             }
-            if t.last {
-                cx.sb.slot_mut(t.seq).items -= 1;
+            if c.last {
+                cx.sb.slot_mut(c.seq).items -= 1;
             }
-            self.cur = None;
+            self.active = false;
         }
         Ok(())
     }
 
-    fn pixel(
-        &mut self,
-        cx: &mut Ctx,
-        t: &SpanTok,
-        slots: &Slots,
-        m: &mut Math,
-    ) -> Result<Pix, OverflowError> {
-        let ub = m.dp.func.formats.znorm_u.frac();
+    #[inline(always)]
+    fn pixel(&mut self, slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
+        let c = self.cur;
         let sat = &mut self.saturations;
         let z = m.zconv.apply(self.vals[0], sat) as u32;
         let mut p = Pix {
-            seq: t.seq,
+            seq: c.seq,
             x: self.x as u32,
-            y: t.y,
+            y: c.y,
             z,
             ..Default::default()
         };
-        match self.class {
-            Class::Flat => p.color = self.flat,
-            Class::Gouraud => {
-                let c = m.cconv;
+        match c.mode {
+            Mode::Flat => p.color = self.flat,
+            Mode::Gouraud => {
+                let cv = m.cconv;
                 for k in 0..3 {
-                    p.color[k] = c.apply(self.vals[1 + k], sat) as u8;
+                    p.color[k] = cv.apply(self.vals[1 + k], sat) as u8;
                 }
             }
-            Class::Phong => {
-                let c = m.nconv;
-                let v = self.vals;
-                let n = [c.apply(v[1], sat), c.apply(v[2], sat), c.apply(v[3], sat)];
+            Mode::PhongExact => {
+                let cv = m.nconv;
+                let v = &self.vals;
+                p.n = [
+                    cv.apply(v[1], sat),
+                    cv.apply(v[2], sat),
+                    cv.apply(v[3], sat),
+                ];
+                p.flags = F_LIGHT | F_EXACT;
+            }
+            Mode::PhongZnorm => {
+                let cv = m.nconv;
+                let v = &self.vals;
+                let n = [
+                    cv.apply(v[1], sat),
+                    cv.apply(v[2], sat),
+                    cv.apply(v[3], sat),
+                ];
                 p.flags = F_LIGHT;
-                if cx.cfg.normalize != Normalize::Znorm {
-                    p.n = n;
-                    p.flags |= F_EXACT;
-                } else {
-                    let sl = &slots.s[t.slot as usize];
-                    let len = (t.pxr - t.pxl) as u32;
-                    match sl.plan.fallback {
-                        Some(Fallback::EndsOnly) => {
-                            p.n = if self.x == t.pxl { sl.na } else { sl.nb }
+                let sl = &slots.s[c.slot as usize];
+                match sl.plan.fallback {
+                    Some(Fallback::EndsOnly) => p.n = if self.x == c.pxl { sl.na } else { sl.nb },
+                    Some(_) => {
+                        if self.x == c.pxl {
+                            p.n = sl.na;
+                        } else if self.x == c.pxr {
+                            p.n = sl.nb;
+                        } else {
+                            p.n = n;
+                            p.flags |= F_EXACT;
                         }
-                        Some(_) => {
-                            if self.x == t.pxl {
-                                p.n = sl.na;
-                            } else if self.x == t.pxr {
-                                p.n = sl.nb;
-                            } else {
-                                p.n = n;
-                                p.flags |= F_EXACT;
-                            }
-                        }
-                        None => {
-                            let (j, rem, u) =
-                                znorm::param((self.x - t.pxl) as u32, len, sl.plan.levels, ub);
-                            let j = j as usize;
-                            if rem == 0 {
-                                p.n = sl.nodes[j];
-                            } else {
-                                p.n = m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?;
-                                p.flags |= F_LERP;
-                            }
+                    }
+                    None => {
+                        let ub = m.dp.func.formats.znorm_u.frac();
+                        let len = (c.pxr - c.pxl) as u32;
+                        let (j, rem, u) =
+                            znorm::param((self.x - c.pxl) as u32, len, sl.plan.levels, ub);
+                        let j = j as usize;
+                        if rem == 0 {
+                            p.n = sl.nodes[j];
+                        } else {
+                            p.n = m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?;
+                            p.flags |= F_LERP;
                         }
                     }
                 }

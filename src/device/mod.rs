@@ -124,30 +124,34 @@ pub struct SpanTok {
 /// Ticks unit `$i` of a chain unless its nap says the tick would repeat the last one.
 ///
 /// `$nap[i]` is the cycle until which the unit's last outcome holds: after a tick that moved
-/// nothing, its earliest timer (its state is held, so the accounting is unchanged); after a
-/// tick that moved something, 0. A move also clears the naps of the chain neighbours
-/// `i − 1` (downstream, ticked earlier this cycle: it sees the change next cycle) and `i + 1`
-/// (upstream, ticked later this cycle), since only a neighbour's move changes a unit's ports;
-/// `$on_move` clears any other unit that reads what this one changed. `$sig` is a port
-/// level read before and after the tick, so that a take without a handshake counts as a move.
+/// nothing and changed none of its port levels, its earliest timer (its state is held, so
+/// the accounting is unchanged); otherwise 0. `$inp` and `$out` are the levels of its input
+/// and output ports (read before and after the tick; a take without a handshake is a
+/// change). A change at the input clears the nap of the upstream unit `i + 1` (ticked later
+/// this cycle), one at the output that of the downstream unit `i − 1` (ticked earlier: it
+/// sees the change next cycle); then `$then` runs with `$din`, `$dout` telling which changed,
+/// for units outside the chain that read the same ports.
 macro_rules! napped {
-    ($cx:ident, $nap:expr, $i:expr, $sig:expr, $tick:block, $on_move:block) => {{
+    ($cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
         if $cx.now < $nap[i] {
             $cx.wake($nap[i]);
         } else {
-            let s0: usize = $sig;
+            let (in0, out0): (usize, usize) = ($inp, $out);
             let (m0, w0) = ($cx.moved, $cx.wake_at);
             $cx.moved = false;
             $cx.wake_at = u64::MAX;
             $tick
-            if $cx.moved || $sig != s0 {
+            let ($din, $dout) = ($inp != in0, $out != out0);
+            if $cx.moved || $din || $dout {
                 $nap[i] = 0;
-                if i > 0 {
+                if $din {
+                    $nap[i + 1] = 0;
+                }
+                if $dout && i > 0 {
                     $nap[i - 1] = 0;
                 }
-                $nap[i + 1] = 0;
-                $on_move
+                $then
             } else {
                 $nap[i] = $cx.wake_at;
             }
@@ -414,19 +418,6 @@ impl Lane {
             || !self.interp.pipe.is_empty()
             || self.stages.iter().any(|s| !s.pipe.is_empty())
     }
-}
-
-/// A lane's record of its last tick, for skipping ticks that would repeat it.
-#[derive(Debug, Clone, Copy, Default)]
-struct LaneSleep {
-    /// Nothing in the lane moved at its last tick.
-    asleep: bool,
-    /// The earliest timer the lane reported then.
-    until: u64,
-    /// Its item FIFO's level after that tick.
-    items: usize,
-    /// Its pixel FIFO's level after that tick.
-    pixels: usize,
 }
 
 /// Run options.
@@ -716,10 +707,6 @@ impl<'s> Device<'s> {
         for p in opts.probes.iter_mut() {
             p.start(&self.names, &fifo_names, nl);
         }
-        // Lanes sleep only when they share no unit with another lane: then a lane's ticks
-        // depend on nothing outside it but its item FIFO and its pixel FIFO.
-        let sleepy = self.lanes_independent();
-        let mut sleep = vec![LaneSleep::default(); nl];
         // Per lane: pixel-FIFO writer, pow, lighting, normaliser, interpolator, sequencer,
         // edge walker (downstream to upstream; slot 7 is spare); then dispatch, setup,
         // vertex lighting.
@@ -774,31 +761,15 @@ impl<'s> Device<'s> {
                 let l = if l0 + k >= nl { l0 + k - nl } else { l0 + k };
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
-                let zz = &mut sleep[l];
-                if zz.asleep
-                    && now < zz.until
-                    && lane.fifo.len() == zz.items
-                    && self.pix_fifos[l].len() == zz.pixels
-                {
-                    // Nothing in the lane moved at its last tick, nothing at its borders
-                    // changed since and no timer of its own has expired: this tick would
-                    // repeat the last one (same states, no handshake, same wake-up).
-                    if zz.until != u64::MAX {
-                        cx.wake(zz.until);
-                    }
-                    continue;
-                }
-                let (moved0, wake0) = (cx.moved, cx.wake_at);
-                cx.moved = false;
-                cx.wake_at = u64::MAX;
-                let items0 = lane.fifo.len();
                 let nap = &mut naps[l];
                 let pf = &mut self.pix_fifos[l];
                 napped!(
                     cx,
                     nap,
                     0,
-                    0,
+                    lane.stages[2].pipe.len(),
+                    pf.len(),
+                    |_i, _o| {},
                     {
                         let pow = &mut lane.stages[2].pipe;
                         if let Some(&p) = pow.ready(now) {
@@ -813,133 +784,107 @@ impl<'s> Device<'s> {
                         } else if let Some(t) = pow.pending(now) {
                             cx.wake(t);
                         }
-                    },
-                    {}
+                    }
                 );
                 let [s0, s1, s2] = &mut lane.stages;
-                napped!(
-                    cx,
-                    nap,
-                    1,
-                    0,
-                    {
-                        s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
-                            .map_err(ov)?;
-                    },
-                    {}
-                );
-                napped!(
-                    cx,
-                    nap,
-                    2,
-                    0,
-                    {
-                        s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
-                            .map_err(ov)?;
-                    },
-                    {}
-                );
-                napped!(
-                    cx,
-                    nap,
-                    3,
-                    0,
-                    {
-                        s0.tick(
-                            &mut cx,
-                            &mut self.clocks,
-                            &mut lane.interp.pipe,
-                            &mut lane.dp,
-                            lu,
-                        )
+                napped!(cx, nap, 1, s1.pipe.len(), s2.pipe.len(), |_i, _o| {}, {
+                    s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
-                    },
-                    {}
-                );
+                });
+                napped!(cx, nap, 2, s0.pipe.len(), s1.pipe.len(), |_i, _o| {}, {
+                    s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
+                        .map_err(ov)?;
+                });
+                let interp = &mut lane.interp;
+                napped!(cx, nap, 3, interp.pipe.len(), s0.pipe.len(), |_i, _o| {}, {
+                    s0.tick(
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut interp.pipe,
+                        &mut lane.dp,
+                        lu,
+                    )
+                    .map_err(ov)?;
+                });
+                // The interpolator's input side includes the span slots it frees.
+                let seq = &mut lane.seq;
                 napped!(
                     cx,
                     nap,
                     4,
-                    0,
+                    seq.out.len() | seq.slots.len() << 20,
+                    interp.pipe.len(),
+                    |_i, _o| {},
                     {
-                        lane.interp
+                        interp
                             .tick(
                                 &mut cx,
                                 &mut self.clocks,
-                                &mut lane.seq.out,
-                                &mut lane.seq.slots,
+                                &mut seq.out,
+                                &mut seq.slots,
                                 &mut lane.dp,
                                 lu,
                             )
                             .map_err(ov)?;
-                    },
-                    {}
+                    }
                 );
+                let walker = &mut lane.walker;
                 napped!(
                     cx,
                     nap,
                     5,
-                    0,
+                    walker.out.len(),
+                    seq.out.len() | seq.slots.len() << 20,
+                    |_i, _o| {},
                     {
-                        lane.seq
-                            .tick(
-                                &mut cx,
-                                &mut self.clocks,
-                                &mut lane.walker.out,
-                                &mut lane.dp,
-                                lu,
-                            )
+                        seq.tick(&mut cx, &mut self.clocks, &mut walker.out, &mut lane.dp, lu)
                             .map_err(ov)?;
-                    },
-                    {}
+                    }
                 );
                 napped!(
                     cx,
                     nap,
                     6,
                     lane.fifo.len(),
-                    {
-                        lane.walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
+                    walker.out.len(),
+                    |took, _o| {
+                        if took {
+                            // An item entry freed: dispatch may send again.
+                            front[0] = 0;
+                        }
                     },
                     {
-                        // It freed an item entry: dispatch may send again.
-                        front[0] = 0;
+                        walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
                     }
                 );
-                // The walker may take an item without a handshake (its output full).
-                let lane_moved = cx.moved || lane.fifo.len() != items0;
-                *zz = LaneSleep {
-                    asleep: sleepy && !lane_moved,
-                    until: cx.wake_at,
-                    items: lane.fifo.len(),
-                    pixels: self.pix_fifos[l].len(),
-                };
-                cx.moved |= moved0;
-                cx.wake_at = cx.wake_at.min(wake0);
             }
             napped!(
                 cx,
                 front,
                 0,
-                0,
+                self.setup.pipe.len(),
+                self.lanes.iter().map(|l| l.fifo.len()).sum::<usize>(),
+                |_i, sent| {
+                    if sent {
+                        for n in naps.iter_mut() {
+                            n[6] = 0;
+                        }
+                    }
+                },
                 {
                     let mut lf = LaneFifos {
                         lanes: &mut self.lanes,
                     };
                     self.dispatch.tick(&mut cx, &mut self.setup.pipe, &mut lf);
-                },
-                {
-                    // It filled lane item FIFOs.
-                    for n in naps.iter_mut() {
-                        n[6] = 0;
-                    }
                 }
             );
             napped!(
                 cx,
                 front,
                 1,
-                0,
+                self.vlight.pipe.len(),
+                self.setup.pipe.len(),
+                |_i, _o| {},
                 {
                     self.setup
                         .tick(
@@ -950,19 +895,19 @@ impl<'s> Device<'s> {
                             sub_bits,
                         )
                         .map_err(ov)?;
-                },
-                {}
+                }
             );
             napped!(
                 cx,
                 front,
                 2,
-                0,
+                self.tri_fifo.len(),
+                self.vlight.pipe.len(),
+                |_i, _o| {},
                 {
                     self.vlight
                         .tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
-                },
-                {}
+                }
             );
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
                 self.tri_fifo.push(self.next_tri as u32);
@@ -1097,28 +1042,6 @@ impl<'s> Device<'s> {
             writer_cycle: std::mem::take(&mut self.fb.writer_cycle),
             stats,
         })
-    }
-
-    /// True when no lane unit's clock is shared by two lanes.
-    fn lanes_independent(&self) -> bool {
-        let mut users = vec![0u32; self.clocks.len()];
-        for lane in &self.lanes {
-            let mut mine = vec![
-                lane.walker.clock,
-                lane.interp.clock,
-                lane.stages[0].clock,
-                lane.stages[0].lerp_clock,
-                lane.stages[1].clock,
-                lane.stages[2].clock,
-            ];
-            mine.extend(lane.seq.clocks);
-            mine.sort_unstable();
-            mine.dedup();
-            for c in mine {
-                users[c] += 1;
-            }
-        }
-        users.iter().all(|&u| u <= 1)
     }
 
     /// FIFO names in the order of [`CycleView::fifo_levels`].
