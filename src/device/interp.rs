@@ -221,8 +221,8 @@ impl Interp {
                 },
             ),
         };
-        for k in 0..4 {
-            self.gx[k] = planes[k].gx as i128;
+        for (g, p) in self.gx.iter_mut().zip(&planes) {
+            *g = p.gx as i128;
         }
         self.vals = t.start;
         self.x = t.xl;
