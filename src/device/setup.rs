@@ -11,9 +11,9 @@ use super::fifo::{Fifo, Pipe};
 use super::{Clock, Ctx, Tap, ST_BUSY, ST_IDLE, ST_OUT_FULL};
 use crate::fixed::OverflowError;
 use crate::scene::screen::ScreenTri;
-use crate::shade::datapath::Datapath;
+use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
 use crate::shade::plane::{Plane, TriGeom};
-use crate::shade::setup::{setup, SetupCounters, TriSetup};
+use crate::shade::setup::{setup, setup_memo, SetupCounters, TriSetup, VertexMemo};
 use crate::shade::{Class, Method};
 
 /// A set-up triangle as a pipeline token.
@@ -155,6 +155,11 @@ pub struct Setup {
     pub sc: SetupCounters,
     /// Triangles per class: flat, Gouraud, Phong.
     pub classes: [u64; 3],
+    /// The frame's fused vertex-lighting kernel, built at the first triangle (the frame is
+    /// fixed for the device's life): `None` until then, `Some(None)` where it does not apply.
+    kernel: Option<Option<PixelKernel>>,
+    /// Vertices shared between triangles, for the kernel (see [`setup_memo`]).
+    memo: VertexMemo,
 }
 
 impl Setup {
@@ -168,10 +173,13 @@ impl Setup {
             dp,
             sc: SetupCounters::default(),
             classes: [0; 3],
+            kernel: None,
+            memo: VertexMemo::default(),
         }
     }
 
     /// One cycle.
+    #[inline]
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
@@ -198,24 +206,57 @@ impl Setup {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
+        self.start(cx, clocks, input, i, tris, sub_bits)
+    }
+
+    /// Takes triangle `i` from the input and sets it up: out of line, so the waiting cycles
+    /// (all but one in `interval`) run only the checks above.
+    #[inline(never)]
+    fn start(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Pipe<u32>,
+        i: u32,
+        tris: &[ScreenTri],
+        sub_bits: u32,
+    ) -> Result<(), OverflowError> {
+        let now = cx.now;
         input.pop();
         if cx.want_transfers {
             tap_in(cx, i, &tris[i as usize]);
         }
-        let s = setup(
-            &mut self.dp,
-            cx.fr,
-            &tris[i as usize],
-            sub_bits,
-            &cx.cfg,
-            &mut self.sc,
-        )?;
+        let kernel = self
+            .kernel
+            .get_or_insert_with(|| self.dp.pixel_kernel(cx.fr));
+        let t = &tris[i as usize];
+        let s = match kernel {
+            Some(k) => {
+                // The kernel's counts go to the units at once, so the counters read as if
+                // the checked vertex lighting had run.
+                let mut fc = FastCounts::default();
+                let s = setup_memo(
+                    &mut self.dp,
+                    cx.fr,
+                    t,
+                    sub_bits,
+                    &cx.cfg,
+                    &mut self.sc,
+                    k,
+                    &mut fc,
+                    &mut self.memo,
+                );
+                self.dp.add_fast_counts(&fc);
+                s?
+            }
+            None => setup(&mut self.dp, cx.fr, t, sub_bits, &cx.cfg, &mut self.sc)?,
+        };
         self.classes[match s.class {
             Class::Flat => 0,
             Class::Gouraud => 1,
             Class::Phong => 2,
         }] += 1;
-        let ready = clk.issue(now, self.stat as u16);
+        let ready = clocks[self.clock].issue(now, self.stat as u16);
         self.pipe.push(ready, SetupTok(s));
         cx.fire(self.stat);
         cx.put(&mut self.st, self.stat, ST_BUSY);

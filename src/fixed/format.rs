@@ -217,6 +217,41 @@ impl Format {
         }
     }
 
+    /// [`Format::from_f64`] where it neither saturates nor meets NaN or ±∞: `Some(raw)`,
+    /// the same value; `None` otherwise (then call `from_f64`). x·2^frac is exact in f64
+    /// (a power-of-two scaling that neither overflows nor, growing, underflows); below 2^62
+    /// its integer part and fraction are exact (Sterbenz), and the rounding decides on them.
+    #[inline]
+    pub fn from_f64_try(self, x: f64, r: Rounding) -> Option<i64> {
+        let y = x * pow2(self.frac_bits as i32);
+        // Also false for NaN.
+        if !(y.abs() < 4_611_686_018_427_387_904.0) {
+            return None;
+        }
+        let i = y as i64;
+        let f = y - i as f64;
+        // round(y) from i = trunc(y) and f = y − i ∈ (−1, 1), same sign as y.
+        let q = match r {
+            Rounding::Truncate => i - (f < 0.0) as i64,
+            Rounding::HalfUp => {
+                if f >= 0.0 {
+                    i + (f >= 0.5) as i64
+                } else {
+                    i - (f < -0.5) as i64
+                }
+            }
+            Rounding::HalfEven => {
+                if f >= 0.0 {
+                    i + (f > 0.5 || (f == 0.5 && i & 1 != 0)) as i64
+                } else {
+                    // floor = i − 1, fraction f + 1: up above half, or at half from odd i − 1.
+                    i - 1 + (f > -0.5 || (f == -0.5 && i & 1 == 0)) as i64
+                }
+            }
+        };
+        self.contains(q).then_some(q)
+    }
+
     /// Converts a raw value to f64: raw · 2^−frac, rounded to nearest-even by the IEEE
     /// integer-to-float conversion (exact for widths up to 53 bits).
     #[inline]

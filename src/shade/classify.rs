@@ -40,15 +40,10 @@ pub fn classify(
             cone_phong: false,
         });
     }
-    let mut a = [0i64; 3];
-    let mut b = [0i64; 3];
-    let mut c = [0i64; 3];
-    for i in 0..3 {
-        a[i] = dp.dot.dot(vn[i], face)?;
-        // N·H as the specular path sees it: at or below the zero threshold the term is 0.
-        b[i] = dp.dot.dot(vn[i], fr.h)?.max(fr.spec_zero_below);
-        c[i] = dp.dot.dot(vn[i], fr.l)?;
-    }
+    let (a, b, c) = match dots_try(dp, fr, vn, face) {
+        Some(v) => v,
+        None => dots(dp, fr, vn, face)?,
+    };
     let ok = |v: &[i64; 3], t: i64| {
         (v[0] - v[1]).abs() <= t && (v[0] - v[2]).abs() <= t && (v[1] - v[2]).abs() <= t
     };
@@ -64,6 +59,57 @@ pub fn classify(
         thesis_gouraud,
         cone_phong,
     })
+}
+
+/// The classifier's nine dot products N·F, max(N·H, zero threshold), N·L on the checked unit.
+type Dots = ([i64; 3], [i64; 3], [i64; 3]);
+
+/// [`classify`]'s dot products through the checked unit (counted per operation).
+fn dots(
+    dp: &mut Datapath,
+    fr: &Frame,
+    vn: &[[i64; 3]; 3],
+    face: [i64; 3],
+) -> Result<Dots, OverflowError> {
+    let mut a = [0i64; 3];
+    let mut b = [0i64; 3];
+    let mut c = [0i64; 3];
+    for i in 0..3 {
+        a[i] = dp.dot.dot(vn[i], face)?;
+        // N·H as the specular path sees it: at or below the zero threshold the term is 0.
+        b[i] = dp.dot.dot(vn[i], fr.h)?.max(fr.spec_zero_below);
+        c[i] = dp.dot.dot(vn[i], fr.l)?;
+    }
+    Ok((a, b, c))
+}
+
+/// [`dots`] on the unit's i64 output stage: where all nine results are in range (the checked
+/// unit neither saturates nor errors), the same values, with the same counts added to the unit
+/// at once; `None`, with nothing counted, otherwise.
+#[inline]
+fn dots_try(dp: &mut Datapath, fr: &Frame, vn: &[[i64; 3]; 3], face: [i64; 3]) -> Option<Dots> {
+    let op = dp.dot.fast_op()?;
+    let (mut ok, mut inexact) = (true, 0u64);
+    let mut dot = |x: [i64; 3], y: [i64; 3]| {
+        op.apply(x[0] * y[0] + x[1] * y[1] + x[2] * y[2], &mut ok, &mut inexact)
+    };
+    let mut a = [0i64; 3];
+    let mut b = [0i64; 3];
+    let mut c = [0i64; 3];
+    for i in 0..3 {
+        a[i] = dot(vn[i], face);
+        b[i] = dot(vn[i], fr.h).max(fr.spec_zero_below);
+        c[i] = dot(vn[i], fr.l);
+    }
+    if !ok {
+        return None;
+    }
+    dp.dot.add_fast_counts(&crate::fixed::Counters {
+        ops: 9,
+        saturations: 0,
+        inexact,
+    });
+    Some((a, b, c))
 }
 
 /// How much brighter, in output LSBs of the brightest channel, the specular term can get

@@ -10,11 +10,16 @@ use crate::scene::{Scene, SpecularModel};
 use super::datapath::{Datapath, PowUnit};
 
 /// Quantises an f64 into a format with the given rounding, saturating.
+#[inline]
 pub fn quantize(x: f64, f: Format, r: Rounding) -> i64 {
-    f.from_f64(x, r).0
+    match f.from_f64_try(x, r) {
+        Some(q) => q,
+        None => f.from_f64(x, r).0,
+    }
 }
 
 /// Quantises a vector component-wise.
+#[inline]
 pub fn quantize3(v: DVec3, f: Format, r: Rounding) -> [i64; 3] {
     [
         quantize(v.x, f, r),

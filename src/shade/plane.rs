@@ -145,6 +145,149 @@ impl Plane {
     }
 }
 
+/// `(floor(n / d), n mod d)` for `d > 0`, one i64 division.
+#[inline(always)]
+fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
+    let (q, rem) = (n / d, n % d);
+    if rem < 0 {
+        (q - 1, rem + d)
+    } else {
+        (q, rem)
+    }
+}
+
+/// The tie rules of [`div_round`] as one comparison: a floor quotient `q` with remainder `rem`
+/// in [0, d) rounds up iff `2·rem + k + (q & odd) > d`, with `(k, odd)` = (−2^62, 0) for
+/// Truncate (never), (1, 0) for HalfUp (`2·rem ≥ d`) and (0, 1) for HalfEven (`2·rem > d`,
+/// or a tie from an odd `q`). d < 2^62 keeps the sum in range.
+fn round_consts(r: Rounding) -> (i64, i64) {
+    match r {
+        Rounding::Truncate => (-(1 << 62), 0),
+        Rounding::HalfUp => (1, 0),
+        Rounding::HalfEven => (0, 1),
+    }
+}
+
+/// [`Plane::setup`]'s geometry for one triangle, shared by all its attribute planes, with the
+/// bit budget of an i64 fast path: where the attribute deltas are short enough that every
+/// numerator fits an i64 (checked once per plane), the three divisions are single i64
+/// divisions and A0's is split exactly as `a0·2^G + round((numx·ex + numy·ey)·2^G / D)`
+/// (the `a0·D·2^G` part divides exactly); otherwise [`Plane::setup`] runs.
+#[derive(Debug, Clone, Copy)]
+pub struct PlaneSetup {
+    geom: TriGeom,
+    g: u32,
+    r: Rounding,
+    /// `(x1−x0, x2−x0, y1−y0, y2−y0)`.
+    dv: [i64; 4],
+    /// Anchor centre minus vertex 0, |·| ≤ 2^(S−1).
+    ex: i64,
+    /// See `ex`.
+    ey: i64,
+    /// Largest bit length of the attribute deltas the fast path takes (negative: none).
+    max_abits: i32,
+    /// The rounding as [`round_consts`].
+    rk: i64,
+    /// See `rk`.
+    odd: i64,
+}
+
+impl PlaneSetup {
+    /// The shared constants of `t`'s planes with `g` extra bits and setup rounding `r`.
+    pub fn new(t: &TriGeom, g: u32, r: Rounding) -> PlaneSetup {
+        let [(x0, y0), (x1, y1), (x2, y2)] = t.v;
+        let s = t.sub_bits;
+        // Deltas of coordinates inside the guard band never wrap; wrapping keeps this total
+        // for any input (such a triangle fails the budget below and takes the checked path).
+        let dv = [
+            x1.wrapping_sub(x0),
+            x2.wrapping_sub(x0),
+            y1.wrapping_sub(y0),
+            y2.wrapping_sub(y0),
+        ];
+        let geo_ok = (1..=30).contains(&s)
+            && (1..1i64 << 62).contains(&t.area2)
+            && dv.iter().all(|v| v.unsigned_abs() < 1 << 40)
+            && t.anchor == (x0 >> s, y0 >> s);
+        let (ex, ey, max_abits) = if geo_ok {
+            // cx − x0 with cx = (x0 >> S << S) + half: half minus x0's sub-pixel bits.
+            let (half, mask) = (1i64 << (s - 1), (1i64 << s) - 1);
+            let ex = half - (x0 & mask);
+            let ey = half - (y0 & mask);
+            let m = dv.iter().fold(0u64, |m, v| m | v.unsigned_abs());
+            let bg = 64 - m.leading_zeros() as i32;
+            // |numx|, |numy| < 2^(ba+bg+1); numx·2^(S+G) and (numx·ex + numy·ey)·2^G (|ex|,
+            // |ey| ≤ 2^(S−1)) are then below 2^(ba+bg+1+S+G) ≤ 2^62.
+            (ex, ey, 61 - bg - s as i32 - g as i32)
+        } else {
+            (0, 0, -1)
+        };
+        PlaneSetup {
+            geom: *t,
+            g,
+            r,
+            dv,
+            ex,
+            ey,
+            max_abits,
+            rk: round_consts(r).0,
+            odd: round_consts(r).1,
+        }
+    }
+
+    /// The plane through the vertex values `a`: exactly [`Plane::setup`]'s planes and counts.
+    #[inline]
+    pub fn plane(&self, a: [i64; 3], c: &mut Counters) -> Plane {
+        match self.plane_try(a, c) {
+            Some(p) => p,
+            None => Plane::setup(&self.geom, a, self.g, self.r, c),
+        }
+    }
+
+    /// The i64 path: `Some` (counted into `c`) where the deltas of `a` fit the budget,
+    /// `None` with nothing counted otherwise.
+    #[inline]
+    pub fn plane_try(&self, a: [i64; 3], c: &mut Counters) -> Option<Plane> {
+        let da1 = a[1].checked_sub(a[0])?;
+        let da2 = a[2].checked_sub(a[0])?;
+        let ba = 64 - (da1.unsigned_abs() | da2.unsigned_abs()).leading_zeros() as i32;
+        if ba > self.max_abits {
+            return None;
+        }
+        let [dx1, dx2, dy1, dy2] = self.dv;
+        let numx = da1 * dy2 - da2 * dy1;
+        let numy = da2 * dx1 - da1 * dx2;
+        let (d, g, rk, odd) = (self.geom.area2, self.g, self.rk, self.odd);
+        let sg = self.geom.sub_bits + g;
+        let mut inexact = 0u64;
+        // `low`: what the full quotient adds to `q` (its parity decides a HalfEven tie).
+        let mut div = |n: i64, low: i64| {
+            let (q, rem) = floor_div_rem(n, d);
+            inexact += (rem != 0) as u64;
+            q + (2 * rem + rk + (low.wrapping_add(q) & odd) > d) as i64
+        };
+        let gx = div(numx << sg, 0);
+        let gy = div(numy << sg, 0);
+        // A0 = a0·2^G + round((numx·ex + numy·ey)·2^G / D): the a0·D·2^G part divides exactly.
+        let base = (a[0] as i128) << g;
+        let a0 = base + div((numx * self.ex + numy * self.ey) << g, base as i64) as i128;
+        c.ops += 3;
+        c.inexact += inexact;
+        // |gx|, |gy| < 2^62 by the budget; only A0 (a large a0 shifted by G) can saturate.
+        let a0 = if a0 > PLANE_MAX as i128 || a0 < -(PLANE_MAX as i128) - 1 {
+            c.saturations += 1;
+            a0.clamp(-(PLANE_MAX as i128) - 1, PLANE_MAX as i128)
+        } else {
+            a0
+        };
+        Some(Plane {
+            a0: a0 as i64,
+            gx,
+            gy,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,7 @@ use crate::scene::screen::ScreenTri;
 use super::classify::{classify, Decision};
 use super::datapath::{Datapath, FastCounts, PixelKernel};
 use super::frame::{quantize, quantize3, Frame};
-use super::plane::{Plane, TriGeom};
+use super::plane::{Plane, PlaneSetup, TriGeom};
 use super::{Class, Method, ShadeConfig};
 
 /// Everything the rest of the pipeline needs about one triangle.
@@ -62,7 +62,7 @@ pub fn setup(
 /// [`setup`] with the frame's fused kernel for the vertex colours (the same values; the
 /// kernel's counts go to `fc`, which the caller adds to the units with
 /// [`Datapath::add_fast_counts`]; where the kernel declines, the checked kernel runs).
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[allow(clippy::too_many_arguments)]
 pub fn setup_with(
     dp: &mut Datapath,
     fr: &Frame,
@@ -73,11 +73,123 @@ pub fn setup_with(
     kernel: Option<&PixelKernel>,
     fc: &mut FastCounts,
 ) -> Result<TriSetup, OverflowError> {
-    let mut vertex_color =
-        |dp: &mut Datapath, n: [i64; 3]| match kernel.and_then(|k| k.vertex_color(n, fc)) {
-            Some(c) => Ok(c),
-            None => dp.vertex_color(n, fr),
-        };
+    setup_impl(dp, fr, t, sub_bits, cfg, counters, kernel, fc, None)
+}
+
+/// [`setup_with`] remembering, per vertex, what its quantisation and the kernel gave: a
+/// vertex shared with an earlier triangle (the same f64 normal and depth) takes its quantised
+/// normal, depth and colour from `memo` and adds the counts the kernel made for it to `fc`,
+/// so values and counters are those of [`setup_with`]. `memo` must serve one `dp`, `fr` and
+/// `kernel` only (the owner keeps it with them).
+#[allow(clippy::too_many_arguments)]
+pub fn setup_memo(
+    dp: &mut Datapath,
+    fr: &Frame,
+    t: &ScreenTri,
+    sub_bits: u32,
+    cfg: &ShadeConfig,
+    counters: &mut SetupCounters,
+    kernel: &PixelKernel,
+    fc: &mut FastCounts,
+    memo: &mut VertexMemo,
+) -> Result<TriSetup, OverflowError> {
+    setup_impl(
+        dp,
+        fr,
+        t,
+        sub_bits,
+        cfg,
+        counters,
+        Some(kernel),
+        fc,
+        Some(memo),
+    )
+}
+
+/// One remembered vertex: the f64 bits it came from and what they gave.
+#[derive(Debug, Clone, Copy, Default)]
+struct MemoEntry {
+    /// Normal x, y, z and depth, as f64 bits.
+    key: [u64; 4],
+    /// The slot holds a vertex.
+    valid: bool,
+    /// Quantised depth.
+    z: i64,
+    /// Quantised normal.
+    vn: [i64; 3],
+    /// The kernel's vertex colour.
+    color: [i64; 3],
+    /// The kernel's counts for this vertex.
+    fc: FastCounts,
+}
+
+/// A direct-mapped memo of vertex quantisations and kernel colours for [`setup_memo`].
+#[derive(Debug, Clone)]
+pub struct VertexMemo {
+    entries: Vec<MemoEntry>,
+}
+
+/// log2 of the memo's slots: a few rows of a tessellated mesh.
+const MEMO_BITS: u32 = 10;
+
+impl Default for VertexMemo {
+    fn default() -> Self {
+        VertexMemo {
+            entries: vec![MemoEntry::default(); 1 << MEMO_BITS],
+        }
+    }
+}
+
+impl VertexMemo {
+    /// The slot of `key`.
+    #[inline]
+    fn slot(key: &[u64; 4]) -> usize {
+        let h = key[0] ^ key[1].rotate_left(21) ^ key[2].rotate_left(42) ^ key[3].rotate_left(7);
+        (h.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - MEMO_BITS)) as usize
+    }
+}
+
+/// Adds every count of `b` to `a` (exhaustive: a new field fails to compile here).
+#[inline]
+fn merge_fast(a: &mut FastCounts, b: &FastCounts) {
+    let FastCounts {
+        dot,
+        len2,
+        rsqrt,
+        scale,
+        vr,
+        pow,
+        kd_mul,
+        ks_mul,
+        acc,
+        convert,
+        roots,
+    } = b;
+    a.dot.merge(dot);
+    a.len2.merge(len2);
+    a.rsqrt.merge(rsqrt);
+    a.scale.merge(scale);
+    a.vr.merge(vr);
+    a.pow.merge(pow);
+    a.kd_mul.merge(kd_mul);
+    a.ks_mul.merge(ks_mul);
+    a.acc.merge(acc);
+    a.convert.merge(convert);
+    a.roots += roots;
+}
+
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn setup_impl(
+    dp: &mut Datapath,
+    fr: &Frame,
+    t: &ScreenTri,
+    sub_bits: u32,
+    cfg: &ShadeConfig,
+    counters: &mut SetupCounters,
+    kernel: Option<&PixelKernel>,
+    fc: &mut FastCounts,
+    mut memo: Option<&mut VertexMemo>,
+) -> Result<TriSetup, OverflowError> {
     let func = &dp.func;
     let (fmts, ri, rs, g) = (
         func.formats,
@@ -93,9 +205,43 @@ pub fn setup_with(
         ],
         sub_bits,
     );
-    let z = [0, 1, 2].map(|i| quantize(t.v[i].z, fmts.depth, ri));
-    let depth = Plane::setup(&geom, z, g, rs, &mut counters.div);
-    let vn = [0, 1, 2].map(|i| quantize3(t.v[i].normal, fmts.normal, ri));
+    let need_colors = matches!(cfg.method, Method::Gouraud | Method::Adaptive);
+    // The memo only holds what the kernel computed, so it serves methods with vertex colours.
+    if !need_colors || kernel.is_none() {
+        memo = None;
+    }
+    let mut z = [0i64; 3];
+    let mut vn = [[0i64; 3]; 3];
+    let mut colors = [[0i64; 3]; 3];
+    // Per vertex: its memo key and slot (filled on a miss), and whether it hit.
+    let mut keys = [[0u64; 4]; 3];
+    let mut slots = [0usize; 3];
+    let mut hit = [false; 3];
+    for i in 0..3 {
+        let v = &t.v[i];
+        if let Some(m) = memo.as_deref_mut() {
+            let key = [
+                v.normal.x.to_bits(),
+                v.normal.y.to_bits(),
+                v.normal.z.to_bits(),
+                v.z.to_bits(),
+            ];
+            let k = VertexMemo::slot(&key);
+            keys[i] = key;
+            let e = &m.entries[k];
+            if e.valid && e.key == key {
+                (z[i], vn[i], colors[i]) = (e.z, e.vn, e.color);
+                merge_fast(fc, &e.fc);
+                hit[i] = true;
+                continue;
+            }
+            slots[i] = k;
+        }
+        z[i] = quantize(v.z, fmts.depth, ri);
+        vn[i] = quantize3(v.normal, fmts.normal, ri);
+    }
+    let ps = PlaneSetup::new(&geom, g, rs);
+    let depth = ps.plane(z, &mut counters.div);
     let mut out = TriSetup {
         geom,
         class: Class::Phong,
@@ -105,11 +251,38 @@ pub fn setup_with(
         normal: [Plane::default(); 3],
         flat: [0; 3],
     };
-    let mut colors = [[0i64; 3]; 3];
-    let need_colors = matches!(cfg.method, Method::Gouraud | Method::Adaptive);
+    let vertex_color = |dp: &mut Datapath, n: [i64; 3], fc: &mut FastCounts| match kernel
+        .and_then(|k| k.vertex_color(n, fc))
+    {
+        Some(c) => Ok(c),
+        None => dp.vertex_color(n, fr),
+    };
     if need_colors {
         for i in 0..3 {
-            colors[i] = vertex_color(dp, vn[i])?;
+            if hit[i] {
+                continue;
+            }
+            match (memo.as_deref_mut(), kernel) {
+                (Some(m), Some(k)) => {
+                    let mut own = FastCounts::default();
+                    colors[i] = match k.vertex_color(vn[i], &mut own) {
+                        Some(c) => {
+                            merge_fast(fc, &own);
+                            m.entries[slots[i]] = MemoEntry {
+                                key: keys[i],
+                                valid: true,
+                                z: z[i],
+                                vn: vn[i],
+                                color: c,
+                                fc: own,
+                            };
+                            c
+                        }
+                        None => dp.vertex_color(vn[i], fr)?,
+                    };
+                }
+                _ => colors[i] = vertex_color(dp, vn[i], fc)?,
+            }
         }
     }
     out.class = match cfg.method {
@@ -127,7 +300,7 @@ pub fn setup_with(
         Class::Flat => {
             let c = if cfg.method == Method::Flat {
                 let face = quantize3(t.face_normal, fmts.normal, ri);
-                vertex_color(dp, face)?
+                vertex_color(dp, face, fc)?
             } else {
                 colors[0]
             };
@@ -135,24 +308,14 @@ pub fn setup_with(
         }
         Class::Gouraud => {
             for c in 0..3 {
-                out.color[c] = Plane::setup(
-                    &geom,
-                    [colors[0][c], colors[1][c], colors[2][c]],
-                    g,
-                    rs,
-                    &mut counters.div,
-                );
+                out.color[c] =
+                    ps.plane([colors[0][c], colors[1][c], colors[2][c]], &mut counters.div);
             }
         }
         Class::Phong => {
             for c in 0..3 {
-                out.normal[c] = Plane::setup(
-                    &geom,
-                    [vn[0][c], vn[1][c], vn[2][c]],
-                    g,
-                    rs,
-                    &mut counters.div,
-                );
+                out.normal[c] =
+                    ps.plane([vn[0][c], vn[1][c], vn[2][c]], &mut counters.div);
             }
         }
     }
