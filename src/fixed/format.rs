@@ -224,8 +224,9 @@ impl Format {
     #[inline]
     pub fn from_f64_try(self, x: f64, r: Rounding) -> Option<i64> {
         let y = x * pow2(self.frac_bits as i32);
-        // Also false for NaN.
-        if !(y.abs() < 4_611_686_018_427_387_904.0) {
+        // NaN fails this test too.
+        let in_range = y.abs() < 4_611_686_018_427_387_904.0;
+        if !in_range {
             return None;
         }
         let i = y as i64;
@@ -401,5 +402,93 @@ impl FromStr for Overflow {
                 "bad overflow policy \"{s}\": expected saturate or error"
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn from_f64_try_equals_from_f64() {
+        let formats: Vec<Format> = ["s1.16", "u0.24", "u8.8", "s1.14", "u1.0", "s20.40", "u2.60"]
+            .iter()
+            .map(|f| f.parse().expect("valid format"))
+            .collect();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let (mut taken, mut declined) = (0u32, 0u32);
+        let mut check = |f: Format, x: f64| {
+            for r in Rounding::ALL {
+                let (want, sat) = f.from_f64(x, r);
+                match f.from_f64_try(x, r) {
+                    Some(q) => {
+                        assert!(!sat && q == want, "{f} {x:e} {r}: {q} vs {want}");
+                        taken += 1;
+                    }
+                    None => {
+                        // Declined only where the checked path saturates or meets NaN/±∞ or
+                        // a value beyond 2^62 LSBs.
+                        let y = x * pow2(f.frac() as i32);
+                        let small = y.abs() < 4.6e18;
+                        assert!(sat || !small, "{f} {x:e} {r} declined");
+                        declined += 1;
+                    }
+                }
+            }
+        };
+        let specials = [
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE / 3.0,
+            1e-310,
+            1.0,
+            -1.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            1.0 - f64::EPSILON / 2.0,
+            -(1.0 - f64::EPSILON / 2.0),
+            4_611_686_018_427_387_904.0,
+            -4_611_686_018_427_387_904.0,
+            1e300,
+        ];
+        for &f in &formats {
+            for &x in &specials {
+                check(f, x);
+                check(f, x * f.lsb());
+            }
+            // Ties and near-ties in LSBs: k/2 and k/2 ± the smallest step.
+            for k in -40i64..=40 {
+                let t = k as f64 * 0.5 * f.lsb();
+                check(f, t);
+                check(f, f64::from_bits(t.to_bits() + 1));
+                if t != 0.0 {
+                    check(f, f64::from_bits(t.to_bits() - 1));
+                }
+            }
+            for _ in 0..20_000 {
+                // Random magnitudes around the format's range, random mantissas and signs.
+                let e = (next() % 80) as i32 - 70 + f.int_bits as i32;
+                let m = 1.0 + (next() >> 11) as f64 / (1u64 << 53) as f64;
+                let x = if next() & 1 == 0 { m } else { -m } * pow2(e);
+                check(f, x);
+                // Arbitrary bit patterns, including subnormals and NaNs.
+                check(f, f64::from_bits(next()));
+            }
+        }
+        assert!(taken > 100_000 && declined > 1_000, "{taken} {declined}");
     }
 }

@@ -91,7 +91,11 @@ fn dots_try(dp: &mut Datapath, fr: &Frame, vn: &[[i64; 3]; 3], face: [i64; 3]) -
     let op = dp.dot.fast_op()?;
     let (mut ok, mut inexact) = (true, 0u64);
     let mut dot = |x: [i64; 3], y: [i64; 3]| {
-        op.apply(x[0] * y[0] + x[1] * y[1] + x[2] * y[2], &mut ok, &mut inexact)
+        op.apply(
+            x[0] * y[0] + x[1] * y[1] + x[2] * y[2],
+            &mut ok,
+            &mut inexact,
+        )
     };
     let mut a = [0i64; 3];
     let mut b = [0i64; 3];
@@ -183,4 +187,70 @@ pub fn cone_gain(dp: &Datapath, fr: &Frame, vn: &[[i64; 3]; 3]) -> f64 {
     let b = b.clamp(0.0, 1.0);
     let m = m.clamp(0.0, 1.0);
     fr.ks_ii_max * (libm::pow(m, n_exp) - libm::pow(b, n_exp))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixed::Counters;
+    use crate::hw::Functional;
+    use crate::scene::builtin::build;
+
+    #[test]
+    fn fused_dots_equal_the_checked_dots() {
+        let scene = build("teapot").expect("built-in scene");
+        let err = Functional {
+            overflow: crate::fixed::Overflow::Error,
+            ..Functional::default()
+        };
+        for func in [Functional::default(), err] {
+            let dp = Datapath::new(&func, scene.material.n);
+            let fr = Frame::new(&scene, &func, &dp);
+            let fnm = func.formats.normal;
+            let mut seed = 0x1234_5678_9abc_def1u64;
+            let mut next = || {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                seed
+            };
+            let (mut fast, mut slow) = (0, 0);
+            for k in 0..20_000 {
+                // Unit-ish normals (in range), and raw values over the whole normal format
+                // (dot products beyond the dot format: saturation or error).
+                let span = if k % 2 == 0 {
+                    fnm.one_raw().expect("normal format holds 1") / 2
+                } else {
+                    fnm.max_raw()
+                };
+                let mut comp = || (next() % (2 * span as u64 + 1)) as i64 - span;
+                let vn = [
+                    [comp(), comp(), comp()],
+                    [comp(), comp(), comp()],
+                    [comp(), comp(), comp()],
+                ];
+                let face = [comp(), comp(), comp()];
+                let (mut a, mut b) = (dp.clone(), dp.clone());
+                let want = dots(&mut a, &fr, &vn, face);
+                match dots_try(&mut b, &fr, &vn, face) {
+                    Some(got) => {
+                        assert_eq!(Ok(got), want);
+                        fast += 1;
+                    }
+                    None => {
+                        assert_eq!(b.dot.counters(), Counters::default());
+                        slow += 1;
+                    }
+                }
+                if want.is_ok() {
+                    // A declined fused path is followed by the checked one: same counts.
+                    if b.dot.counters() == Counters::default() {
+                        dots(&mut b, &fr, &vn, face).expect("same as the first run");
+                    }
+                    assert_eq!(a.dot.counters(), b.dot.counters());
+                }
+            }
+            assert!(fast > 1_000 && slow > 1_000, "{fast} {slow}");
+        }
+    }
 }

@@ -186,6 +186,8 @@ pub struct PlaneSetup {
     ey: i64,
     /// Largest bit length of the attribute deltas the fast path takes (negative: none).
     max_abits: i32,
+    /// Largest bit length of a0 it takes: the checked path's i128 `a0·D·2^G` must not wrap.
+    max_a0bits: i32,
     /// The rounding as [`round_consts`].
     rk: i64,
     /// See `rk`.
@@ -209,7 +211,7 @@ impl PlaneSetup {
             && (1..1i64 << 62).contains(&t.area2)
             && dv.iter().all(|v| v.unsigned_abs() < 1 << 40)
             && t.anchor == (x0 >> s, y0 >> s);
-        let (ex, ey, max_abits) = if geo_ok {
+        let (ex, ey, max_abits, max_a0bits) = if geo_ok {
             // cx − x0 with cx = (x0 >> S << S) + half: half minus x0's sub-pixel bits.
             let (half, mask) = (1i64 << (s - 1), (1i64 << s) - 1);
             let ex = half - (x0 & mask);
@@ -218,9 +220,11 @@ impl PlaneSetup {
             let bg = 64 - m.leading_zeros() as i32;
             // |numx|, |numy| < 2^(ba+bg+1); numx·2^(S+G) and (numx·ex + numy·ey)·2^G (|ex|,
             // |ey| ≤ 2^(S−1)) are then below 2^(ba+bg+1+S+G) ≤ 2^62.
-            (ex, ey, 61 - bg - s as i32 - g as i32)
+            // |a0·D·2^G| < 2^(bits(a0) + bits(D) + G) ≤ 2^125, plus the 2^62 bound above.
+            let bd = 64 - t.area2.leading_zeros() as i32;
+            (ex, ey, 61 - bg - s as i32 - g as i32, 125 - bd - g as i32)
         } else {
-            (0, 0, -1)
+            (0, 0, -1, -1)
         };
         PlaneSetup {
             geom: *t,
@@ -230,6 +234,7 @@ impl PlaneSetup {
             ex,
             ey,
             max_abits,
+            max_a0bits,
             rk: round_consts(r).0,
             odd: round_consts(r).1,
         }
@@ -251,7 +256,8 @@ impl PlaneSetup {
         let da1 = a[1].checked_sub(a[0])?;
         let da2 = a[2].checked_sub(a[0])?;
         let ba = 64 - (da1.unsigned_abs() | da2.unsigned_abs()).leading_zeros() as i32;
-        if ba > self.max_abits {
+        let b0 = 64 - a[0].unsigned_abs().leading_zeros() as i32;
+        if ba > self.max_abits || b0 > self.max_a0bits {
             return None;
         }
         let [dx1, dx2, dy1, dy2] = self.dv;
@@ -329,6 +335,114 @@ mod tests {
                 let (n, d) = (n >> 34, (d >> 34).max(1));
                 check(2 * n * d + d, 2 * d);
             }
+        }
+    }
+
+    /// Runs both paths on one case: same plane and counts; returns whether the fast path took
+    /// it.
+    fn compare(t: &TriGeom, a: [i64; 3], g: u32, r: Rounding) -> bool {
+        let mut c0 = Counters::default();
+        let want = Plane::setup(t, a, g, r, &mut c0);
+        let ps = PlaneSetup::new(t, g, r);
+        let mut c1 = Counters::default();
+        assert_eq!(ps.plane(a, &mut c1), want, "{t:?} {a:?} g={g} {r}");
+        assert_eq!(c1, c0, "{t:?} {a:?} g={g} {r}");
+        let mut c2 = Counters::default();
+        let fast = ps.plane_try(a, &mut c2);
+        if fast.is_none() {
+            assert_eq!(
+                c2,
+                Counters::default(),
+                "a declined fast path counts nothing"
+            );
+        }
+        fast.is_some()
+    }
+
+    #[test]
+    fn fast_plane_setup_equals_the_checked_setup() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let (mut taken, mut declined, mut saturated) = (0, 0, 0);
+        for k in 0..60_000u32 {
+            let s = 1 + (next() % 8) as u32;
+            let g = [0, 1, 8, 16, 24, 40][(next() % 6) as usize];
+            let r = Rounding::ALL[(next() % 3) as usize];
+            // Coordinates from tiny to guard-band sized, some negative.
+            let cb = 2 + (next() % 22) as u32;
+            let mut coord = || (next() as i64) >> (64 - cb);
+            let v = [(coord(), coord()), (coord(), coord()), (coord(), coord())];
+            let mut t = TriGeom::new(v, s);
+            if t.area2 <= 0 {
+                t = TriGeom::new([v[0], v[2], v[1]], s);
+                if t.area2 <= 0 {
+                    continue;
+                }
+            }
+            // Attribute values of every width up to 61 bits, and equal or near-equal ones.
+            let ab = 1 + (next() % 61) as u32;
+            let mut val = || (next() as i64) >> (64 - ab);
+            let a = match k % 4 {
+                0 => [val(), val(), val()],
+                1 => {
+                    let b = val();
+                    [b, b, b]
+                }
+                2 => {
+                    let b = val() >> 1;
+                    [b, b + 1, b - 1]
+                }
+                _ => [val(), 0, val()],
+            };
+            let mut c = Counters::default();
+            Plane::setup(&t, a, g, r, &mut c);
+            saturated += c.saturations;
+            if compare(&t, a, g, r) {
+                taken += 1;
+            } else {
+                declined += 1;
+            }
+        }
+        assert!(taken > 10_000 && declined > 1_000, "{taken} {declined}");
+        assert!(saturated > 0, "some cases must saturate");
+    }
+
+    #[test]
+    fn fast_plane_setup_edge_cases() {
+        let s = 4;
+        for r in Rounding::ALL {
+            // Exact ties: D = 2, odd numerators (HalfEven vs HalfUp differ).
+            let t = TriGeom::new([(0, 0), (2, 0), (0, 1)], s);
+            assert_eq!(t.area2, 2);
+            for a0 in -3..=3 {
+                for a1 in -3..=3 {
+                    for a2 in -3..=3 {
+                        for g in [0, 1, 2] {
+                            assert!(compare(&t, [a0, a1, a2], g, r));
+                        }
+                    }
+                }
+            }
+            // A0 saturating on the fast path: a large a0 shifted by G.
+            let t = TriGeom::new([(5, 7), (900, 30), (40, 700)], s);
+            let big = (1i64 << 60) - 3;
+            assert!(compare(&t, [big, big, big], 16, r));
+            assert!(compare(&t, [-big, -big, -big + 1], 16, r));
+            // Past the budget: the checked path.
+            assert!(!compare(&t, [0, 1 << 50, -(1 << 50)], 16, r));
+            // An anchor that is not vertex 0's pixel (hand-built geometry): the checked path.
+            let mut odd = t;
+            odd.anchor = (odd.anchor.0 + 1, odd.anchor.1);
+            assert!(!compare(&odd, [1, 2, 3], 16, r));
+            // Negative sub-pixel coordinates.
+            let t = TriGeom::new([(-37, -5), (-3, -40), (20, 30)], s);
+            assert!(t.area2 > 0);
+            assert!(compare(&t, [1000, -2000, 77], 16, r));
         }
     }
 

@@ -308,16 +308,134 @@ fn setup_impl(
         }
         Class::Gouraud => {
             for c in 0..3 {
-                out.color[c] =
-                    ps.plane([colors[0][c], colors[1][c], colors[2][c]], &mut counters.div);
+                out.color[c] = ps.plane(
+                    [colors[0][c], colors[1][c], colors[2][c]],
+                    &mut counters.div,
+                );
             }
         }
         Class::Phong => {
             for c in 0..3 {
-                out.normal[c] =
-                    ps.plane([vn[0][c], vn[1][c], vn[2][c]], &mut counters.div);
+                out.normal[c] = ps.plane([vn[0][c], vn[1][c], vn[2][c]], &mut counters.div);
             }
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixed::Rounding;
+    use crate::hw::Functional;
+    use crate::scene::builtin::build;
+    use crate::scene::screen::{project, ProjectConfig};
+    use crate::shade::{ClassifierKind, Normalize};
+
+    /// Sets up every triangle of `scene` twice over (the second pass all memo hits) with
+    /// [`setup_with`] and [`setup_memo`]: the same set-ups, unit counters and division counts.
+    fn memo_equals_setup_with(scene: &str, func: &Functional, cfg: &ShadeConfig) {
+        let scene = build(scene).expect("built-in scene");
+        let screen = project(
+            &scene,
+            &ProjectConfig {
+                subpixel_bits: func.subpixel_bits,
+                guard_band_px: func.guard_band_px,
+            },
+        );
+        let dp = Datapath::new(func, scene.material.n);
+        let fr = Frame::new(&scene, func, &dp);
+        let k = dp.pixel_kernel(&fr).expect("the kernel applies");
+        let (mut da, mut db) = (dp.clone(), dp.clone());
+        let (mut sa, mut sb) = (SetupCounters::default(), SetupCounters::default());
+        let mut memo = VertexMemo::default();
+        let sub = screen.subpixel_bits;
+        assert!(screen.tris.len() > 100);
+        for _ in 0..2 {
+            for t in &screen.tris {
+                let (mut fa, mut fb) = (FastCounts::default(), FastCounts::default());
+                let a = setup_with(&mut da, &fr, t, sub, cfg, &mut sa, Some(&k), &mut fa);
+                let b = setup_memo(&mut db, &fr, t, sub, cfg, &mut sb, &k, &mut fb, &mut memo);
+                assert_eq!(a, b, "{cfg:?}");
+                da.add_fast_counts(&fa);
+                db.add_fast_counts(&fb);
+            }
+        }
+        assert_eq!(da.unit_counters(), db.unit_counters(), "{cfg:?}");
+        assert_eq!(sa.div, sb.div, "{cfg:?}");
+        assert!(sa.div.ops > 0);
+    }
+
+    #[test]
+    fn vertex_memo_changes_nothing() {
+        let mut trunc = Functional::default();
+        (trunc.rounding.input, trunc.rounding.setup) = (Rounding::Truncate, Rounding::HalfUp);
+        for func in [Functional::default(), trunc] {
+            for method in [
+                Method::Adaptive,
+                Method::Gouraud,
+                Method::Phong,
+                Method::Flat,
+            ] {
+                for classifier in [ClassifierKind::Thesis, ClassifierKind::Cone] {
+                    let cfg = ShadeConfig {
+                        method,
+                        normalize: Normalize::Znorm,
+                        classifier,
+                    };
+                    for scene in ["teapot", "sphere"] {
+                        memo_equals_setup_with(scene, &func, &cfg);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn merge_fast_adds_every_count() {
+        let c = |k: u64| Counters {
+            ops: k,
+            saturations: k + 1,
+            inexact: k + 2,
+        };
+        let b = FastCounts {
+            dot: c(1),
+            len2: c(2),
+            rsqrt: c(3),
+            scale: c(4),
+            vr: c(5),
+            pow: c(6),
+            kd_mul: c(7),
+            ks_mul: c(8),
+            acc: c(9),
+            convert: c(10),
+            roots: 11,
+        };
+        let mut a = b;
+        merge_fast(&mut a, &b);
+        let twice = |x: Counters| Counters {
+            ops: 2 * x.ops,
+            saturations: 2 * x.saturations,
+            inexact: 2 * x.inexact,
+        };
+        assert_eq!(
+            format!("{a:?}"),
+            format!(
+                "{:?}",
+                FastCounts {
+                    dot: twice(b.dot),
+                    len2: twice(b.len2),
+                    rsqrt: twice(b.rsqrt),
+                    scale: twice(b.scale),
+                    vr: twice(b.vr),
+                    pow: twice(b.pow),
+                    kd_mul: twice(b.kd_mul),
+                    ks_mul: twice(b.ks_mul),
+                    acc: twice(b.acc),
+                    convert: twice(b.convert),
+                    roots: 22,
+                }
+            )
+        );
+    }
 }
