@@ -18,7 +18,7 @@ use crate::shade::datapath::{
 };
 use crate::shade::frame::Frame;
 use crate::shade::plane::{Plane, TriGeom};
-use crate::shade::setup::{setup_with, SetupCounters, TriSetup};
+use crate::shade::setup::{setup_memo, setup_with, SetupCounters, TriSetup, VertexMemo};
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize, ShadeConfig};
 
@@ -159,17 +159,33 @@ pub fn render(
     let mut memo = kernel.as_ref().filter(|_| uses_phong).map(|k| k.memo(&dp));
     let mut nodes: Vec<[i64; 3]> = Vec::new();
     let mut row_normals: Vec<[i64; 3]> = Vec::new();
+    // Shared vertices take their quantised values from the memo (the same values and
+    // counts as computing them again), as in the device's setup unit.
+    let mut vmemo = VertexMemo::default();
     for t in &screen.tris {
-        let s = setup_with(
-            &mut dp,
-            &fr,
-            t,
-            screen.subpixel_bits,
-            cfg,
-            &mut sc,
-            kernel.as_ref(),
-            &mut fc,
-        )?;
+        let s = match kernel.as_ref() {
+            Some(k) => setup_memo(
+                &mut dp,
+                &fr,
+                t,
+                screen.subpixel_bits,
+                cfg,
+                &mut sc,
+                k,
+                &mut fc,
+                &mut vmemo,
+            )?,
+            None => setup_with(
+                &mut dp,
+                &fr,
+                t,
+                screen.subpixel_bits,
+                cfg,
+                &mut sc,
+                None,
+                &mut fc,
+            )?,
+        };
         match s.class {
             Class::Flat => {
                 stats.triangles.shaded_flat += 1;
