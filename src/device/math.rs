@@ -7,9 +7,12 @@
 //! erroring as configured). [`Math::flush`] adds the fast counts to the units before the
 //! statistics are read.
 
-use crate::fixed::round::{round_shift, round_shift_i64, Rounder};
+use crate::fixed::mode::{HalfEven, HalfUp, Trunc};
+use crate::fixed::round::{round_shift, round_shift_i64, FastOp, Rounder};
 use crate::fixed::{Counters, Format, OverflowError, Rounding};
-use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
+use crate::shade::datapath::{
+    ConstRound, Datapath, DynRound, FastCounts, KernelTally, PhongMemo, PixelKernel,
+};
 use crate::shade::frame::Frame;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
 
@@ -44,8 +47,10 @@ fn requant64(v: i64, from: u32, to: Format, r: Rounding) -> Option<(i64, bool)> 
 pub struct Conv {
     shift: u32,
     r: Rounding,
-    /// The i64 rounder (valid when `shift ≤ 63`).
-    rounder: Option<Rounder>,
+    /// The i64 rounder (used when `fast`).
+    rounder: Rounder,
+    /// `shift ≤ 63`: the i64 rounder is `round_shift` for every i64 value.
+    fast: bool,
     lo: i64,
     hi: i64,
 }
@@ -56,7 +61,8 @@ impl Conv {
         Conv {
             shift,
             r,
-            rounder: (shift <= 63).then(|| Rounder::new(shift, r)),
+            rounder: Rounder::new(shift.min(63), r),
+            fast: shift <= 63,
             lo,
             hi,
         }
@@ -65,11 +71,23 @@ impl Conv {
     /// The converted value; `sat` counts a clamp.
     #[inline(always)]
     pub fn apply(&self, v: i128, sat: &mut u64) -> i64 {
-        // The i64 rounder is `round_shift` for every i64, so only the width is checked.
-        let q = match self.rounder {
-            Some(rd) if v as i64 as i128 == v => rd.round(v as i64).0 as i128,
-            _ => round_shift(v, self.shift, self.r),
-        };
+        let w = v as i64;
+        if self.fast && w as i128 == v {
+            // Branch-free clamp: lo ≤ hi for every conversion built by `Math::new`.
+            let q = self.rounder.round(w).0;
+            let c = q.max(self.lo).min(self.hi);
+            *sat += (c != q) as u64;
+            c
+        } else {
+            self.apply_wide(v, sat)
+        }
+    }
+
+    /// [`Conv::apply`] for values beyond i64 (or shifts beyond 63 bits).
+    #[cold]
+    #[inline(never)]
+    fn apply_wide(&self, v: i128, sat: &mut u64) -> i64 {
+        let q = round_shift(v, self.shift, self.r);
         if q < self.lo as i128 {
             *sat += 1;
             self.lo
@@ -82,22 +100,154 @@ impl Conv {
     }
 }
 
+/// The z-recurrence from z_1 on for one cosine `c`: everything a plan computes after the dot
+/// product depends on `c` alone (the span length only caps the depth), so it is computed
+/// once per frame and cosine, up to the stopping level.
+#[derive(Debug, Clone, Copy)]
+struct ZChain {
+    /// The stopping level k* (the smallest k with `reached(z_(k+1))`), or [`NO_STOP`].
+    stop: u8,
+    /// Levels whose reciprocal and next square root are known (every step of a plan of at
+    /// most this many levels is here; deeper plans take the computing path).
+    known: u8,
+    /// Rounding events of the i-th square root's argument conversion (bit i; bit 0: z_1).
+    conv: u16,
+    /// Rounding events of the i-th square root (bit i).
+    sqrt: u16,
+    /// Rounding events of level k's reciprocal (bit k − 1).
+    recip: u16,
+    /// `recips[k]` = 1/z_k for k in 1..=known, 0 elsewhere.
+    recips: [i64; MAX_LEVELS + 1],
+}
+
+/// [`ZChain::stop`] when ε is not reached within [`MAX_LEVELS`] levels (or a step declined).
+const NO_STOP: u8 = u8::MAX;
+/// [`ZMemo::index`] entry of a cosine whose first step declines (the checked plan runs).
+const NO_CHAIN: u32 = u32::MAX;
+/// Largest cosine range memoised (entries).
+const ZMEMO_MAX: i64 = 1 << 20;
+
+/// The frame's z-recurrence chains by cosine.
+#[derive(Debug, Clone)]
+struct ZMemo {
+    /// The cosine of index 0: the frame's fallback cosine (smaller ones never plan).
+    base: i64,
+    /// The frame's 2ε the chains stop at.
+    two_eps: i64,
+    /// By `c − base`: 0 not yet computed, [`NO_CHAIN`], else the chain's index + 1.
+    index: Vec<u32>,
+    chains: Vec<ZChain>,
+}
+
+impl ZMemo {
+    /// The memo for frame `fr`, where its cosine range is small enough.
+    fn new(dp: &Datapath, fr: &Frame) -> Option<ZMemo> {
+        let hi = dp.func.formats.dot.max_raw();
+        let size = hi.checked_sub(fr.fallback_cos)?.checked_add(1)?;
+        (1..=ZMEMO_MAX).contains(&size).then(|| ZMemo {
+            base: fr.fallback_cos,
+            two_eps: fr.znorm_two_eps,
+            index: vec![0; size as usize],
+            chains: Vec::new(),
+        })
+    }
+}
+
+/// The chain for cosine `c ≥ fr.fallback_cos` by the units' i64 paths, in the checked plan's
+/// order; `None` when the first square root declines.
+fn build_chain(dp: &Datapath, fr: &Frame, c: i64) -> Option<ZChain> {
+    let fd = dp.func.formats.dot.frac();
+    let fz = dp.func.formats.znorm_z.frac();
+    if fd > 60 || fz > 60 {
+        return None;
+    }
+    let zin = dp.zsqrt.in_format();
+    let rn = dp.func.rounding.normalize;
+    let step = |v: i64, from: u32| -> Option<(i64, bool, bool)> {
+        let (arg, ai) = requant64(v, from, zin, rn)?;
+        let (z, zi) = dp.zsqrt.sqrt_try(arg)?;
+        Some((z, ai, zi))
+    };
+    let mut ch = ZChain {
+        stop: NO_STOP,
+        known: 0,
+        conv: 0,
+        sqrt: 0,
+        recip: 0,
+        recips: [0; MAX_LEVELS + 1],
+    };
+    let (mut z, ai, zi) = step(((2i64 << fd) + 2 * c).max(0), fd)?;
+    ch.conv |= ai as u16;
+    ch.sqrt |= zi as u16;
+    let mut k = 0usize;
+    loop {
+        if znorm::reached(fr, z) {
+            ch.stop = k as u8;
+            break;
+        }
+        if k == MAX_LEVELS {
+            break;
+        }
+        let Some((r, ri)) = dp.zrecip.recip_try(z) else {
+            break;
+        };
+        let Some((zn, ai, zi)) = step((2i64 << fz) + z, fz) else {
+            break;
+        };
+        k += 1;
+        ch.recips[k] = r;
+        ch.recip |= (ri as u16) << (k - 1);
+        ch.conv |= (ai as u16) << k;
+        ch.sqrt |= (zi as u16) << k;
+        z = zn;
+    }
+    ch.known = k as u8;
+    Some(ch)
+}
+
 /// One lane's datapath with its fast kernels and their pending counts.
 #[derive(Debug, Clone)]
 pub struct Math {
     /// The checked units and their counters.
     pub dp: Datapath,
     kernel: Option<PixelKernel>,
+    /// The kernel's memo tables (present with the kernel).
+    memo: Option<PhongMemo>,
+    /// The kernel's rounding where [`ConstRound`] computes it.
+    uniform: Option<Rounding>,
+    /// The memo kernels' pending counts.
+    tally: KernelTally,
     fc: FastCounts,
     zlerp: Counters,
     zadd: Counters,
     znode: Counters,
+    zsqrt: Counters,
+    zrecip: Counters,
+    /// The lerp's multiplier and adder stages (with the adder's alignments), where both are
+    /// on their i64 paths.
+    lerp_ops: Option<(FastOp, FastOp, u32, u32)>,
+    /// The node multiplier's stage, where it is on its i64 path.
+    node_op: Option<FastOp>,
+    zmemo: Option<ZMemo>,
     /// Depth conversion.
     pub zconv: Conv,
     /// Gouraud colour conversion (to 8 bits).
     pub cconv: Conv,
     /// Normal-component conversion.
     pub nconv: Conv,
+}
+
+/// Runs a memo kernel method with the kernel's rounding as compile-time constants where
+/// [`PixelKernel::uniform_rounding`] allows it.
+macro_rules! by_rounding {
+    ($u:expr, $k:ident . $f:ident ( $($a:expr),* )) => {
+        match $u {
+            Some(Rounding::HalfEven) => $k.$f::<ConstRound<HalfEven>>($($a),*),
+            Some(Rounding::HalfUp) => $k.$f::<ConstRound<HalfUp>>($($a),*),
+            Some(Rounding::Truncate) => $k.$f::<ConstRound<Trunc>>($($a),*),
+            None => $k.$f::<DynRound>($($a),*),
+        }
+    };
 }
 
 impl Math {
@@ -110,13 +260,28 @@ impl Math {
         let zconv = Conv::new(g, ri, 0, fm.depth.max_raw());
         let cconv = Conv::new(g + fm.color.frac(), ri, 0, 255);
         let nconv = Conv::new(g, ri, fm.normal.min_raw(), fm.normal.max_raw());
+        let kernel = dp.pixel_kernel(fr);
+        let memo = kernel.as_ref().map(|k| k.memo_dev(&dp));
+        let uniform = kernel.as_ref().and_then(|k| k.uniform_rounding());
+        let lerp_ops = match (dp.zlerp.fast_op(), dp.zadd.fast_op()) {
+            (Some(m), Some((a, sa, sb))) => Some((m, a, sa, sb)),
+            _ => None,
+        };
         Math {
-            kernel: dp.pixel_kernel(fr),
-            dp,
+            kernel,
+            memo,
+            uniform,
+            tally: KernelTally::default(),
             fc: FastCounts::default(),
             zlerp: Counters::default(),
             zadd: Counters::default(),
             znode: Counters::default(),
+            zsqrt: Counters::default(),
+            zrecip: Counters::default(),
+            lerp_ops,
+            node_op: dp.znode.fast_op(),
+            zmemo: ZMemo::new(&dp, fr),
+            dp,
             zconv,
             cconv,
             nconv,
@@ -126,81 +291,107 @@ impl Math {
     /// [`Datapath::normalize_exact`].
     #[inline]
     pub fn normalize(&mut self, n: [i64; 3]) -> Result<[i64; 3], OverflowError> {
-        let fast = match &self.kernel {
-            Some(k) => k.normalize(n, &mut self.fc),
-            None => self.dp.normalize_fast(n, &mut self.fc),
+        let fast = match (&self.kernel, &mut self.memo) {
+            (Some(k), Some(m)) => {
+                let t = &mut self.tally;
+                by_rounding!(self.uniform, k.normalize_memo(n, m, t))
+            }
+            (Some(k), None) => k.normalize(n, &mut self.fc),
+            (None, _) => self.dp.normalize_fast(n, &mut self.fc),
         };
         match fast {
             Some(u) => Ok(u),
-            None => self.dp.normalize_exact(n),
+            None => self.normalize_checked(n),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn normalize_checked(&mut self, n: [i64; 3]) -> Result<[i64; 3], OverflowError> {
+        self.dp.normalize_exact(n)
     }
 
     /// [`Datapath::pixel_color`].
     #[inline]
     pub fn color(&mut self, n: [i64; 3], fr: &Frame) -> Result<([u8; 3], bool), OverflowError> {
-        let fast = match &self.kernel {
-            Some(k) => k.color(n, &mut self.fc),
-            None => self.dp.pixel_color_fast(n, fr, &mut self.fc),
+        let fast = match (&self.kernel, &mut self.memo) {
+            (Some(k), Some(m)) if k.lin_safe() => {
+                let t = &mut self.tally;
+                by_rounding!(self.uniform, k.color_dev(n, m, t))
+            }
+            (Some(k), _) => k.color(n, &mut self.fc),
+            (None, _) => self.dp.pixel_color_fast(n, fr, &mut self.fc),
         };
         match fast {
             Some(r) => Ok(r),
-            None => self.dp.pixel_color(n, fr),
+            None => self.color_checked(n, fr),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn color_checked(&mut self, n: [i64; 3], fr: &Frame) -> Result<([u8; 3], bool), OverflowError> {
+        self.dp.pixel_color(n, fr)
     }
 
     /// [`crate::shade::znorm::lerp`].
     #[inline]
     pub fn lerp(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
-        let dp = &self.dp;
-        let mut out = [0i64; 3];
-        let (mut e0, mut e1) = (0u64, 0u64);
-        let mut ok = true;
-        for c in 0..3 {
-            match dp.zlerp.mul_try(nr[c] - nl[c], u) {
-                Some((d, i0)) => match dp.zadd.add_try(nl[c], d) {
-                    Some((s, i1)) => {
-                        out[c] = s;
-                        e0 += i0 as u64;
-                        e1 += i1 as u64;
-                    }
-                    None => ok = false,
-                },
-                None => ok = false,
+        if let Some((m, a, sa, sb)) = &self.lerp_ops {
+            // Wrapping: a value out of range has already cleared `ok`.
+            let mut ok = true;
+            let (mut e0, mut e1) = (0u64, 0u64);
+            let mut out = [0i64; 3];
+            for c in 0..3 {
+                let d = m.apply(nr[c].wrapping_sub(nl[c]).wrapping_mul(u), &mut ok, &mut e0);
+                out[c] = a.apply(
+                    nl[c].wrapping_shl(*sa).wrapping_add(d.wrapping_shl(*sb)),
+                    &mut ok,
+                    &mut e1,
+                );
+            }
+            if ok {
+                self.zlerp.ops += 3;
+                self.zlerp.inexact += e0;
+                self.zadd.ops += 3;
+                self.zadd.inexact += e1;
+                return Ok(out);
             }
         }
-        if ok {
-            self.zlerp.ops += 3;
-            self.zlerp.inexact += e0;
-            self.zadd.ops += 3;
-            self.zadd.inexact += e1;
-            return Ok(out);
-        }
-        crate::shade::znorm::lerp(&mut self.dp, nl, nr, u)
+        self.lerp_checked(nl, nr, u)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn lerp_checked(
+        &mut self,
+        nl: [i64; 3],
+        nr: [i64; 3],
+        u: i64,
+    ) -> Result<[i64; 3], OverflowError> {
+        znorm::lerp(&mut self.dp, nl, nr, u)
     }
 
     /// [`crate::shade::znorm::node`].
     #[inline]
     pub fn node(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
-        let dp = &self.dp;
-        let mut out = [0i64; 3];
-        let mut e = 0u64;
-        let mut ok = true;
-        for c in 0..3 {
-            match dp.znode.mul_try(l[c] + r[c], w) {
-                Some((v, i)) => {
-                    out[c] = v;
-                    e += i as u64;
-                }
-                None => ok = false,
+        if let Some(m) = &self.node_op {
+            let mut ok = true;
+            let mut e = 0u64;
+            let out = [0, 1, 2].map(|c| m.apply(l[c].wrapping_add(r[c]).wrapping_mul(w), &mut ok, &mut e));
+            if ok {
+                self.znode.ops += 3;
+                self.znode.inexact += e;
+                return Ok(out);
             }
         }
-        if ok {
-            self.znode.ops += 3;
-            self.znode.inexact += e;
-            return Ok(out);
-        }
-        crate::shade::znorm::node(&mut self.dp, l, r, w)
+        self.node_checked(l, r, w)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn node_checked(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
+        znorm::node(&mut self.dp, l, r, w)
     }
 
     /// [`crate::shade::znorm::plan`]: the same plan and counts on the units' i64 paths,
@@ -213,12 +404,104 @@ impl Math {
         nb: [i64; 3],
         len: u32,
     ) -> Result<ZPlan, OverflowError> {
+        let mut p = ZPlan {
+            levels: 0,
+            fallback: None,
+            recips: [0; MAX_LEVELS + 1],
+        };
+        self.plan_into(fr, na, nb, len, &mut p)?;
+        Ok(p)
+    }
+
+    /// [`Math::plan`] written into `out` (no plan is moved): the frame's chain for the ends'
+    /// cosine where it is known deep enough (computed on first use), else the steps one by
+    /// one ([`Math::plan`]'s paths). `out` is unspecified after an error.
+    #[inline]
+    pub fn plan_into(
+        &mut self,
+        fr: &Frame,
+        na: [i64; 3],
+        nb: [i64; 3],
+        len: u32,
+        out: &mut ZPlan,
+    ) -> Result<(), OverflowError> {
         if len > 1 {
+            if let Some((c, dot_ie)) = self.dp.dot.dot_try(na, nb) {
+                if c < fr.fallback_cos {
+                    self.fc.dot.ops += 1;
+                    self.fc.dot.inexact += dot_ie as u64;
+                    out.levels = 0;
+                    out.fallback = Some(Fallback::Antiparallel);
+                    out.recips = [0; MAX_LEVELS + 1];
+                    return Ok(());
+                }
+                if let Some(i) = self.chain(fr, c) {
+                    let kmax = znorm::max_levels(len);
+                    let zm = self.zmemo.as_ref().expect("a chain index comes from the memo");
+                    let ch = &zm.chains[i];
+                    let (l, fallback) = if ch.stop as u32 <= kmax {
+                        (ch.stop as u32, None)
+                    } else if ch.known as u32 >= kmax {
+                        (kmax, Some(Fallback::DepthLimit))
+                    } else {
+                        (u32::MAX, None)
+                    };
+                    if l != u32::MAX {
+                        let fc = &mut self.fc;
+                        fc.dot.ops += 1;
+                        fc.dot.inexact += dot_ie as u64;
+                        let roots = (1u32 << (l + 1)) - 1;
+                        let recips = (1u32 << l) - 1;
+                        fc.convert.inexact += (ch.conv as u32 & roots).count_ones() as u64;
+                        fc.roots += l as u64 + 1;
+                        self.zsqrt.ops += l as u64 + 1;
+                        self.zsqrt.inexact += (ch.sqrt as u32 & roots).count_ones() as u64;
+                        self.zrecip.ops += l as u64;
+                        self.zrecip.inexact += (ch.recip as u32 & recips).count_ones() as u64;
+                        out.levels = if fallback.is_none() { l } else { 0 };
+                        out.fallback = fallback;
+                        for (k, (o, &r)) in out.recips.iter_mut().zip(&ch.recips).enumerate() {
+                            *o = r & -((k as u32 <= l) as i64);
+                        }
+                        return Ok(());
+                    }
+                }
+            }
             if let Some(p) = self.plan_fast(fr, na, nb, len) {
-                return Ok(p);
+                *out = p;
+                return Ok(());
             }
         }
-        znorm::plan(&mut self.dp, fr, na, nb, len)
+        *out = znorm::plan(&mut self.dp, fr, na, nb, len)?;
+        Ok(())
+    }
+
+    /// The index of the frame's chain for cosine `c ≥ fr.fallback_cos`, computing it on
+    /// first use; `None` without a memo or where the chain's first step declines.
+    #[inline]
+    fn chain(&mut self, fr: &Frame, c: i64) -> Option<usize> {
+        let dp = &self.dp;
+        let zm = self.zmemo.as_mut()?;
+        if fr.fallback_cos != zm.base || fr.znorm_two_eps != zm.two_eps {
+            return None;
+        }
+        let e = zm.index.get_mut(c.wrapping_sub(zm.base) as usize)?;
+        match *e {
+            0 => {}
+            NO_CHAIN => return None,
+            i => return Some(i as usize - 1),
+        }
+        match build_chain(dp, fr, c) {
+            Some(ch) => {
+                zm.chains.push(ch);
+                *e = zm.chains.len() as u32;
+                Some(zm.chains.len() - 1)
+            }
+            None => {
+                *e = NO_CHAIN;
+                None
+            }
+        }
     }
 
     /// The checked plan's steps in the same order, each by its unit's `*_try`; counts are
@@ -312,13 +595,19 @@ impl Math {
 
     /// Adds the pending fast counts to the units (idempotent: the pending counts are zeroed).
     pub fn flush(&mut self) {
+        self.tally.commit(&mut self.fc);
         self.dp.add_fast_counts(&self.fc);
         self.dp.zlerp.add_fast_counts(&self.zlerp);
         self.dp.zadd.add_fast_counts(&self.zadd);
         self.dp.znode.add_fast_counts(&self.znode);
+        self.dp.zsqrt.add_fast_counts(&self.zsqrt);
+        self.dp.zrecip.add_fast_counts(&self.zrecip);
+        self.tally = KernelTally::default();
         self.fc = FastCounts::default();
         self.zlerp = Counters::default();
         self.zadd = Counters::default();
         self.znode = Counters::default();
+        self.zsqrt = Counters::default();
+        self.zrecip = Counters::default();
     }
 }

@@ -33,8 +33,6 @@ pub struct SpanSlot {
     pub plan: ZPlan,
     /// Nodes by finest-level position (only the needed ones are valid).
     pub nodes: Vec<[i64; 3]>,
-    mark: Vec<u32>,
-    gen: u32,
 }
 
 /// A ring of span slots.
@@ -57,8 +55,6 @@ impl Slots {
                 recips: [0; MAX_LEVELS + 1],
             },
             nodes: vec![[0; 3]; max_nodes],
-            mark: vec![0; max_nodes],
-            gen: 0,
         };
         Slots {
             s: vec![slot; SLOTS],
@@ -310,19 +306,19 @@ impl ZnormSeq {
         let slot = &mut self.slots.s[t.slot as usize];
         slot.na = m.normalize(nl)?;
         slot.nb = if len > 0 { m.normalize(nr)? } else { slot.na };
-        let plan = m.plan(cx.fr, slot.na, slot.nb, len)?;
-        slot.plan = plan;
+        m.plan_into(cx.fr, slot.na, slot.nb, len, &mut slot.plan)?;
+        let (levels, fallback) = (slot.plan.levels, slot.plan.fallback);
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {
             clock: cn,
             count: if len > 0 { 2 } else { 1 },
             chain: false,
         };
-        let level_ops = match plan.fallback {
+        let level_ops = match fallback {
             Some(Fallback::EndsOnly) => 0,
             Some(Fallback::Antiparallel) => 1,
             Some(Fallback::DepthLimit) => 1 + znorm::max_levels(len),
-            None => 1 + plan.levels,
+            None => 1 + levels,
         };
         self.phases[1] = Phase {
             clock: cl,
@@ -330,44 +326,29 @@ impl ZnormSeq {
             chain: true,
         };
         self.nphases = 2;
-        if plan.fallback.is_some() {
+        if fallback.is_some() {
             return Ok(());
         }
         slot.nodes[0] = slot.na;
-        slot.nodes[1usize << plan.levels] = slot.nb;
-        if plan.levels == 0 {
+        slot.nodes[1usize << levels] = slot.nb;
+        if levels == 0 {
             return Ok(());
         }
         // Nodes this lane needs: its pixels' pieces and their ancestors.
-        let k = plan.levels;
+        let k = levels;
         let n = 1usize << k;
         let (j0, _, _) = znorm::param((t.xl - t.pxl) as u32, len, k, ub);
         let (j1, rem1, _) = znorm::param((t.xr - t.pxl) as u32, len, k, ub);
-        let j1 = j1 as usize + (rem1 > 0) as usize;
-        slot.gen = slot.gen.wrapping_add(1).max(1);
-        let gen = slot.gen;
-        fn need(mark: &mut [u32], gen: u32, pos: usize, n: usize) {
-            if pos == 0 || pos == n || mark[pos] == gen {
-                return;
-            }
-            mark[pos] = gen;
-            let step = 1usize << pos.trailing_zeros();
-            need(mark, gen, pos - step, n);
-            need(mark, gen, pos + step, n);
-        }
-        for pos in j0 as usize..=j1.min(n) {
-            need(&mut slot.mark, gen, pos, n);
-        }
+        let j1 = (j1 as usize + (rem1 > 0) as usize).min(n);
         for level in 1..=k {
             let step = 1usize << (k - level);
-            let w = plan.recips[level as usize];
-            let mut pos = step;
+            let w = slot.plan.recips[level as usize];
+            let (first, last) = znorm::needed_nodes(j0 as usize, j1, step, n);
+            let mut pos = first;
             let mut count = 0;
-            while pos < n {
-                if slot.mark[pos] == gen {
-                    slot.nodes[pos] = m.node(slot.nodes[pos - step], slot.nodes[pos + step], w)?;
-                    count += 1;
-                }
+            while pos <= last {
+                slot.nodes[pos] = m.node(slot.nodes[pos - step], slot.nodes[pos + step], w)?;
+                count += 1;
                 pos += 2 * step;
             }
             self.phases[self.nphases] = Phase {

@@ -521,6 +521,9 @@ pub struct PixelKernel {
     /// their ranges, and that the adds are exact (shift 0): [`PixelKernel::color_memo`] then
     /// skips their checks (see [`Datapath::pixel_kernel`]).
     lin_safe: bool,
+    /// kd·Ii, ks·Ii and the ambient term agree in all three channels (a white light): every
+    /// channel computes the same value, so [`PixelKernel::color_dev`] computes one.
+    grey: bool,
 }
 
 /// Per-frame memo tables of the pure single-input stages of a Phong pixel: rsqrt (keyed by
@@ -704,6 +707,9 @@ impl Datapath {
             amb: fr.amb,
             to_color,
             lin_safe,
+            grey: [fr.kd_ii, fr.ks_ii, fr.amb]
+                .iter()
+                .all(|v| v[0] == v[1] && v[1] == v[2]),
         })
     }
 }
@@ -815,6 +821,24 @@ impl PixelKernel {
             rsqrt: vec![0; size(l2max)],
             diffuse: vec![0; lin(self.dot.hi)],
             specular: vec![0; lin(self.one)],
+        }
+    }
+
+    /// [`PixelKernel::memo`] without the diffuse table, which [`PixelKernel::color_dev`] does
+    /// not use.
+    pub fn memo_dev(&self, dp: &Datapath) -> PhongMemo {
+        let l2max = dp.func.formats.len2.max_raw();
+        let size = |m: i64| {
+            if (0..MEMO_MAX).contains(&m) {
+                m as usize + 1
+            } else {
+                0
+            }
+        };
+        PhongMemo {
+            rsqrt: vec![0; size(l2max)],
+            diffuse: Vec::new(),
+            specular: vec![0; if self.lin_safe { size(self.one) } else { 0 }],
         }
     }
 
@@ -963,6 +987,100 @@ impl PixelKernel {
             ],
             false,
         ))
+    }
+
+    /// [`PixelKernel::color_memo`] for the device's lighting stage (the same colour, skip flag
+    /// and tally; the caller checks [`PixelKernel::lin_safe`]): the diffuse stage is computed
+    /// (at a device's pixel counts its memo rarely hits), the specular stage comes from the
+    /// memo, and where the three channels' constants agree one channel is computed and its
+    /// rounding events counted three times.
+    #[inline(always)]
+    pub fn color_dev<P: KernelRound>(
+        &self,
+        n: [i64; 3],
+        memo: &mut PhongMemo,
+        t: &mut KernelTally,
+    ) -> Option<([u8; 3], bool)> {
+        debug_assert!(self.lin_safe);
+        let mut ok = true;
+        let mut ev_dot = 0u64;
+        let d = P::apply(&self.dot, dot3(n, self.l), &mut ok, &mut ev_dot);
+        let s = P::apply(&self.dot, dot3(n, self.h), &mut ok, &mut ev_dot);
+        if !ok {
+            return None;
+        }
+        let d = d.max(0);
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        // v ∈ [0, acc max] (lin_safe): clamping to 255.0 and rounding gives 0..=255.
+        let out8 = |v: i64| P::out(&self.out, v.min(self.accum_255)) as u8;
+        let kd = &self.kd.rounder;
+        let (tv, kd_ie) = if self.grey {
+            let (a, e) = kd.round(self.kd_ii[0] * d);
+            ([self.amb[0] + a; 3], 3 * e as u64)
+        } else {
+            let (a0, e0) = kd.round(self.kd_ii[0] * d);
+            let (a1, e1) = kd.round(self.kd_ii[1] * d);
+            let (a2, e2) = kd.round(self.kd_ii[2] * d);
+            (
+                [self.amb[0] + a0, self.amb[1] + a1, self.amb[2] + a2],
+                e0 as u64 + e1 as u64 + e2 as u64,
+            )
+        };
+        let out = if skipped {
+            [out8(tv[0]), out8(tv[1]), out8(tv[2])]
+        } else {
+            let (bv, sev) = self.specular_memo(x, memo)?;
+            t.lit += 1;
+            t.pow_ie += sev & 1;
+            t.ks_ie += sev >> 1;
+            if self.grey {
+                [out8(tv[0] + bv[0]); 3]
+            } else {
+                [
+                    out8(tv[0] + bv[0]),
+                    out8(tv[1] + bv[1]),
+                    out8(tv[2] + bv[2]),
+                ]
+            }
+        };
+        t.colored += 1;
+        t.dot_ie += ev_dot;
+        t.kd_ie += kd_ie;
+        Some((out, skipped))
+    }
+
+    /// The specular stage for pow input `x` ∈ [0, 1] (lin_safe frames): the three
+    /// `round(ks·Ii·pow(x))` and the events (bit 0: pow's; bits 1..: ks's count), from the
+    /// memo or computed and stored; `None` where the pow unit would leave its range.
+    #[inline(always)]
+    fn specular_memo(&self, x: i64, memo: &mut PhongMemo) -> Option<([i64; 3], u64)> {
+        let slot = memo.specular.get_mut(x as usize);
+        if let Some(&e) = slot.as_deref() {
+            if e != 0 {
+                return Some((memo_unpack3(e), (e >> 1) & 7));
+            }
+        }
+        let (mut ok, mut pe) = (true, 0u64);
+        let p = self.pow.apply(x, &mut ok, &mut pe);
+        if !ok {
+            return None;
+        }
+        let ks = &self.ks.rounder;
+        let (v, ie) = if self.grey {
+            let (b, e) = ks.round(self.ks_ii[0] * p);
+            ([b; 3], 3 * e as u64)
+        } else {
+            let (b0, e0) = ks.round(self.ks_ii[0] * p);
+            let (b1, e1) = ks.round(self.ks_ii[1] * p);
+            let (b2, e2) = ks.round(self.ks_ii[2] * p);
+            ([b0, b1, b2], e0 as u64 + e1 as u64 + e2 as u64)
+        };
+        let ev = pe | (ie << 1);
+        if let Some(e) = slot {
+            *e = memo_pack3(v, ev);
+        }
+        Some((v, ev))
     }
 
     /// [`Datapath::vertex_color`]: the same colour-format values and counts when the kernel

@@ -181,6 +181,22 @@ pub fn param(p: u32, len: u32, levels: u32, u_bits: u32) -> (u32, u64, i64) {
     (j as u32, rem, u)
 }
 
+/// The nodes of one level (spacing `step`, a power of two below `n = 2^levels`) that pixels
+/// in pieces `j0..=j1` (finest-level positions, `j0 ≤ j1 ≤ n`) need, ancestors included:
+/// the odd multiples of `step` in `first..=last` (none when `first > last`).
+///
+/// A node's parents are the interval ends around it (`pos ± lowbit(pos)`), so the closure of
+/// `j0..=j1` is that range plus `j0` rounded down and `j1` rounded up to every power of two,
+/// ends 0 and `n` excluded; at one level that is every odd multiple of `step` between
+/// `j0` rounded down and `j1` rounded up to a multiple of `step`.
+#[inline]
+pub fn needed_nodes(j0: usize, j1: usize, step: usize, n: usize) -> (usize, usize) {
+    let lo = j0 & !(step - 1);
+    let hi = ((j1 + step - 1) & !(step - 1)).min(n - 1);
+    let first = if (lo / step) & 1 == 1 { lo } else { lo + step };
+    (first, hi)
+}
+
 /// The pixel's normal inside piece (nl, nr) at parameter u: `nl + round((nr − nl)·u)`.
 #[inline]
 pub fn lerp(
@@ -209,6 +225,42 @@ mod tests {
         assert_eq!(max_levels(4), 2);
         assert_eq!(max_levels(5), 3);
         assert_eq!(max_levels(8192), 13);
+    }
+
+    #[test]
+    fn needed_nodes_is_the_ancestor_closure() {
+        fn need(mark: &mut [bool], pos: usize, n: usize) {
+            if pos == 0 || pos == n || mark[pos] {
+                return;
+            }
+            mark[pos] = true;
+            let step = 1usize << pos.trailing_zeros();
+            need(mark, pos - step, n);
+            need(mark, pos + step, n);
+        }
+        for k in 1..=7u32 {
+            let n = 1usize << k;
+            for j0 in 0..=n {
+                for j1 in j0..=n {
+                    let mut mark = vec![false; n + 1];
+                    for pos in j0..=j1 {
+                        need(&mut mark, pos, n);
+                    }
+                    let mut got = vec![false; n + 1];
+                    for level in 1..=k {
+                        let step = 1usize << (k - level);
+                        let (first, last) = needed_nodes(j0, j1, step, n);
+                        let mut pos = first;
+                        while pos <= last {
+                            assert_eq!((pos / step) % 2, 1);
+                            got[pos] = true;
+                            pos += 2 * step;
+                        }
+                    }
+                    assert_eq!(got, mark, "n={n} j0={j0} j1={j1}");
+                }
+            }
+        }
     }
 
     #[test]
