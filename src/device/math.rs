@@ -102,20 +102,25 @@ impl Conv {
 
 /// The z-recurrence from z_1 on for one cosine `c`: everything a plan computes after the dot
 /// product depends on `c` alone (the span length only caps the depth), so it is computed
-/// once per frame and cosine, up to the stopping level.
+/// once per frame and cosine, as deep as the spans so far needed ([`ZChain::advance`]).
 #[derive(Debug, Clone, Copy)]
 struct ZChain {
     /// The stopping level k* (the smallest k with `reached(z_(k+1))`), or [`NO_STOP`].
     stop: u8,
-    /// Levels whose reciprocal and next square root are known (every step of a plan of at
-    /// most this many levels is here; deeper plans take the computing path).
+    /// Levels whose reciprocal and next square root are known. After an
+    /// [`ZChain::advance`] that left `stop` unset, `reached` is false for z_1..=z_(known+1).
     known: u8,
+    /// No deeper level can be added (MAX_LEVELS, or a step declined: plans needing it take
+    /// the computing path).
+    dead: bool,
     /// Rounding events of the i-th square root's argument conversion (bit i; bit 0: z_1).
     conv: u16,
     /// Rounding events of the i-th square root (bit i).
     sqrt: u16,
     /// Rounding events of level k's reciprocal (bit k − 1).
     recip: u16,
+    /// z_(known+1), where the next level starts.
+    z: i64,
     /// `recips[k]` = 1/z_k for k in 1..=known, 0 elsewhere.
     recips: [i64; MAX_LEVELS + 1],
 }
@@ -137,6 +142,7 @@ struct ZMemo {
     /// By `c − base`: 0 not yet computed, [`NO_CHAIN`], else the chain's index + 1.
     index: Vec<u32>,
     chains: Vec<ZChain>,
+    steps: ZSteps,
 }
 
 impl ZMemo {
@@ -144,65 +150,96 @@ impl ZMemo {
     fn new(dp: &Datapath, fr: &Frame) -> Option<ZMemo> {
         let hi = dp.func.formats.dot.max_raw();
         let size = hi.checked_sub(fr.fallback_cos)?.checked_add(1)?;
+        let steps = ZSteps::new(dp)?;
         (1..=ZMEMO_MAX).contains(&size).then(|| ZMemo {
             base: fr.fallback_cos,
             two_eps: fr.znorm_two_eps,
             index: vec![0; size as usize],
             chains: Vec::new(),
+            steps,
         })
     }
 }
 
-/// The chain for cosine `c ≥ fr.fallback_cos` by the units' i64 paths, in the checked plan's
-/// order; `None` when the first square root declines.
-fn build_chain(dp: &Datapath, fr: &Frame, c: i64) -> Option<ZChain> {
-    let fd = dp.func.formats.dot.frac();
-    let fz = dp.func.formats.znorm_z.frac();
-    if fd > 60 || fz > 60 {
-        return None;
+/// The arguments of the z-recurrence's square roots.
+#[derive(Debug, Clone, Copy)]
+struct ZSteps {
+    fd: u32,
+    fz: u32,
+    zin: Format,
+    rn: Rounding,
+}
+
+impl ZSteps {
+    fn new(dp: &Datapath) -> Option<ZSteps> {
+        let fd = dp.func.formats.dot.frac();
+        let fz = dp.func.formats.znorm_z.frac();
+        (fd <= 60 && fz <= 60).then(|| ZSteps {
+            fd,
+            fz,
+            zin: dp.zsqrt.in_format(),
+            rn: dp.func.rounding.normalize,
+        })
     }
-    let zin = dp.zsqrt.in_format();
-    let rn = dp.func.rounding.normalize;
-    let step = |v: i64, from: u32| -> Option<(i64, bool, bool)> {
-        let (arg, ai) = requant64(v, from, zin, rn)?;
+
+    /// sqrt of `v · 2^−from` by the unit's i64 path: `(z, conversion inexact, root inexact)`.
+    #[inline(always)]
+    fn root(&self, dp: &Datapath, v: i64, from: u32) -> Option<(i64, bool, bool)> {
+        let (arg, ai) = requant64(v, from, self.zin, self.rn)?;
         let (z, zi) = dp.zsqrt.sqrt_try(arg)?;
         Some((z, ai, zi))
-    };
-    let mut ch = ZChain {
-        stop: NO_STOP,
-        known: 0,
-        conv: 0,
-        sqrt: 0,
-        recip: 0,
-        recips: [0; MAX_LEVELS + 1],
-    };
-    let (mut z, ai, zi) = step(((2i64 << fd) + 2 * c).max(0), fd)?;
-    ch.conv |= ai as u16;
-    ch.sqrt |= zi as u16;
-    let mut k = 0usize;
-    loop {
-        if znorm::reached(fr, z) {
-            ch.stop = k as u8;
-            break;
-        }
-        if k == MAX_LEVELS {
-            break;
-        }
-        let Some((r, ri)) = dp.zrecip.recip_try(z) else {
-            break;
-        };
-        let Some((zn, ai, zi)) = step((2i64 << fz) + z, fz) else {
-            break;
-        };
-        k += 1;
-        ch.recips[k] = r;
-        ch.recip |= (ri as u16) << (k - 1);
-        ch.conv |= (ai as u16) << k;
-        ch.sqrt |= (zi as u16) << k;
-        z = zn;
     }
-    ch.known = k as u8;
-    Some(ch)
+}
+
+impl ZChain {
+    /// The chain of cosine `c ≥ fr.fallback_cos` before any level; `None` when the first
+    /// square root declines.
+    fn new(dp: &Datapath, st: &ZSteps, c: i64) -> Option<ZChain> {
+        let (z, ai, zi) = st.root(dp, ((2i64 << st.fd) + 2 * c).max(0), st.fd)?;
+        Some(ZChain {
+            stop: NO_STOP,
+            known: 0,
+            dead: false,
+            conv: ai as u16,
+            sqrt: zi as u16,
+            recip: 0,
+            z,
+            recips: [0; MAX_LEVELS + 1],
+        })
+    }
+
+    /// Adds levels in the checked plan's order until the stopping level is found, `target`
+    /// levels are known, or no level can be added.
+    fn advance(&mut self, dp: &Datapath, st: &ZSteps, fr: &Frame, target: u32) {
+        while self.stop == NO_STOP && !self.dead {
+            if znorm::reached(fr, self.z) {
+                self.stop = self.known;
+                return;
+            }
+            if self.known as u32 >= target {
+                return;
+            }
+            if self.known as usize == MAX_LEVELS {
+                self.dead = true;
+                return;
+            }
+            let Some((r, ri)) = dp.zrecip.recip_try(self.z) else {
+                self.dead = true;
+                return;
+            };
+            let Some((z, ai, zi)) = st.root(dp, (2i64 << st.fz) + self.z, st.fz) else {
+                self.dead = true;
+                return;
+            };
+            self.known += 1;
+            let k = self.known as usize;
+            self.recips[k] = r;
+            self.recip |= (ri as u16) << (k - 1);
+            self.conv |= (ai as u16) << k;
+            self.sqrt |= (zi as u16) << k;
+            self.z = z;
+        }
+    }
 }
 
 /// One lane's datapath with its fast kernels and their pending counts.
@@ -378,7 +415,8 @@ impl Math {
         if let Some(m) = &self.node_op {
             let mut ok = true;
             let mut e = 0u64;
-            let out = [0, 1, 2].map(|c| m.apply(l[c].wrapping_add(r[c]).wrapping_mul(w), &mut ok, &mut e));
+            let out = [0, 1, 2]
+                .map(|c| m.apply(l[c].wrapping_add(r[c]).wrapping_mul(w), &mut ok, &mut e));
             if ok {
                 self.znode.ops += 3;
                 self.znode.inexact += e;
@@ -390,7 +428,12 @@ impl Math {
 
     #[cold]
     #[inline(never)]
-    fn node_checked(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
+    fn node_checked(
+        &mut self,
+        l: [i64; 3],
+        r: [i64; 3],
+        w: i64,
+    ) -> Result<[i64; 3], OverflowError> {
         znorm::node(&mut self.dp, l, r, w)
     }
 
@@ -435,9 +478,12 @@ impl Math {
                     out.recips = [0; MAX_LEVELS + 1];
                     return Ok(());
                 }
-                if let Some(i) = self.chain(fr, c) {
-                    let kmax = znorm::max_levels(len);
-                    let zm = self.zmemo.as_ref().expect("a chain index comes from the memo");
+                let kmax = znorm::max_levels(len);
+                if let Some(i) = self.chain(fr, c, kmax) {
+                    let zm = self
+                        .zmemo
+                        .as_ref()
+                        .expect("a chain index comes from the memo");
                     let ch = &zm.chains[i];
                     let (l, fallback) = if ch.stop as u32 <= kmax {
                         (ch.stop as u32, None)
@@ -476,32 +522,37 @@ impl Math {
         Ok(())
     }
 
-    /// The index of the frame's chain for cosine `c ≥ fr.fallback_cos`, computing it on
-    /// first use; `None` without a memo or where the chain's first step declines.
+    /// The index of the frame's chain for cosine `c ≥ fr.fallback_cos`, advanced to
+    /// `target` levels (created on first use); `None` without a memo or where the chain's
+    /// first step declines.
     #[inline]
-    fn chain(&mut self, fr: &Frame, c: i64) -> Option<usize> {
+    fn chain(&mut self, fr: &Frame, c: i64, target: u32) -> Option<usize> {
         let dp = &self.dp;
         let zm = self.zmemo.as_mut()?;
         if fr.fallback_cos != zm.base || fr.znorm_two_eps != zm.two_eps {
             return None;
         }
         let e = zm.index.get_mut(c.wrapping_sub(zm.base) as usize)?;
-        match *e {
-            0 => {}
+        let i = match *e {
             NO_CHAIN => return None,
-            i => return Some(i as usize - 1),
+            0 => match ZChain::new(dp, &zm.steps, c) {
+                Some(ch) => {
+                    zm.chains.push(ch);
+                    *e = zm.chains.len() as u32;
+                    zm.chains.len() - 1
+                }
+                None => {
+                    *e = NO_CHAIN;
+                    return None;
+                }
+            },
+            i => i as usize - 1,
+        };
+        let ch = &mut zm.chains[i];
+        if ch.stop == NO_STOP && !ch.dead {
+            ch.advance(dp, &zm.steps, fr, target);
         }
-        match build_chain(dp, fr, c) {
-            Some(ch) => {
-                zm.chains.push(ch);
-                *e = zm.chains.len() as u32;
-                Some(zm.chains.len() - 1)
-            }
-            None => {
-                *e = NO_CHAIN;
-                None
-            }
-        }
+        Some(i)
     }
 
     /// The checked plan's steps in the same order, each by its unit's `*_try`; counts are
@@ -609,5 +660,240 @@ impl Math {
         self.znode = Counters::default();
         self.zsqrt = Counters::default();
         self.zrecip = Counters::default();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixed::Overflow;
+    use crate::hw::Functional;
+
+    /// A datapath and frame of the teapot scene for the default functional section as
+    /// edited by `edit`.
+    fn setup(edit: impl Fn(&mut Functional)) -> (Datapath, Frame) {
+        setup_lit(edit, None)
+    }
+
+    /// [`setup`] with the light's intensity and the ambient intensity replaced (`white`).
+    fn setup_lit(edit: impl Fn(&mut Functional), white: Option<f64>) -> (Datapath, Frame) {
+        let mut func = crate::hw::DeviceFile::builtin_default().functional;
+        edit(&mut func);
+        let mut scene = crate::scene::builtin::build("teapot").expect("builtin scene");
+        if let Some(w) = white {
+            scene.ii = [w; 3];
+            scene.ia = [w / 4.0; 3];
+        }
+        let dp = Datapath::new(&func, scene.material.n);
+        let fr = Frame::new(&scene, &func, &dp);
+        (dp, fr)
+    }
+
+    /// Deterministic xorshift generator.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn unit(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: i64, hi: i64) -> i64 {
+            lo + (self.next() % (hi - lo + 1) as u64) as i64
+        }
+    }
+
+    /// Normals in the normal format: near-unit ones (the common case, with repeats so that
+    /// the memo tables hit), arbitrary in-format ones and the format's extremes.
+    fn normals(dp: &Datapath, rng: &mut Rng, count: usize) -> Vec<[i64; 3]> {
+        let f = dp.func.formats.normal;
+        let one = (1i64 << f.frac()) as f64;
+        let mut out: Vec<[i64; 3]> = Vec::new();
+        for i in 0..count {
+            let v = match i % 8 {
+                0..=4 => {
+                    let d = [0; 3].map(|_| rng.unit() * 2.0 - 1.0);
+                    let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
+                    let s = one * (0.9 + 0.2 * rng.unit()) / l;
+                    d.map(|c| ((c * s) as i64).clamp(f.min_raw(), f.max_raw()))
+                }
+                5 if !out.is_empty() => out[rng.range(0, out.len() as i64 - 1) as usize],
+                6 => [0; 3].map(|_| rng.range(f.min_raw(), f.max_raw())),
+                _ => [0; 3].map(|_| [f.min_raw(), 0, f.max_raw(), 1][rng.range(0, 3) as usize]),
+            };
+            out.push(v);
+        }
+        out
+    }
+
+    fn assert_same_counts(fast: &Math, checked: &Datapath, what: &str) {
+        assert_eq!(fast.dp.unit_counters(), checked.unit_counters(), "{what}");
+        assert_eq!(fast.dp.roots, checked.roots, "{what}: roots");
+    }
+
+    /// An edit of the functional section.
+    type Edit = Box<dyn Fn(&mut Functional)>;
+
+    /// The functional variants the fast paths must agree under: the default (uniform
+    /// rounding, constant-shift kernels), each uniform mode, a mixed one (run-time shifts),
+    /// narrow formats (fallbacks to the checked units, saturating or erroring).
+    fn variants() -> Vec<(&'static str, Edit)> {
+        let all = |r: Rounding| {
+            move |f: &mut Functional| {
+                let x = &mut f.rounding;
+                (x.interp, x.normalize, x.lighting, x.output) = (r, r, r, r);
+            }
+        };
+        vec![
+            ("default", Box::new(|_: &mut Functional| {})),
+            ("truncate", Box::new(all(Rounding::Truncate))),
+            ("half_up", Box::new(all(Rounding::HalfUp))),
+            (
+                "mixed",
+                Box::new(|f: &mut Functional| {
+                    f.rounding.lighting = Rounding::HalfUp;
+                    f.rounding.normalize = Rounding::Truncate;
+                }),
+            ),
+            (
+                "narrow",
+                Box::new(|f: &mut Functional| {
+                    f.formats.accum = "u9.8".parse().expect("format");
+                    f.formats.rsqrt = "u2.16".parse().expect("format");
+                    f.formats.znorm_recip = "u1.20".parse().expect("format");
+                }),
+            ),
+            (
+                "narrow_error",
+                Box::new(|f: &mut Functional| {
+                    f.formats.rsqrt = "u2.16".parse().expect("format");
+                    f.overflow = Overflow::Error;
+                }),
+            ),
+        ]
+    }
+
+    #[test]
+    fn color_and_normalize_match_the_checked_kernels() {
+        let mut cases: Vec<_> = variants().into_iter().map(|(n, e)| (n, e, None)).collect();
+        // A white light: the one-channel kernel.
+        cases.push(("white", Box::new(|_: &mut Functional| {}), Some(200.0)));
+        cases.push(("white_truncate", variants().swap_remove(1).1, Some(90.0)));
+        for (name, edit, white) in cases {
+            let (dp, fr) = setup_lit(edit, white);
+            let mut m = Math::new(dp.clone(), &fr);
+            // The fast kernels under test are the ones these variants are meant to reach.
+            match name {
+                "default" | "white" => assert!(m.kernel.as_ref().is_some_and(|k| k.lin_safe())),
+                _ => {}
+            }
+            match name {
+                "mixed" => assert!(m.uniform.is_none()),
+                "default" | "truncate" | "half_up" | "white" => assert!(m.uniform.is_some()),
+                _ => {}
+            }
+            let mut checked = dp;
+            let mut rng = Rng(0x5eed_0001);
+            for n in normals(&m.dp, &mut rng, 6000) {
+                assert_eq!(m.normalize(n), checked.normalize_exact(n), "{name} {n:?}");
+                assert_eq!(m.color(n, &fr), checked.pixel_color(n, &fr), "{name} {n:?}");
+            }
+            m.flush();
+            assert_same_counts(&m, &checked, name);
+        }
+    }
+
+    #[test]
+    fn lerp_node_and_plan_match_the_checked_recurrence() {
+        for (name, edit) in variants() {
+            let (dp, fr) = setup(edit);
+            let mut m = Math::new(dp.clone(), &fr);
+            let mut checked = dp;
+            let mut rng = Rng(0x5eed_0002);
+            let ub = checked.func.formats.znorm_u.frac();
+            let ns = normals(&checked, &mut rng, 3000);
+            // Exact unit ends as the sequencer has them, on a scratch datapath (ends that
+            // error are skipped).
+            let mut scratch = checked.clone();
+            for w in ns.windows(2) {
+                let (Ok(a), Ok(b)) = (scratch.normalize_exact(w[0]), scratch.normalize_exact(w[1]))
+                else {
+                    continue;
+                };
+                let len = [1u32, 2, 3, 7, 16, 100, 511, 4000][rng.range(0, 7) as usize];
+                let want = znorm::plan(&mut checked, &fr, a, b, len);
+                assert_eq!(
+                    m.plan(&fr, a, b, len),
+                    want,
+                    "{name} plan {a:?} {b:?} {len}"
+                );
+                let u = rng.range(0, (1i64 << ub) - 1);
+                let want = znorm::lerp(&mut checked, a, b, u);
+                assert_eq!(m.lerp(a, b, u), want, "{name} lerp {a:?} {b:?} {u}");
+                let r = rng.range(0, checked.func.formats.znorm_recip.max_raw());
+                let want = znorm::node(&mut checked, a, b, r);
+                assert_eq!(m.node(a, b, r), want, "{name} node {a:?} {b:?} {r}");
+            }
+            m.flush();
+            assert_same_counts(&m, &checked, name);
+        }
+    }
+
+    #[test]
+    fn plans_by_chain_match_for_every_cosine_and_depth() {
+        // The chain memo answers every span length from one chain: sweep the cosines near 1
+        // (where spans plan) at every depth limit, twice (the second pass hits the memo).
+        let (dp, fr) = setup(|_| {});
+        let mut m = Math::new(dp.clone(), &fr);
+        let mut checked = dp;
+        let one = 1i64 << checked.func.formats.normal.frac();
+        for pass in 0..2 {
+            for i in 0..400i64 {
+                // Two unit-ish normals at a growing angle in the x–z plane.
+                let t = i as f64 * 0.004;
+                let a = [0, 0, one];
+                let b = [
+                    (t.sin() * one as f64) as i64,
+                    0,
+                    (t.cos() * one as f64) as i64,
+                ];
+                for len in [2u32, 3, 5, 9, 17, 33, 65, 129, 257, 1025, 1 << 15] {
+                    let want = znorm::plan(&mut checked, &fr, a, b, len);
+                    assert_eq!(m.plan(&fr, a, b, len), want, "pass {pass} i {i} len {len}");
+                }
+            }
+        }
+        m.flush();
+        assert_same_counts(&m, &checked, "chains");
+    }
+
+    #[test]
+    fn conv_matches_the_wide_rounding() {
+        let mut rng = Rng(0x5eed_0003);
+        for r in Rounding::ALL {
+            for (shift, lo, hi) in [(16, -65536, 65535), (24, 0, 255), (0, -5, 5), (70, -3, 3)] {
+                let c = Conv::new(shift, r, lo, hi);
+                let mut vals: Vec<i128> = vec![0, 1, -1, i64::MAX as i128, i64::MIN as i128];
+                vals.push(i64::MAX as i128 + 1);
+                vals.push(i64::MIN as i128 - 1);
+                vals.push(i128::MAX >> 2);
+                for _ in 0..20_000 {
+                    let v = (rng.next() as i64 >> rng.range(0, 63)) as i128;
+                    vals.push(v);
+                    vals.push(v << rng.range(0, 40));
+                }
+                for v in vals {
+                    let q = round_shift(v, shift, r);
+                    let want = q.clamp(lo as i128, hi as i128) as i64;
+                    let mut sat = 0;
+                    assert_eq!(c.apply(v, &mut sat), want, "{r} {shift} {v}");
+                    assert_eq!(sat, (want as i128 != q) as u64, "{r} {shift} {v} sat");
+                }
+            }
+        }
     }
 }
