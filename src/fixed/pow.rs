@@ -523,6 +523,40 @@ impl PowSmFast {
     }
 }
 
+impl PowSmFast {
+    /// [`PowSmFast::apply`] with fewer operations per step: the same value, `ok` and event.
+    /// Every step's product p lies in [0, 2^62) (y ≤ 2^W, W ≤ 30), so the rounding is one add
+    /// and shift, `(p + bias + ((p >> W) & lsb)) >> W` (the rounder's function wherever
+    /// p + bias + 1 fits an i64), and the dropped bits of all steps are collected by OR and
+    /// tested once.
+    #[inline(always)]
+    pub fn apply_lean(&self, x: i64, ok: &mut bool, inexact: &mut u64) -> i64 {
+        *ok &= (0..=self.one).contains(&x);
+        let xw = x.max(0).min(self.one) << self.in_shift;
+        let (bias, lsb) = self.step.bias_lsb();
+        let s = self.step.shift();
+        let mask = ((1u64 << s) - 1) as i64;
+        let mut y = xw;
+        let mut dropped = 0i64;
+        let mut bit = 31 - self.n.leading_zeros();
+        while bit > 0 {
+            bit -= 1;
+            let p = y * y;
+            dropped |= p;
+            y = (p + bias + ((p >> s) & lsb)) >> s;
+            if (self.n >> bit) & 1 != 0 {
+                let p = y * xw;
+                dropped |= p;
+                y = (p + bias + ((p >> s) & lsb)) >> s;
+            }
+        }
+        let mut last = 0u64;
+        let q = self.out.apply(y, ok, &mut last);
+        *inexact += (dropped & mask != 0 || last != 0) as u64;
+        q
+    }
+}
+
 /// Table power unit: 2^T + 1 entries e_i = x_i^n at x_i = i/2^T, each correctly rounded to
 /// `entry_frac` fraction bits, built once per n; a lookup interpolates linearly between
 /// the two neighbours of x exactly and rounds once into `out`.
@@ -659,3 +693,37 @@ impl PowTable {
     }
 }
 unit_common!(PowTable);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `apply_lean` is `apply`: value, `ok` and event, for every input of several units.
+    #[test]
+    fn lean_square_multiply_equals_apply() {
+        let inp = Format::new(false, 1, 12).expect("format");
+        for (out, n) in [
+            ("u1.16", 1),
+            ("u1.16", 2),
+            ("u1.16", 7),
+            ("u1.12", 64),
+            ("u1.10", 97),
+        ] {
+            let out: Format = out.parse().expect("format");
+            for r in Rounding::ALL {
+                let w0 = PowSquareMultiply::default_work_frac(inp, out, n);
+                for w in [w0, w0 + 3, 30] {
+                    let u = PowSquareMultiply::new(inp, out, n, w, r, Overflow::Saturate)
+                        .expect("unit");
+                    let Some(f) = u.fast_op() else { continue };
+                    for x in -3..=(1i64 << 12) + 3 {
+                        let (mut ok0, mut e0, mut ok1, mut e1) = (true, 0, true, 0);
+                        let want = f.apply(x, &mut ok0, &mut e0);
+                        assert_eq!(f.apply_lean(x, &mut ok1, &mut e1), want, "{n} {w} {r} {x}");
+                        assert_eq!((ok1, e1), (ok0, e0), "{n} {w} {r} {x}");
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1062,7 +1062,7 @@ impl PixelKernel {
             }
         }
         let (mut ok, mut pe) = (true, 0u64);
-        let p = self.pow.apply(x, &mut ok, &mut pe);
+        let p = self.pow.apply_lean(x, &mut ok, &mut pe);
         if !ok {
             return None;
         }
