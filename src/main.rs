@@ -42,6 +42,13 @@ enum Cmd {
 }
 
 fn main() {
+    // A reader that closes the pipe early (`shadesim simulate --json | head`) ends the
+    // process quietly, as it does other command-line tools, instead of a panic in `println!`.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread or output exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result: anyhow::Result<i32> = match cli.cmd {
         Cmd::Render(a) => cli::render::run(&a),

@@ -344,3 +344,26 @@ fn stress_rejects_an_unknown_case() {
     let (code, err, _) = run(&args);
     check_outcome(&args, code, &err, "no_such_case", false);
 }
+
+/// A reader that closes the pipe before the output is written (`simulate --json | head -0`)
+/// must not make the binary panic: it ends quietly, as other command-line tools do.
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    let mut child = Command::new(BIN)
+        .args(["simulate", "--scene", "plane", "--size", "32x32", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn shadesim");
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .expect("stderr is piped")
+        .read_to_string(&mut err)
+        .expect("read stderr");
+    let status = child.wait().expect("wait for shadesim");
+    assert!(!err.contains("panicked"), "stderr: {err}");
+    assert!(status.code() != Some(101), "exit {status:?}, stderr: {err}");
+}

@@ -258,13 +258,14 @@ impl DepthUnit {
     }
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
+    /// Returns the lanes whose pixel FIFO it read (bit `l`).
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         fifos: &mut [Fifo<Pix>],
         fb: &mut Framebuffer,
-    ) {
+    ) -> u32 {
         let now = cx.now;
         for pt in &mut self.ports {
             let p = &mut pt.pipe;
@@ -305,9 +306,10 @@ impl DepthUnit {
                 };
                 cx.put(&mut pt.held, pt.stat, st);
             }
-            return;
+            return 0;
         }
         let mut waiting = false;
+        let mut read: u32 = 0;
         for pt in &mut self.ports {
             let stat = pt.stat;
             let clk = &mut clocks[pt.clock];
@@ -367,6 +369,7 @@ impl DepthUnit {
                 continue;
             };
             taken |= 1 << l;
+            read |= 1 << l;
             self.rr = if l + 1 == n { 0 } else { l + 1 };
             let p = fifos[l].pop();
             let ready = clk.issue(now, stat as u16);
@@ -406,5 +409,6 @@ impl DepthUnit {
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
         }
+        read
     }
 }

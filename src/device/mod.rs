@@ -745,14 +745,17 @@ impl<'s> Device<'s> {
                 source: e,
             };
             // Downstream first, so a slot freed this cycle is refilled next cycle.
-            self.depth
-                .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
-            if cx.moved {
-                // A write issued (a pixel FIFO entry freed) or retired (a scoreboard entry
-                // may have freed): the FIFOs' writers and dispatch look again.
-                for n in naps.iter_mut() {
-                    n[0] = 0;
-                }
+            let head0 = cx.sb.head;
+            let mut read =
+                self.depth
+                    .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
+            // The FIFOs it read have room for their writers; a retired triangle frees a
+            // scoreboard entry that dispatch may be waiting for.
+            while read != 0 {
+                naps[read.trailing_zeros() as usize][0] = 0;
+                read &= read - 1;
+            }
+            if cx.sb.head != head0 {
                 front[0] = 0;
             }
             // Rotate lane priority for shared units.
