@@ -33,7 +33,7 @@ enum Cmd {
     Reproduce(cli::reproduce::ReproduceArgs),
     /// List the built-in scenes with their triangle counts and resolutions.
     Scenes(cli::scenes::Args),
-    /// Time the reference rasterizer alone on one thread (fragments per second).
+    /// Time the reference, or the device against it, on one thread (`--model device`).
     Throughput(cli::throughput::ThroughputArgs),
     /// Numerical stress suite and bit-width search (docs/stress.md).
     Stress(cli::stress::StressArgs),
