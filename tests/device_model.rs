@@ -300,6 +300,17 @@ proptest! {
         let r = reference::render(&s, &sm, &d.functional, &c).unwrap();
         let out = device::run(&s, &sm, &d, &c, &mut RunOptions::default()).unwrap();
         prop_assert!(out.image == r.image, "{} {}", name, c.label());
+        // Naps and fast-forward skip work, never change it: every unit ticking every cycle
+        // gives the same cycles, per-unit accounting and write cycles.
+        let plain = device::run(&s, &sm, &d, &c, &mut RunOptions {
+            no_fast_forward: true,
+            tick_every_unit: true,
+            ..Default::default()
+        }).unwrap();
+        prop_assert_eq!(plain.stats.cycles, out.stats.cycles, "{} {}: cycles", name, c.label());
+        prop_assert!(plain.stats.units == out.stats.units, "{} {}: per-unit accounting", name, c.label());
+        prop_assert!(plain.writer_cycle == out.writer_cycle, "{} {}: write cycles", name, c.label());
+        prop_assert!(plain.image == out.image, "{} {}: image", name, c.label());
     }
 }
 

@@ -32,6 +32,10 @@ pub struct SimulateArgs {
     /// Step every cycle instead of jumping over cycles in which nothing can change.
     #[arg(long)]
     no_fast_forward: bool,
+    /// Tick every unit every cycle (no naps of idle units): the plain schedule, the same
+    /// results, slower. For checking the simulator itself.
+    #[arg(long)]
+    tick_every_unit: bool,
     /// Cycles without progress before the run ends as a deadlock (overrides the device file).
     #[arg(long)]
     watchdog: Option<u64>,
@@ -129,6 +133,7 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
         probes,
         debug_pixel: debug,
         fault: None,
+        tick_every_unit: a.tick_every_unit,
     };
     let out = device::run(&scene, &screen, &dev, &cfg, &mut opts)?;
     drop(opts);

@@ -278,6 +278,7 @@ fn time_device(
         probes: Vec::new(),
         debug_pixel: None,
         fault: None,
+        tick_every_unit: false,
     };
     let t0 = Instant::now();
     let out = device::run(scene, screen, dev, cfg, &mut opts)?;

@@ -135,7 +135,10 @@ macro_rules! napped {
     ($cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
         if $cx.now < $nap[i] {
-            $cx.wake($nap[i]);
+            // Only a fast-forward jump reads the earliest wake-up.
+            if $cx.ff {
+                $cx.wake($nap[i]);
+            }
         } else {
             let (in0, out0): (usize, usize) = ($inp, $out);
             let (m0, w0) = ($cx.moved, $cx.wake_at);
@@ -153,7 +156,7 @@ macro_rules! napped {
                 }
                 $then
             } else {
-                $nap[i] = $cx.wake_at;
+                $nap[i] = if $cx.every { 0 } else { $cx.wake_at };
             }
             $cx.moved |= m0;
             if w0 < $cx.wake_at {
@@ -293,6 +296,10 @@ pub struct Ctx<'a> {
     pub spec_skipped: u64,
     /// Some probe wants unit-boundary transfers (golden vectors).
     pub want_transfers: bool,
+    /// Fast-forward is on (only then is `wake_at` read, so idle units may skip reporting).
+    pub ff: bool,
+    /// Every unit ticks every cycle (no naps).
+    pub every: bool,
     /// Transfers this cycle.
     pub transfers: &'a mut Vec<Transfer>,
 }
@@ -433,6 +440,10 @@ pub struct RunOptions<'a> {
     pub debug_pixel: Option<(u32, u32)>,
     /// An injected fault (mutation tests).
     pub fault: Option<Fault>,
+    /// Tick every unit every cycle instead of letting a unit whose last tick moved nothing
+    /// nap until its timer or a neighbour's move: the plain schedule the naps must equal
+    /// (tests compare the two).
+    pub tick_every_unit: bool,
 }
 
 /// A device run's results.
@@ -739,6 +750,8 @@ impl<'s> Device<'s> {
                 spec_skipped: 0,
                 want_transfers,
                 transfers: &mut transfers,
+                ff,
+                every: opts.tick_every_unit,
             };
             let ov = |e: OverflowError| DeviceError::Overflow {
                 cycle: now,
