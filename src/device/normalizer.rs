@@ -85,6 +85,8 @@ impl Slots {
 #[derive(Debug, Clone, Copy, Default)]
 struct Phase {
     clock: usize,
+    /// Which of the three units (normaliser, level, node) counts the operations.
+    unit: u8,
     count: u32,
     chain: bool,
 }
@@ -188,28 +190,28 @@ impl ZnormSeq {
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         if self.cur.is_none() {
-            let Some(&t) = input.ready(now) else {
+            let Some(h) = input.ready(now) else {
                 if let Some(w) = input.pending(now) {
                     cx.wake(w);
                 }
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             };
-            let class = cx.sb.slot(t.seq).setup.class;
-            let needs =
-                t.xl <= t.xr && class == Class::Phong && cx.cfg.normalize == Normalize::Znorm;
+            // Only the fields that decide are read before the token moves.
+            let needs = h.xl <= h.xr
+                && cx.cfg.normalize == Normalize::Znorm
+                && cx.sb.slot(h.seq).setup.class == Class::Phong;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
-            input.pop();
+            let mut t = input.pop();
             cx.fire(self.stat);
             if !needs {
                 self.out.push(now, t);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
-            let mut t = t;
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
             self.plan_span(cx, &t, m)?;
@@ -264,8 +266,7 @@ impl ZnormSeq {
                 return Ok(());
             }
             let r = clk.issue(now, me);
-            let which = self.clocks.iter().position(|&c| c == ph.clock).unwrap_or(0);
-            self.ops[which] += 1;
+            self.ops[ph.unit as usize] += 1;
             ph.count -= 1;
             self.done_at = self.done_at.max(r);
             if ph.chain {
@@ -323,6 +324,7 @@ impl ZnormSeq {
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {
             clock: cn,
+            unit: 0,
             count: if len > 0 { 2 } else { 1 },
             chain: false,
         };
@@ -334,6 +336,7 @@ impl ZnormSeq {
         };
         self.phases[1] = Phase {
             clock: cl,
+            unit: 1,
             count: level_ops,
             chain: true,
         };
@@ -365,6 +368,7 @@ impl ZnormSeq {
             }
             self.phases[self.nphases] = Phase {
                 clock: cnode,
+                unit: 2,
                 count,
                 chain: false,
             };
