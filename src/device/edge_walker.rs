@@ -13,7 +13,6 @@
 
 use super::fifo::{Fifo, Pipe};
 use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
-use crate::shade::plane::Plane;
 use crate::shade::{Class, Normalize};
 
 /// One edge's exact per-row bound.
@@ -35,15 +34,18 @@ pub struct EdgeDda {
 
 impl EdgeDda {
     /// The edge a→b at pixel row `py`, grid of `bits` fraction bits.
+    ///
+    /// Divisor `k = |dy|·2^bits` and step `s = ∓dx·2^bits` share the factor `2^bits`, so the
+    /// step's quotient and remainder come from `dx / |dy|` (the remainder scaled back).
+    #[inline]
     fn new(a: (i64, i64), b: (i64, i64), bits: u32, py: i64) -> EdgeDda {
         let one = 1i64 << bits;
         let half = one >> 1;
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
         let cy = py * one + half;
-        let k = -dy * one;
         let c = dx * (cy - a.1) - dy * (half - a.0) + bias;
-        if k == 0 {
+        if dy == 0 {
             EdgeDda {
                 kind: 2,
                 q: c,
@@ -52,27 +54,30 @@ impl EdgeDda {
                 sq: dx * one,
                 sr: 0,
             }
-        } else if k > 0 {
-            let n = -c + k - 1;
-            let s = -dx * one;
+        } else if dy < 0 {
+            // k = −dy·2^bits > 0: lower bound ceil(−c / k).
+            let k = -dy * one;
+            let (q, r) = floor_div_rem(-c + k - 1, k);
+            let (sq, sr) = floor_div_rem(-dx, -dy);
             EdgeDda {
                 kind: 0,
-                q: n.div_euclid(k),
-                r: n.rem_euclid(k),
+                q,
+                r,
                 k,
-                sq: s.div_euclid(k),
-                sr: s.rem_euclid(k),
+                sq,
+                sr: sr * one,
             }
         } else {
-            let kk = -k;
-            let s = dx * one;
+            let kk = dy * one;
+            let (q, r) = floor_div_rem(c, kk);
+            let (sq, sr) = floor_div_rem(dx, dy);
             EdgeDda {
                 kind: 1,
-                q: c.div_euclid(kk),
-                r: c.rem_euclid(kk),
+                q,
+                r,
                 k: kk,
-                sq: s.div_euclid(kk),
-                sr: s.rem_euclid(kk),
+                sq,
+                sr: sr * one,
             }
         }
     }
@@ -89,6 +94,17 @@ impl EdgeDda {
     }
 }
 
+/// `(floor(n / d), n mod d)` for `d > 0`: one division.
+#[inline(always)]
+fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
+    let (q, r) = (n / d, n % d);
+    if r < 0 {
+        (q - 1, r + d)
+    } else {
+        (q, r)
+    }
+}
+
 /// Pixel bounding box of a triangle clipped to the viewport: (x_lo, x_hi, y_lo, y_hi),
 /// inclusive; empty when lo > hi.
 pub fn pixel_bounds(v: &[(i64, i64); 3], bits: u32, w: u32, h: u32) -> (i64, i64, i64, i64) {
@@ -102,10 +118,11 @@ pub fn pixel_bounds(v: &[(i64, i64); 3], bits: u32, w: u32, h: u32) -> (i64, i64
         v[0].0.min(v[1].0).min(v[2].0),
         v[0].0.max(v[1].0).max(v[2].0),
     );
-    let y0 = (min_y - half + one - 1).div_euclid(one).max(0);
-    let y1 = (max_y - half).div_euclid(one).min(h as i64 - 1);
-    let x0 = (min_x - half + one - 1).div_euclid(one).max(0);
-    let x1 = (max_x - half).div_euclid(one).min(w as i64 - 1);
+    // Floor division by 2^bits is the arithmetic shift.
+    let y0 = ((min_y - half + one - 1) >> bits).max(0);
+    let y1 = ((max_y - half) >> bits).min(h as i64 - 1);
+    let x0 = ((min_x - half + one - 1) >> bits).max(0);
+    let x1 = ((max_x - half) >> bits).min(w as i64 - 1);
     (x0, x1, y0, y1)
 }
 
@@ -192,14 +209,18 @@ pub fn walk_rows(
     }
 }
 
-/// The walk of the current item.
+/// The walk of the current item, kept in place between items (valid while
+/// [`EdgeWalker::busy`]): a start overwrites every field a row reads.
 #[derive(Debug, Clone, Copy, Default)]
 struct Current {
-    item: WorkItem,
+    seq: u32,
     walk: TriWalk,
-    /// The parent's edges on the same rows (z-recurrence spans of a sub-triangle).
-    pwalk: Option<TriWalk>,
-    /// Attribute accumulators at (xref, y): depth, then three colour or normal components.
+    /// The parent's edges on the same rows (z-recurrence spans of a sub-triangle), when
+    /// `has_p`.
+    pwalk: TriWalk,
+    has_p: bool,
+    /// Attribute accumulators at (xref, y): depth, then three colour or normal components
+    /// (zero with zero gradients for a flat triangle, which has depth only).
     acc: [i128; 4],
     xref: i64,
     /// Parent normal accumulators at (pxref, y).
@@ -207,15 +228,14 @@ struct Current {
     pxref: i64,
     gx: [i64; 4],
     gy: [i64; 4],
-    nattr: usize,
-    /// Last non-empty span emitted on a row before the final one.
-    any: bool,
 }
 
 /// Edge-walker unit of one lane.
 #[derive(Debug, Clone)]
 pub struct EdgeWalker {
-    cur: Option<Current>,
+    /// An item is being walked (`cur` holds it).
+    busy: bool,
+    cur: Current,
     /// Clock index.
     pub clock: usize,
     /// Statistics index.
@@ -234,7 +254,8 @@ impl EdgeWalker {
     /// A walker using clock `clock`, statistics slot `stat`.
     pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> EdgeWalker {
         EdgeWalker {
-            cur: None,
+            busy: false,
+            cur: Current::default(),
             clock,
             stat,
             st: 0,
@@ -246,7 +267,7 @@ impl EdgeWalker {
 
     /// True when it holds an item.
     pub fn active(&self) -> bool {
-        self.cur.is_some()
+        self.busy
     }
 
     /// One cycle: start an item from `input` or walk one row of the current one.
@@ -260,16 +281,14 @@ impl EdgeWalker {
             cx.put(&mut self.st, self.stat, st);
             return;
         }
-        match self.cur {
-            None if input.is_empty() => {
+        if !self.busy {
+            if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 return;
             }
-            Some(_) if self.out.is_full() => {
-                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-                return;
-            }
-            _ => {}
+        } else if self.out.is_full() {
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            return;
         }
         self.tick_full(cx, clocks, input)
     }
@@ -284,13 +303,13 @@ impl EdgeWalker {
             cx.put(&mut self.st, self.stat, st);
             return;
         }
-        if self.cur.is_none() {
+        if !self.busy {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 return;
             }
-            let item = input.pop();
-            self.start(cx, item);
+            self.start(cx, input.front());
+            input.pop();
             self.items += 1;
         }
         if self.out.is_full() {
@@ -310,7 +329,7 @@ impl EdgeWalker {
     fn taken_state(&self, clk: &Clock, input: &Fifo<WorkItem>) -> u8 {
         if clk.owner == self.stat as u16 {
             ST_BUSY
-        } else if self.cur.is_none() && input.is_empty() {
+        } else if !self.busy && input.is_empty() {
             ST_IDLE
         } else if self.out.is_full() {
             ST_OUT_FULL
@@ -319,109 +338,121 @@ impl EdgeWalker {
         }
     }
 
-    fn start(&mut self, cx: &mut Ctx, item: WorkItem) {
+    /// Loads `item` into `cur` in place: its first row's edges and accumulators, and the
+    /// parent's edges on that row when the z-recurrence needs the parent's spans.
+    fn start(&mut self, cx: &Ctx, item: &WorkItem) {
         let s = &cx.sb.slot(item.seq).setup;
         let b = pixel_bounds(&item.v, item.bits, cx.width, cx.height);
-        let walk = TriWalk::start(&item.v, item.bits, b, b.2);
-        let (planes, nattr): ([Plane; 4], usize) = match s.class {
-            Class::Flat => (
-                [
-                    s.depth,
-                    Plane::default(),
-                    Plane::default(),
-                    Plane::default(),
-                ],
-                1,
-            ),
-            Class::Gouraud => ([s.depth, s.color[0], s.color[1], s.color[2]], 4),
-            Class::Phong => ([s.depth, s.normal[0], s.normal[1], s.normal[2]], 4),
-        };
+        let c = &mut self.cur;
+        self.busy = true;
+        c.seq = item.seq;
+        c.walk = TriWalk::start(&item.v, item.bits, b, b.2);
         let a = s.geom.anchor;
-        let mut acc = [0i128; 4];
-        for i in 0..nattr {
-            acc[i] = planes[i].eval(a, b.0, b.2);
-        }
-        let sub = item.bits != s.geom.sub_bits;
-        let pwalk = if s.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm && sub {
-            let pb = pixel_bounds(&s.geom.v, s.geom.sub_bits, cx.width, cx.height);
-            Some(TriWalk::start(&s.geom.v, s.geom.sub_bits, pb, b.2))
-        } else {
-            None
+        let depth = &s.depth;
+        c.acc[0] = depth.eval(a, b.0, b.2);
+        c.gx[0] = depth.gx;
+        c.gy[0] = depth.gy;
+        let attrs = match s.class {
+            Class::Flat => None,
+            Class::Gouraud => Some(&s.color),
+            Class::Phong => Some(&s.normal),
         };
-        let pacc = [acc[1], acc[2], acc[3]];
-        self.cur = Some(Current {
-            item,
-            walk,
-            pwalk,
-            acc,
-            xref: b.0,
-            pacc,
-            pxref: b.0,
-            gx: planes.map(|p| p.gx),
-            gy: planes.map(|p| p.gy),
-            nattr,
-            any: false,
-        });
+        match attrs {
+            Some(pl) => {
+                for i in 0..3 {
+                    c.acc[i + 1] = pl[i].eval(a, b.0, b.2);
+                    c.gx[i + 1] = pl[i].gx;
+                    c.gy[i + 1] = pl[i].gy;
+                }
+            }
+            None => {
+                for i in 1..4 {
+                    c.acc[i] = 0;
+                    c.gx[i] = 0;
+                    c.gy[i] = 0;
+                }
+            }
+        }
+        c.xref = b.0;
+        let sub = item.bits != s.geom.sub_bits;
+        c.has_p = s.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm && sub;
+        if c.has_p {
+            let pb = pixel_bounds(&s.geom.v, s.geom.sub_bits, cx.width, cx.height);
+            c.pwalk = TriWalk::start(&s.geom.v, s.geom.sub_bits, pb, b.2);
+            c.pacc = [c.acc[1], c.acc[2], c.acc[3]];
+            c.pxref = b.0;
+        }
     }
 
     fn emit_row(&mut self, cx: &mut Ctx, ready: u64) {
-        let Some(c) = self.cur.as_mut() else { return };
         self.rows += 1;
+        let c = &mut self.cur;
         let (mut lo, hi) = c.walk.span();
         if cx.fault == Some(Fault::EdgeWalkerOffByOne) && lo < hi {
             lo += 1;
         }
-        let last = c.walk.y >= c.walk.y_end;
         let y = c.walk.y;
-        if lo <= hi || (last) {
-            let mut t = SpanTok {
-                seq: c.item.seq,
-                y: y as u32,
-                last,
-                ..Default::default()
-            };
-            if lo <= hi {
-                for i in 0..c.nattr {
-                    c.acc[i] += c.gx[i] as i128 * (lo - c.xref) as i128;
-                }
-                c.xref = lo;
-                t.xl = lo as i32;
-                t.xr = hi as i32;
-                t.start = c.acc;
-                match c.pwalk.as_ref() {
-                    Some(pw) => {
-                        let (plo, phi) = pw.span();
-                        for i in 0..3 {
-                            c.pacc[i] += c.gx[i + 1] as i128 * (plo - c.pxref) as i128;
-                        }
-                        c.pxref = plo;
-                        t.pxl = plo as i32;
-                        t.pxr = phi as i32;
-                        t.pstart = c.pacc;
-                    }
-                    None => {
-                        t.pxl = t.xl;
-                        t.pxr = t.xr;
-                        t.pstart = [c.acc[1], c.acc[2], c.acc[3]];
-                    }
-                }
-                c.any = true;
-            } else {
-                t.xl = 1;
-                t.xr = 0;
+        let last = y >= c.walk.y_end;
+        if lo <= hi {
+            let d = (lo - c.xref) as i128;
+            for i in 0..4 {
+                c.acc[i] += c.gx[i] as i128 * d;
             }
-            self.out.push(ready, t);
+            c.xref = lo;
+            let (pxl, pxr, pstart) = if c.has_p {
+                let (plo, phi) = c.pwalk.span();
+                let pd = (plo - c.pxref) as i128;
+                for i in 0..3 {
+                    c.pacc[i] += c.gx[i + 1] as i128 * pd;
+                }
+                c.pxref = plo;
+                (plo as i32, phi as i32, c.pacc)
+            } else {
+                (lo as i32, hi as i32, [c.acc[1], c.acc[2], c.acc[3]])
+            };
+            self.out.push(
+                ready,
+                SpanTok {
+                    seq: c.seq,
+                    y: y as u32,
+                    xl: lo as i32,
+                    xr: hi as i32,
+                    last,
+                    start: c.acc,
+                    pxl,
+                    pxr,
+                    pstart,
+                    slot: 0,
+                },
+            );
+        } else if last {
+            // The item's end marker: no pixels.
+            self.out.push(
+                ready,
+                SpanTok {
+                    seq: c.seq,
+                    y: y as u32,
+                    xl: 1,
+                    xr: 0,
+                    last,
+                    start: [0; 4],
+                    pxl: 0,
+                    pxr: 0,
+                    pstart: [0; 3],
+                    slot: 0,
+                },
+            );
         }
         if last {
-            self.cur = None;
+            self.busy = false;
             return;
         }
         c.walk.next_row();
-        for i in 0..c.nattr {
+        for i in 0..4 {
             c.acc[i] += c.gy[i] as i128;
         }
-        if let Some(pw) = c.pwalk.as_mut() {
-            pw.next_row();
+        if c.has_p {
+            c.pwalk.next_row();
             for i in 0..3 {
                 c.pacc[i] += c.gy[i + 1] as i128;
             }

@@ -68,6 +68,8 @@ struct Cur {
     slot: u8,
     last: bool,
     mode: Mode,
+    /// Fraction bits of the z-recurrence's in-piece parameter.
+    ub: u32,
 }
 
 /// The interpolator unit of one lane.
@@ -111,7 +113,6 @@ impl Interp {
             saturations: 0,
         }
     }
-
     /// True when it holds a span.
     pub fn active(&self) -> bool {
         self.active
@@ -193,27 +194,33 @@ impl Interp {
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         };
-        let t = *t;
-        input.pop();
-        cx.fire(self.stat);
+        // The token is read in place (not copied whole).
+        let (seq, y, xl, xr, last) = (t.seq, t.y, t.xl, t.xr, t.last);
         if cx.want_transfers {
+            let t = *t;
             tap_span(cx, &t, lane);
         }
-        if t.xl > t.xr {
+        if xl > xr {
+            input.pop();
+            cx.fire(self.stat);
             // An item's empty last row: the item is done.
-            if t.last {
-                cx.sb.slot_mut(t.seq).items -= 1;
+            if last {
+                cx.sb.slot_mut(seq).items -= 1;
             }
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        let s = &cx.sb.slot(t.seq).setup;
+        self.vals = t.start;
+        let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
+        input.pop();
+        cx.fire(self.stat);
+        let s = &cx.sb.slot(seq).setup;
         self.flat = s.flat;
-        let (planes, mode) = match s.class {
-            Class::Flat => ([s.depth, s.depth, s.depth, s.depth], Mode::Flat),
-            Class::Gouraud => ([s.depth, s.color[0], s.color[1], s.color[2]], Mode::Gouraud),
+        let (attrs, mode) = match s.class {
+            Class::Flat => (None, Mode::Flat),
+            Class::Gouraud => (Some(&s.color), Mode::Gouraud),
             Class::Phong => (
-                [s.depth, s.normal[0], s.normal[1], s.normal[2]],
+                Some(&s.normal),
                 if cx.cfg.normalize == Normalize::Znorm {
                     Mode::PhongZnorm
                 } else {
@@ -221,20 +228,22 @@ impl Interp {
                 },
             ),
         };
-        for (g, p) in self.gx.iter_mut().zip(&planes) {
-            *g = p.gx as i128;
-        }
-        self.vals = t.start;
-        self.x = t.xl;
+        let d = s.depth.gx as i128;
+        self.gx = match attrs {
+            Some(pl) => [d, pl[0].gx as i128, pl[1].gx as i128, pl[2].gx as i128],
+            None => [d; 4],
+        };
+        self.x = xl;
         self.cur = Cur {
-            seq: t.seq,
-            y: t.y,
-            xr: t.xr,
-            pxl: t.pxl,
-            pxr: t.pxr,
-            slot: t.slot,
-            last: t.last,
+            seq,
+            y,
+            xr,
+            pxl,
+            pxr,
+            slot,
+            last,
             mode,
+            ub: m.dp.func.formats.znorm_u.frac(),
         };
         self.active = true;
         if self.pipe.is_full() {
@@ -267,7 +276,7 @@ impl Interp {
         }
         self.pipe.push(ready, p);
         self.pixels += 1;
-        let c = self.cur;
+        let c = &self.cur;
         cx.sb.slot_mut(c.seq).frags += 1;
         cx.fire(self.stat);
         cx.put(&mut self.st, self.stat, ST_BUSY);
@@ -291,74 +300,81 @@ impl Interp {
         Ok(())
     }
 
+    /// The pixel at `self.x`.
     #[inline(always)]
     fn pixel(&mut self, slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
-        let c = self.cur;
-        let sat = &mut self.saturations;
-        let z = m.zconv.apply(self.vals[0], sat) as u32;
-        let mut p = Pix {
-            seq: c.seq,
-            x: self.x as u32,
-            y: c.y,
-            z,
-            ..Default::default()
-        };
-        match c.mode {
-            Mode::Flat => p.color = self.flat,
+        let Interp {
+            cur: c,
+            vals: v,
+            saturations: sat,
+            x,
+            flat,
+            ..
+        } = self;
+        let x = *x;
+        let z = m.zconv.apply(v[0], sat) as u32;
+        let (color, n, flags) = match c.mode {
+            Mode::Flat => (*flat, [0; 3], 0),
             Mode::Gouraud => {
                 let cv = m.cconv;
-                for k in 0..3 {
-                    p.color[k] = cv.apply(self.vals[1 + k], sat) as u8;
-                }
+                let color = [
+                    cv.apply(v[1], sat) as u8,
+                    cv.apply(v[2], sat) as u8,
+                    cv.apply(v[3], sat) as u8,
+                ];
+                (color, [0; 3], 0)
             }
             Mode::PhongExact => {
                 let cv = m.nconv;
-                let v = &self.vals;
-                p.n = [
-                    cv.apply(v[1], sat),
-                    cv.apply(v[2], sat),
-                    cv.apply(v[3], sat),
-                ];
-                p.flags = F_LIGHT | F_EXACT;
-            }
-            Mode::PhongZnorm => {
-                let cv = m.nconv;
-                let v = &self.vals;
                 let n = [
                     cv.apply(v[1], sat),
                     cv.apply(v[2], sat),
                     cv.apply(v[3], sat),
                 ];
-                p.flags = F_LIGHT;
+                ([0; 3], n, F_LIGHT | F_EXACT)
+            }
+            Mode::PhongZnorm => {
+                let cv = m.nconv;
+                let n = [
+                    cv.apply(v[1], sat),
+                    cv.apply(v[2], sat),
+                    cv.apply(v[3], sat),
+                ];
                 let sl = &slots.s[c.slot as usize];
-                match sl.plan.fallback {
-                    Some(Fallback::EndsOnly) => p.n = if self.x == c.pxl { sl.na } else { sl.nb },
+                let (n, flags) = match sl.plan.fallback {
+                    Some(Fallback::EndsOnly) => (if x == c.pxl { sl.na } else { sl.nb }, F_LIGHT),
                     Some(_) => {
-                        if self.x == c.pxl {
-                            p.n = sl.na;
-                        } else if self.x == c.pxr {
-                            p.n = sl.nb;
+                        if x == c.pxl {
+                            (sl.na, F_LIGHT)
+                        } else if x == c.pxr {
+                            (sl.nb, F_LIGHT)
                         } else {
-                            p.n = n;
-                            p.flags |= F_EXACT;
+                            (n, F_LIGHT | F_EXACT)
                         }
                     }
                     None => {
-                        let ub = m.dp.func.formats.znorm_u.frac();
                         let len = (c.pxr - c.pxl) as u32;
                         let (j, rem, u) =
-                            znorm::param((self.x - c.pxl) as u32, len, sl.plan.levels, ub);
+                            znorm::param((x - c.pxl) as u32, len, sl.plan.levels, c.ub);
                         let j = j as usize;
                         if rem == 0 {
-                            p.n = sl.nodes[j];
+                            (sl.nodes[j], F_LIGHT)
                         } else {
-                            p.n = m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?;
-                            p.flags |= F_LERP;
+                            (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
                         }
                     }
-                }
+                };
+                ([0; 3], n, flags)
             }
-        }
-        Ok(p)
+        };
+        Ok(Pix {
+            seq: c.seq,
+            x: x as u32,
+            y: c.y,
+            z,
+            color,
+            n,
+            flags,
+        })
     }
 }
