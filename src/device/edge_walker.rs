@@ -37,7 +37,7 @@ impl EdgeDda {
     ///
     /// Divisor `k = |dy|·2^bits` and step `s = ∓dx·2^bits` share the factor `2^bits`, so the
     /// step's quotient and remainder come from `dx / |dy|` (the remainder scaled back).
-    #[inline]
+    #[inline(always)]
     fn new(a: (i64, i64), b: (i64, i64), bits: u32, py: i64) -> EdgeDda {
         let one = 1i64 << bits;
         let half = one >> 1;
@@ -140,6 +140,7 @@ pub struct TriWalk {
 
 impl TriWalk {
     /// Starts at row `y` (inside the triangle's clipped row range `bounds`).
+    #[inline]
     pub fn start(v: &[(i64, i64); 3], bits: u32, bounds: (i64, i64, i64, i64), y: i64) -> TriWalk {
         let e = [
             EdgeDda::new(v[0], v[1], bits, y),
@@ -359,18 +360,16 @@ impl EdgeWalker {
         };
         match attrs {
             Some(pl) => {
-                for i in 0..3 {
-                    c.acc[i + 1] = pl[i].eval(a, b.0, b.2);
-                    c.gx[i + 1] = pl[i].gx;
-                    c.gy[i + 1] = pl[i].gy;
+                for (i, p) in pl.iter().enumerate() {
+                    c.acc[i + 1] = p.eval(a, b.0, b.2);
+                    c.gx[i + 1] = p.gx;
+                    c.gy[i + 1] = p.gy;
                 }
             }
             None => {
-                for i in 1..4 {
-                    c.acc[i] = 0;
-                    c.gx[i] = 0;
-                    c.gy[i] = 0;
-                }
+                c.acc[1..].fill(0);
+                c.gx[1..].fill(0);
+                c.gy[1..].fill(0);
             }
         }
         c.xref = b.0;
@@ -394,16 +393,16 @@ impl EdgeWalker {
         let y = c.walk.y;
         let last = y >= c.walk.y_end;
         if lo <= hi {
-            let d = (lo - c.xref) as i128;
+            let d = lo - c.xref;
             for i in 0..4 {
-                c.acc[i] += c.gx[i] as i128 * d;
+                c.acc[i] += c.gx[i] as i128 * d as i128;
             }
             c.xref = lo;
             let (pxl, pxr, pstart) = if c.has_p {
                 let (plo, phi) = c.pwalk.span();
-                let pd = (plo - c.pxref) as i128;
+                let pd = plo - c.pxref;
                 for i in 0..3 {
-                    c.pacc[i] += c.gx[i + 1] as i128 * pd;
+                    c.pacc[i] += c.gx[i + 1] as i128 * pd as i128;
                 }
                 c.pxref = plo;
                 (plo as i32, phi as i32, c.pacc)
