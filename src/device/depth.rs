@@ -203,11 +203,24 @@ pub struct Framebuffer {
     pub writer_cycle: Vec<u64>,
 }
 
+/// Lanes the arbiter can serve (its lane masks are u32).
+const MAX_LANES: usize = 32;
+
 /// The depth-test and write-arbiter unit with its ports.
 #[derive(Debug, Clone)]
 pub struct DepthUnit {
     /// The write ports (one record each: one bounds check per port and cycle).
     ports: Vec<Port>,
+    /// Fragments a port holds in flight at most (its pipeline registers).
+    regs: u32,
+    /// Every port's fragments in flight, in issue order. All ports share one latency, so
+    /// issue order is ready order: retirement looks at the front only, and an idle unit
+    /// costs one compare.
+    inflight: Vec<Flight>,
+    /// Front of `inflight` (its length is a power of two, so an index is a mask).
+    fl_head: usize,
+    /// Entries of `inflight` in use.
+    fl_len: usize,
     rr: usize,
     /// Fragments tested.
     pub tested: u64,
@@ -216,7 +229,18 @@ pub struct DepthUnit {
     /// Cycles a lane's head fragment waited on the scoreboard.
     pub order_waits: u64,
     /// Per lane: the head fragment (seq, x, y) last found blocked, and by which triangle.
-    memo: Vec<((u32, u32, u32), u32)>,
+    memo: [((u32, u32, u32), u32); MAX_LANES],
+}
+
+/// One fragment in a write port's pipeline.
+#[derive(Debug, Clone, Copy, Default)]
+struct Flight {
+    /// The cycle it leaves the pipeline.
+    ready: u64,
+    /// Its triangle (all a retiring write needs, so the pipeline holds no pixel token).
+    seq: u32,
+    /// The port it occupies.
+    port: u32,
 }
 
 /// One write port of the depth unit.
@@ -229,31 +253,39 @@ struct Port {
     /// Its copy of the state last set (u8::MAX: none yet), so that re-setting the same state
     /// costs one compare.
     held: u8,
-    /// Sequence numbers of the fragments in flight (all a retiring write needs, so the
-    /// pipeline does not copy whole pixel tokens).
-    pipe: Pipe<u32>,
+    /// Fragments in flight in this port.
+    busy: u32,
+    /// Its clock's `next_issue` (only this unit issues on it), read without a lookup.
+    next_issue: u64,
 }
 
 impl DepthUnit {
     /// `ports` ports with their clocks and statistics slots.
     pub fn new(clocks: Vec<usize>, stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
-        let ports = clocks
+        let ports: Vec<Port> = clocks
             .iter()
             .zip(&stats)
             .map(|(&clock, &stat)| Port {
                 clock,
                 stat,
                 held: u8::MAX,
-                pipe: Pipe::new(Pipe::<u32>::regs(lat, ii)),
+                busy: 0,
+                next_issue: 0,
             })
             .collect();
+        let regs = Pipe::<u32>::regs(lat, ii);
+        let cap = (ports.len() * regs).max(1).next_power_of_two();
         DepthUnit {
             ports,
+            regs: regs as u32,
+            inflight: vec![Flight::default(); cap],
+            fl_head: 0,
+            fl_len: 0,
             rr: 0,
             tested: 0,
             writes: 0,
             order_waits: 0,
-            memo: Vec::new(),
+            memo: [((u32::MAX, 0, 0), 0); MAX_LANES],
         }
     }
 
@@ -267,39 +299,43 @@ impl DepthUnit {
         fb: &mut Framebuffer,
     ) -> u32 {
         let now = cx.now;
-        for pt in &mut self.ports {
-            let p = &mut pt.pipe;
-            while let Some(&seq) = p.ready(now) {
-                p.pop();
-                cx.sb.slot_mut(seq).frags -= 1;
+        // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
+        if self.fl_len != 0 {
+            let mask = self.inflight.len() - 1;
+            loop {
+                let e = self.inflight[self.fl_head];
+                if e.ready > now {
+                    cx.wake(e.ready);
+                    break;
+                }
+                self.fl_head = (self.fl_head + 1) & mask;
+                self.fl_len -= 1;
+                self.ports[e.port as usize].busy -= 1;
+                cx.sb.slot_mut(e.seq).frags -= 1;
                 cx.progress();
-            }
-            if let Some(w) = p.pending(now) {
-                cx.wake(w);
+                if self.fl_len == 0 {
+                    break;
+                }
             }
         }
         if cx.sb.retire() {
             cx.progress();
         }
-        let n = fifos.len();
-        if self.memo.len() != n {
-            self.memo = vec![((u32::MAX, 0, 0), 0); n];
-        }
-        let mut taken: u32 = 0; // lanes already read or found blocked this cycle (lanes ≤ 16)
-        let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
+        let n = fifos.len().min(MAX_LANES);
+        let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
         for (l, f) in fifos.iter().enumerate() {
             nonempty |= (!f.is_empty() as u32) << l;
         }
+        let regs = self.regs;
         if nonempty == 0 {
             // No head fragment anywhere: each port is busy in its interval, or output-full,
             // or idle (the same outcome as the loop below, without the lane search).
             for pt in &mut self.ports {
-                let clk = &clocks[pt.clock];
-                let st = if !clk.free(now) {
-                    cx.wake(clk.next_issue);
+                let st = if now < pt.next_issue {
+                    cx.wake(pt.next_issue);
                     ST_BUSY
-                } else if pt.pipe.is_full() {
+                } else if pt.busy == regs {
                     super::ST_OUT_FULL
                 } else {
                     ST_IDLE
@@ -308,58 +344,59 @@ impl DepthUnit {
             }
             return 0;
         }
+        let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
+        let mut taken: u32 = 0; // lanes already read or found blocked this cycle
         let mut waiting = false;
         let mut read: u32 = 0;
-        for pt in &mut self.ports {
+        let width = fb.width as usize;
+        let fl_mask = self.inflight.len() - 1;
+        for (pi, pt) in self.ports.iter_mut().enumerate() {
             let stat = pt.stat;
-            let clk = &mut clocks[pt.clock];
-            if !clk.free(now) {
-                cx.wake(clk.next_issue);
+            if now < pt.next_issue {
+                cx.wake(pt.next_issue);
                 cx.put(&mut pt.held, stat, ST_BUSY);
                 continue;
             }
-            if pt.pipe.is_full() {
+            if pt.busy == regs {
                 cx.put(&mut pt.held, stat, super::ST_OUT_FULL);
                 continue;
             }
-            let mut pick = None;
             // Lanes with a head fragment not yet read or found blocked, visited from `rr` on.
             let avail = nonempty & !taken;
-            let rr = self.rr as u32;
-            let mut rot = if rr == 0 {
-                avail
-            } else {
-                ((avail >> rr) | (avail << (n as u32 - rr))) & full
-            };
-            while rot != 0 {
-                let i = rot.trailing_zeros() as usize;
-                rot &= rot - 1;
-                let l = if self.rr + i >= n {
-                    self.rr + i - n
+            let mut pick = None;
+            if avail != 0 {
+                let rr = self.rr;
+                let mut rot = if rr == 0 {
+                    avail
                 } else {
-                    self.rr + i
+                    ((avail >> rr) | (avail << (n - rr))) & full
                 };
-                let f = fifos[l].front();
-                let key = (f.seq, f.x, f.y);
-                let (mkey, mb) = self.memo[l];
-                let from = if mkey == key {
-                    if cx.sb.unfinished(mb) {
+                while rot != 0 {
+                    let i = rot.trailing_zeros() as usize;
+                    rot &= rot - 1;
+                    let l = if rr + i >= n { rr + i - n } else { rr + i };
+                    let f = fifos[l].front();
+                    let key = (f.seq, f.x, f.y);
+                    let memo = &mut self.memo[l & (MAX_LANES - 1)];
+                    let from = if memo.0 == key {
+                        if cx.sb.unfinished(memo.1) {
+                            waiting = true;
+                            taken |= 1 << l;
+                            continue;
+                        }
+                        memo.1 + 1
+                    } else {
+                        0
+                    };
+                    if let Some(b) = cx.sb.blocker(f.seq, f.x, f.y, from) {
+                        *memo = (key, b);
                         waiting = true;
                         taken |= 1 << l;
                         continue;
                     }
-                    mb + 1
-                } else {
-                    0
-                };
-                if let Some(b) = cx.sb.blocker(f.seq, f.x, f.y, from) {
-                    self.memo[l] = (key, b);
-                    waiting = true;
-                    taken |= 1 << l;
-                    continue;
+                    pick = Some(l);
+                    break;
                 }
-                pick = Some(l);
-                break;
             }
             let Some(l) = pick else {
                 if waiting {
@@ -371,44 +408,70 @@ impl DepthUnit {
             taken |= 1 << l;
             read |= 1 << l;
             self.rr = if l + 1 == n { 0 } else { l + 1 };
-            let p = fifos[l].pop();
+            let fifo = &mut fifos[l];
+            let clk = &mut clocks[pt.clock];
             let ready = clk.issue(now, stat as u16);
+            pt.next_issue = clk.next_issue;
             self.tested += 1;
-            let idx = p.y as usize * fb.width as usize + p.x as usize;
-            let pass = p.z < fb.depth[idx];
-            if cx.want_transfers {
-                super::lighting::tap_pix(cx, super::Tap::DepthIn, &p, l as u16);
-                let c = p.color.map(|c| c as i128);
-                let (s, x, y, z) = (p.seq as i128, p.x as i128, p.y as i128, p.z as i128);
-                let v = [s, x, y, z, c[0], c[1], c[2], pass as i128];
-                cx.tap(super::Tap::DepthOut, l as u16, &v);
+            let p = fifo.front();
+            let (seq, x, y, z, color) = (p.seq, p.x, p.y, p.z, p.color);
+            let idx = y as usize * width + x as usize;
+            let pass = z < fb.depth[idx];
+            if cx.want_transfers || cx.debug.is_some() {
+                let p = *p;
+                Self::observe(cx, &p, l, pass);
             }
+            fifo.pop();
             if pass {
-                fb.depth[idx] = p.z;
-                fb.color[idx] = p.color;
+                fb.depth[idx] = z;
+                fb.color[idx] = color;
                 fb.writer_lane[idx] = l as u8;
                 fb.writer_cycle[idx] = now;
                 self.writes += 1;
             }
-            if cx.debug_hit(p.x, p.y) {
-                let c = p.color;
-                cx.event(
-                    "depth_test",
-                    l as u16,
-                    &p,
-                    [
-                        p.z as i64,
-                        pass as i64,
-                        c[0] as i64,
-                        ((c[1] as i64) << 8) | c[2] as i64,
-                    ],
-                    "z, written, r, g<<8|b",
-                );
-            }
-            pt.pipe.push(ready, p.seq);
+            debug_assert!(
+                self.fl_len == 0
+                    || self.inflight[(self.fl_head + self.fl_len - 1) & fl_mask].ready <= ready,
+                "write ports share one latency"
+            );
+            self.inflight[(self.fl_head + self.fl_len) & fl_mask] = Flight {
+                ready,
+                seq,
+                port: pi as u32,
+            };
+            self.fl_len += 1;
+            pt.busy += 1;
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
         }
         read
+    }
+
+    /// The transfer taps and the followed pixel's event of one tested fragment.
+    #[cold]
+    #[inline(never)]
+    fn observe(cx: &mut Ctx, p: &Pix, l: usize, pass: bool) {
+        if cx.want_transfers {
+            super::lighting::tap_pix(cx, super::Tap::DepthIn, p, l as u16);
+            let c = p.color.map(|c| c as i128);
+            let (s, x, y, z) = (p.seq as i128, p.x as i128, p.y as i128, p.z as i128);
+            let v = [s, x, y, z, c[0], c[1], c[2], pass as i128];
+            cx.tap(super::Tap::DepthOut, l as u16, &v);
+        }
+        if cx.debug_hit(p.x, p.y) {
+            let c = p.color;
+            cx.event(
+                "depth_test",
+                l as u16,
+                p,
+                [
+                    p.z as i64,
+                    pass as i64,
+                    c[0] as i64,
+                    ((c[1] as i64) << 8) | c[2] as i64,
+                ],
+                "z, written, r, g<<8|b",
+            );
+        }
     }
 }
