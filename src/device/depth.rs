@@ -48,6 +48,10 @@ pub struct Scoreboard {
     /// Each entry's pixel box again, packed (`x_lo, x_hi, y_lo, y_hi`; clipped to the
     /// viewport, so i32): the order search scans these and touches an entry only on a hit.
     boxes: Vec<[i32; 4]>,
+    /// Each entry's three edge functions at pixel centres, `a·px + b·py + c ≥ 0` inside (the
+    /// top-left rule folded into `c`), so the order search's coverage test is three dot
+    /// products.
+    edges: Vec<[[i64; 3]; 3]>,
     /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
     mask: usize,
     /// Oldest unretired sequence number.
@@ -75,6 +79,7 @@ impl Scoreboard {
         Scoreboard {
             slots: vec![s; cap],
             boxes: vec![[1, 0, 1, 0]; cap],
+            edges: vec![[[0; 3]; 3]; cap],
             mask: cap - 1,
             head: 0,
             tail: 0,
@@ -111,6 +116,7 @@ impl Scoreboard {
         let seq = self.tail;
         let c = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
         self.boxes[seq as usize & self.mask] = [c(bbox.0), c(bbox.1), c(bbox.2), c(bbox.3)];
+        self.edges[seq as usize & self.mask] = edge_functions(&setup.geom.v, setup.geom.sub_bits);
         *self.slot_mut(seq) = SbSlot {
             setup,
             bbox,
@@ -153,10 +159,7 @@ impl Scoreboard {
             let i = s as usize & self.mask;
             let b = self.boxes[i];
             if xi >= b[0] && xi <= b[1] && yi >= b[2] && yi <= b[3] {
-                let e = &self.slots[i];
-                if !e.finished()
-                    && covers(&e.setup.geom.v, e.setup.geom.sub_bits, x as i64, y as i64)
-                {
+                if !self.slots[i].finished() && covers(&self.edges[i], x as i64, y as i64) {
                     return Some(s);
                 }
             }
@@ -172,20 +175,57 @@ impl Scoreboard {
     }
 }
 
-/// The scoreboard's coverage test of an older triangle at a pixel centre: the three edge
-/// functions with the top-left rule (the same rule the edge walker's DDAs implement).
-#[inline]
-fn covers(v: &[(i64, i64); 3], bits: u32, px: i64, py: i64) -> bool {
+/// The scoreboard's coverage test of an older triangle at pixel centres: the three edge
+/// functions with the top-left rule (the same rule the edge walker's DDAs implement), as
+/// `a·px + b·py + c` per edge. With `one = 2^bits` and the centre `(px·one + one/2, …)`,
+/// `dx·(cy − ay) − dy·(cx − ax)` expands exactly (no term leaves i64 for snapped vertices
+/// inside the guard band) to `−dy·one·px + dx·one·py + dx·(one/2 − ay) − dy·(one/2 − ax)`;
+/// an edge that is not top-left excludes `e = 0`, which is `e − 1 ≥ 0`.
+fn edge_functions(v: &[(i64, i64); 3], bits: u32) -> [[i64; 3]; 3] {
     let one = 1i64 << bits;
-    let (cx, cy) = (px * one + (one >> 1), py * one + (one >> 1));
-    for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+    let h = one >> 1;
+    let mut out = [[0; 3]; 3];
+    for (k, (a, b)) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])]
+        .into_iter()
+        .enumerate()
+    {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let e = dx * (cy - a.1) - dy * (cx - a.0);
-        if e < 0 || (e == 0 && !(dy < 0 || (dy == 0 && dx > 0))) {
-            return false;
-        }
+        let top_left = dy < 0 || (dy == 0 && dx > 0);
+        out[k] = [
+            -dy * one,
+            dx * one,
+            dx * (h - a.1) - dy * (h - a.0) - !top_left as i64,
+        ];
     }
-    true
+    out
+}
+
+/// True when pixel (px, py)'s centre lies inside the triangle of edge functions `e`.
+#[inline]
+fn covers(e: &[[i64; 3]; 3], px: i64, py: i64) -> bool {
+    e.iter().all(|f| f[0] * px + f[1] * py + f[2] >= 0)
+}
+
+/// True while an older unfinished triangle covers the pixel of head fragment `f` (the
+/// lane's memo remembers the last blocker, so a waiting fragment re-checks only that one).
+#[inline(never)]
+fn order_blocked(sb: &Scoreboard, memo: &mut ((u32, u32, u32), u32), f: &Pix) -> bool {
+    let key = (f.seq, f.x, f.y);
+    let from = if memo.0 == key {
+        if sb.unfinished(memo.1) {
+            return true;
+        }
+        memo.1 + 1
+    } else {
+        0
+    };
+    match sb.blocker(f.seq, f.x, f.y, from) {
+        Some(b) => {
+            *memo = (key, b);
+            true
+        }
+        None => false,
+    }
 }
 
 /// The framebuffer with its depth buffer and per-pixel writer record.
@@ -216,11 +256,7 @@ pub struct DepthUnit {
     /// Every port's fragments in flight, in issue order. All ports share one latency, so
     /// issue order is ready order: retirement looks at the front only, and an idle unit
     /// costs one compare.
-    inflight: Vec<Flight>,
-    /// Front of `inflight` (its length is a power of two, so an index is a mask).
-    fl_head: usize,
-    /// Entries of `inflight` in use.
-    fl_len: usize,
+    inflight: Flights,
     rr: usize,
     /// Fragments tested.
     pub tested: u64,
@@ -241,6 +277,34 @@ struct Flight {
     seq: u32,
     /// The port it occupies.
     port: u32,
+}
+
+/// The ring of in-flight writes (its length is a power of two, so an index is a mask).
+#[derive(Debug, Clone)]
+struct Flights {
+    buf: Vec<Flight>,
+    /// Front entry.
+    head: usize,
+    /// Entries in use.
+    len: usize,
+}
+
+impl Flights {
+    /// Enters a write (the newest: all ports share one latency, so also the last to leave).
+    #[inline]
+    fn push(&mut self, ready: u64, seq: u32, port: usize) {
+        let mask = self.buf.len() - 1;
+        debug_assert!(
+            self.len == 0 || self.buf[(self.head + self.len - 1) & mask].ready <= ready,
+            "write ports share one latency"
+        );
+        self.buf[(self.head + self.len) & mask] = Flight {
+            ready,
+            seq,
+            port: port as u32,
+        };
+        self.len += 1;
+    }
 }
 
 /// One write port of the depth unit.
@@ -278,9 +342,11 @@ impl DepthUnit {
         DepthUnit {
             ports,
             regs: regs as u32,
-            inflight: vec![Flight::default(); cap],
-            fl_head: 0,
-            fl_len: 0,
+            inflight: Flights {
+                buf: vec![Flight::default(); cap],
+                head: 0,
+                len: 0,
+            },
             rr: 0,
             tested: 0,
             writes: 0,
@@ -300,23 +366,8 @@ impl DepthUnit {
     ) -> u32 {
         let now = cx.now;
         // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
-        if self.fl_len != 0 {
-            let mask = self.inflight.len() - 1;
-            loop {
-                let e = self.inflight[self.fl_head];
-                if e.ready > now {
-                    cx.wake(e.ready);
-                    break;
-                }
-                self.fl_head = (self.fl_head + 1) & mask;
-                self.fl_len -= 1;
-                self.ports[e.port as usize].busy -= 1;
-                cx.sb.slot_mut(e.seq).frags -= 1;
-                cx.progress();
-                if self.fl_len == 0 {
-                    break;
-                }
-            }
+        if self.inflight.len != 0 {
+            self.retire_writes(cx);
         }
         if cx.sb.retire() {
             cx.progress();
@@ -324,8 +375,8 @@ impl DepthUnit {
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
-        for (l, f) in fifos.iter().enumerate() {
-            nonempty |= (!f.is_empty() as u32) << l;
+        for f in fifos.iter().rev() {
+            nonempty = (nonempty << 1) | !f.is_empty() as u32;
         }
         let regs = self.regs;
         if nonempty == 0 {
@@ -344,12 +395,19 @@ impl DepthUnit {
             }
             return 0;
         }
-        let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
-        let mut taken: u32 = 0; // lanes already read or found blocked this cycle
+        // Each free port takes the next lane of one round-robin walk from `rr` whose head
+        // fragment is not blocked: a port searching from the lane after the previous port's
+        // pick over the lanes not yet read or found blocked visits exactly the rest of that
+        // walk, so one walk serves all ports.
+        let rr = self.rr;
+        let mut walk = if rr == 0 {
+            nonempty
+        } else {
+            let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
+            ((nonempty >> rr) | (nonempty << (n - rr))) & full
+        };
         let mut waiting = false;
         let mut read: u32 = 0;
-        let width = fb.width as usize;
-        let fl_mask = self.inflight.len() - 1;
         for (pi, pt) in self.ports.iter_mut().enumerate() {
             let stat = pt.stat;
             if now < pt.next_issue {
@@ -361,42 +419,21 @@ impl DepthUnit {
                 cx.put(&mut pt.held, stat, super::ST_OUT_FULL);
                 continue;
             }
-            // Lanes with a head fragment not yet read or found blocked, visited from `rr` on.
-            let avail = nonempty & !taken;
             let mut pick = None;
-            if avail != 0 {
-                let rr = self.rr;
-                let mut rot = if rr == 0 {
-                    avail
-                } else {
-                    ((avail >> rr) | (avail << (n - rr))) & full
-                };
-                while rot != 0 {
-                    let i = rot.trailing_zeros() as usize;
-                    rot &= rot - 1;
-                    let l = if rr + i >= n { rr + i - n } else { rr + i };
-                    let f = fifos[l].front();
-                    let key = (f.seq, f.x, f.y);
-                    let memo = &mut self.memo[l & (MAX_LANES - 1)];
-                    let from = if memo.0 == key {
-                        if cx.sb.unfinished(memo.1) {
-                            waiting = true;
-                            taken |= 1 << l;
-                            continue;
-                        }
-                        memo.1 + 1
-                    } else {
-                        0
-                    };
-                    if let Some(b) = cx.sb.blocker(f.seq, f.x, f.y, from) {
-                        *memo = (key, b);
-                        waiting = true;
-                        taken |= 1 << l;
-                        continue;
-                    }
-                    pick = Some(l);
-                    break;
+            while walk != 0 {
+                let i = walk.trailing_zeros() as usize;
+                walk &= walk - 1;
+                let l = if rr + i >= n { rr + i - n } else { rr + i };
+                let f = fifos[l].front();
+                // The head triangle has no older one to wait for (the common case).
+                if f.seq > cx.sb.head
+                    && order_blocked(cx.sb, &mut self.memo[l & (MAX_LANES - 1)], f)
+                {
+                    waiting = true;
+                    continue;
                 }
+                pick = Some(l);
+                break;
             }
             let Some(l) = pick else {
                 if waiting {
@@ -405,46 +442,68 @@ impl DepthUnit {
                 cx.put(&mut pt.held, stat, if waiting { ST_ORDER } else { ST_IDLE });
                 continue;
             };
-            taken |= 1 << l;
             read |= 1 << l;
             self.rr = if l + 1 == n { 0 } else { l + 1 };
-            let fifo = &mut fifos[l];
             let clk = &mut clocks[pt.clock];
             let ready = clk.issue(now, stat as u16);
             pt.next_issue = clk.next_issue;
             self.tested += 1;
+            let fifo = &mut fifos[l];
             let p = fifo.front();
-            let (seq, x, y, z, color) = (p.seq, p.x, p.y, p.z, p.color);
-            let idx = y as usize * width + x as usize;
+            let (seq, idx, z) = (p.seq, p.y as usize * fb.width as usize + p.x as usize, p.z);
             let pass = z < fb.depth[idx];
             if cx.want_transfers || cx.debug.is_some() {
                 let p = *p;
                 Self::observe(cx, &p, l, pass);
             }
-            fifo.pop();
             if pass {
                 fb.depth[idx] = z;
-                fb.color[idx] = color;
+                fb.color[idx] = p.color;
                 fb.writer_lane[idx] = l as u8;
                 fb.writer_cycle[idx] = now;
                 self.writes += 1;
             }
-            debug_assert!(
-                self.fl_len == 0
-                    || self.inflight[(self.fl_head + self.fl_len - 1) & fl_mask].ready <= ready,
-                "write ports share one latency"
-            );
-            self.inflight[(self.fl_head + self.fl_len) & fl_mask] = Flight {
-                ready,
-                seq,
-                port: pi as u32,
-            };
-            self.fl_len += 1;
+            fifo.pop();
+            self.inflight.push(ready, seq, pi);
             pt.busy += 1;
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
         }
         read
+    }
+
+    /// Retires the writes whose time has come (they leave in issue order) and wakes the
+    /// unit for the next one.
+    #[inline]
+    fn retire_writes(&mut self, cx: &mut Ctx) {
+        let now = cx.now;
+        let q = &mut self.inflight;
+        let mask = q.buf.len() - 1;
+        // Consecutive writes of one triangle are counted off together.
+        let (mut seq, mut k) = (0u32, 0u32);
+        loop {
+            let e = q.buf[q.head];
+            if e.ready > now {
+                cx.wake(e.ready);
+                break;
+            }
+            q.head = (q.head + 1) & mask;
+            q.len -= 1;
+            self.ports[e.port as usize].busy -= 1;
+            if e.seq != seq && k != 0 {
+                cx.sb.slot_mut(seq).frags -= k;
+                k = 0;
+            }
+            seq = e.seq;
+            k += 1;
+            if q.len == 0 {
+                break;
+            }
+        }
+        if k != 0 {
+            cx.sb.slot_mut(seq).frags -= k;
+            cx.progress();
+        }
     }
 
     /// The transfer taps and the followed pixel's event of one tested fragment.
