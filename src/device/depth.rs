@@ -158,10 +158,14 @@ impl Scoreboard {
         while s < seq {
             let i = s as usize & self.mask;
             let b = self.boxes[i];
-            if xi >= b[0] && xi <= b[1] && yi >= b[2] && yi <= b[3] {
-                if !self.slots[i].finished() && covers(&self.edges[i], x as i64, y as i64) {
-                    return Some(s);
-                }
+            if xi >= b[0]
+                && xi <= b[1]
+                && yi >= b[2]
+                && yi <= b[3]
+                && !self.slots[i].finished()
+                && covers(&self.edges[i], x as i64, y as i64)
+            {
+                return Some(s);
             }
             s += 1;
         }
