@@ -180,9 +180,7 @@ fn observe(
         let l = l as u32;
         *v = l;
         *s += l as u64 * repeat;
-        if l > *m {
-            *m = l;
-        }
+        *m = (*m).max(l);
     }
 }
 
