@@ -180,7 +180,9 @@ fn observe(
         let l = l as u32;
         *v = l;
         *s += l as u64 * repeat;
-        *m = (*m).max(l);
+        if l > *m {
+            *m = l;
+        }
     }
 }
 

@@ -890,6 +890,23 @@ impl PixelKernel {
         Some([a, b, c])
     }
 
+    /// The two dot products of a lin_safe frame's colour kernels: `(max(N·L, 0), N·H clamped
+    /// to [0, 1], pow skipped, the dot unit's rounding events)`; `None` where a dot product
+    /// leaves its range.
+    #[inline(always)]
+    fn dots_safe<P: KernelRound>(&self, n: [i64; 3]) -> Option<(i64, i64, bool, u64)> {
+        let mut ok = true;
+        let mut ev_dot = 0u64;
+        let d = P::apply(&self.dot, dot3(n, self.l), &mut ok, &mut ev_dot);
+        let s = P::apply(&self.dot, dot3(n, self.h), &mut ok, &mut ev_dot);
+        if !ok {
+            return None;
+        }
+        let x = s.clamp(0, self.one);
+        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        Some((d.max(0), x, skipped, ev_dot))
+    }
+
     /// [`PixelKernel::color`] where the frame proved the linear part safe
     /// ([`PixelKernel::lin_safe`]; the caller checks): the kd and ks products and the adds
     /// without range checks, the diffuse and specular stages from the memo. The same colour
@@ -902,16 +919,7 @@ impl PixelKernel {
         t: &mut KernelTally,
     ) -> Option<([u8; 3], bool)> {
         debug_assert!(self.lin_safe);
-        let mut ok = true;
-        let mut ev_dot = 0u64;
-        let d = P::apply(&self.dot, dot3(n, self.l), &mut ok, &mut ev_dot);
-        let s = P::apply(&self.dot, dot3(n, self.h), &mut ok, &mut ev_dot);
-        if !ok {
-            return None;
-        }
-        let d = d.max(0);
-        let x = s.clamp(0, self.one);
-        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        let (d, x, skipped, ev_dot) = self.dots_safe::<P>(n)?;
         // amb + round(kd·Ii·d) per channel and kd's rounding events.
         let diffuse = |k: &Self| {
             let mut ie = 0u64;
@@ -1002,16 +1010,7 @@ impl PixelKernel {
         t: &mut KernelTally,
     ) -> Option<([u8; 3], bool)> {
         debug_assert!(self.lin_safe);
-        let mut ok = true;
-        let mut ev_dot = 0u64;
-        let d = P::apply(&self.dot, dot3(n, self.l), &mut ok, &mut ev_dot);
-        let s = P::apply(&self.dot, dot3(n, self.h), &mut ok, &mut ev_dot);
-        if !ok {
-            return None;
-        }
-        let d = d.max(0);
-        let x = s.clamp(0, self.one);
-        let skipped = matches!(self.skip_below, Some(t) if x <= t);
+        let (d, x, skipped, ev_dot) = self.dots_safe::<P>(n)?;
         // v ∈ [0, acc max] (lin_safe): clamping to 255.0 and rounding gives 0..=255.
         let out8 = |v: i64| P::out(&self.out, v.min(self.accum_255)) as u8;
         let kd = &self.kd.rounder;
