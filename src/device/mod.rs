@@ -14,7 +14,7 @@
 //! time; with fast-forward on, a cycle in which nothing moved is followed by a jump to the
 //! next cycle at which a latency or interval expires (identical results, tested). Within a
 //! cycle, a unit whose last tick moved nothing naps until its own timer or a neighbour's port
-//! change (see [`napped!`]; `RunOptions::tick_every_unit` turns this off, tested equal). The values
+//! change (the `napped!` macro; `RunOptions::tick_every_unit` turns this off, tested equal). The values
 //! are computed with the shared fixed-point kernels of [`crate::shade`], by incremental walks;
 //! the device never calls the reference renderer. docs/device.md describes every unit.
 
