@@ -720,9 +720,9 @@ impl<'s> Device<'s> {
         for p in opts.probes.iter_mut() {
             p.start(&self.names, &fifo_names, nl);
         }
-        // Per lane: pixel-FIFO writer, pow, lighting, normaliser, interpolator, sequencer,
-        // edge walker (downstream to upstream; slot 7 is spare); then dispatch, setup,
-        // vertex lighting.
+        // Per lane: pixel-FIFO writer (slot 0, never napping), pow, lighting, normaliser,
+        // interpolator, sequencer, edge walker (downstream to upstream; slot 7 is spare);
+        // then dispatch, setup, vertex lighting.
         let mut naps = vec![[0u64; 8]; nl];
         let mut front = [0u64; 4];
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
@@ -761,15 +761,10 @@ impl<'s> Device<'s> {
             };
             // Downstream first, so a slot freed this cycle is refilled next cycle.
             let head0 = cx.sb.head;
-            let mut read =
-                self.depth
-                    .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
-            // The FIFOs it read have room for their writers; a retired triangle frees a
-            // scoreboard entry that dispatch may be waiting for.
-            while read != 0 {
-                naps[read.trailing_zeros() as usize][0] = 0;
-                read &= read - 1;
-            }
+            // (The FIFOs it read need no wake-up: their writers tick every cycle.)
+            self.depth
+                .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
+            // A retired triangle frees a scoreboard entry that dispatch may be waiting for.
             if cx.sb.head != head0 {
                 front[0] = 0;
             }
@@ -781,29 +776,25 @@ impl<'s> Device<'s> {
                 let lu = l as u16;
                 let nap = &mut naps[l];
                 let pf = &mut self.pix_fifos[l];
-                napped!(
-                    cx,
-                    nap,
-                    0,
-                    lane.stages[2].pipe.len(),
-                    pf.len(),
-                    |_i, _o| {},
-                    {
-                        let pow = &mut lane.stages[2].pipe;
-                        if let Some(&p) = pow.ready(now) {
-                            if !pf.is_full() {
-                                pow.pop();
-                                if cx.want_transfers && p.flags & F_POW != 0 {
-                                    lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
-                                }
-                                pf.push(p);
-                                cx.progress();
+                // The pixel-FIFO writer ticks every cycle: its tick is two compares, cheaper
+                // than a nap's bookkeeping.
+                {
+                    let pow = &mut lane.stages[2].pipe;
+                    if let Some(&p) = pow.ready(now) {
+                        if !pf.is_full() {
+                            pow.pop();
+                            if cx.want_transfers && p.flags & F_POW != 0 {
+                                lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                             }
-                        } else if let Some(t) = pow.pending(now) {
-                            cx.wake(t);
+                            pf.push(p);
+                            cx.progress();
+                            // The pow stage's output has room again.
+                            nap[1] = 0;
                         }
+                    } else if let Some(t) = pow.pending(now) {
+                        cx.wake(t);
                     }
-                );
+                }
                 let [s0, s1, s2] = &mut lane.stages;
                 napped!(cx, nap, 1, s1.pipe.len(), s2.pipe.len(), |_i, _o| {}, {
                     s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
