@@ -383,19 +383,7 @@ impl PowSquareMultiply {
             // y ≤ 2^W (x ≤ 1, and each rounded product of values ≤ 1 stays ≤ 1), so every
             // product is below 2^62: the same steps in i64.
             let xw = (a as i64) << (w - self.inp.frac());
-            let mask = (1i64 << w) - 1;
-            let mut y = xw;
-            let mut inexact = false;
-            for bit in (0..top).rev() {
-                let p = y * y;
-                inexact |= p & mask != 0;
-                y = super::round::round_shift_i64(p, w, r);
-                if (self.n >> bit) & 1 != 0 {
-                    let p = y * xw;
-                    inexact |= p & mask != 0;
-                    y = super::round::round_shift_i64(p, w, r);
-                }
-            }
+            let (y, inexact) = sqmul_i64(self.n, xw, w, r);
             let before = self.out.counters.inexact;
             let res = self.out.finish64(y, w)?;
             if inexact && self.out.counters.inexact == before {
@@ -452,22 +440,9 @@ impl PowSquareMultiply {
             return self.out.try64(1i64 << w, w);
         }
         let r = self.out.r;
-        let top = 31 - self.n.leading_zeros();
         // As in `pow`: y ≤ 2^W, every product below 2^62.
         let xw = x << (w - self.inp.frac());
-        let mask = (1i64 << w) - 1;
-        let mut y = xw;
-        let mut inexact = false;
-        for bit in (0..top).rev() {
-            let p = y * y;
-            inexact |= p & mask != 0;
-            y = super::round::round_shift_i64(p, w, r);
-            if (self.n >> bit) & 1 != 0 {
-                let p = y * xw;
-                inexact |= p & mask != 0;
-                y = super::round::round_shift_i64(p, w, r);
-            }
-        }
+        let (y, inexact) = sqmul_i64(self.n, xw, w, r);
         let (q, last) = self.out.try64(y, w)?;
         Some((q, inexact || last))
     }
@@ -482,6 +457,28 @@ impl PowSquareMultiply {
     }
 }
 unit_common!(PowSquareMultiply);
+
+/// Square-and-multiply of `xw` = x·2^W on i64, each product rounded back to W fraction bits:
+/// `(y, any product inexact)`. The callers guarantee x ∈ [0, 1] and W ≤ 30, so y ≤ 2^W and
+/// every product stays below 2^62.
+#[inline(always)]
+fn sqmul_i64(n: u32, xw: i64, w: u32, r: super::Rounding) -> (i64, bool) {
+    let top = 31 - n.leading_zeros();
+    let mask = (1i64 << w) - 1;
+    let mut y = xw;
+    let mut inexact = false;
+    for bit in (0..top).rev() {
+        let p = y * y;
+        inexact |= p & mask != 0;
+        y = super::round::round_shift_i64(p, w, r);
+        if (n >> bit) & 1 != 0 {
+            let p = y * xw;
+            inexact |= p & mask != 0;
+            y = super::round::round_shift_i64(p, w, r);
+        }
+    }
+    (y, inexact)
+}
 
 /// [`PowSquareMultiply::pow`]'s i64 path for fused kernels.
 #[derive(Clone, Copy, Debug)]
