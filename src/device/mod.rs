@@ -134,11 +134,11 @@ pub struct SpanTok {
 /// sees the change next cycle); then `$then` runs with `$din`, `$dout` telling which changed,
 /// for units outside the chain that read the same ports.
 macro_rules! napped {
-    ($cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
+    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
         if $cx.now < $nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
-            if $cx.ff {
+            if $ff {
                 $cx.wake($nap[i]);
             }
         } else {
@@ -298,8 +298,6 @@ pub struct Ctx<'a> {
     pub spec_skipped: u64,
     /// Some probe wants unit-boundary transfers (golden vectors).
     pub want_transfers: bool,
-    /// Fast-forward is on (only then is `wake_at` read, so idle units may skip reporting).
-    pub ff: bool,
     /// Every unit ticks every cycle (no naps).
     pub every: bool,
     /// Transfers this cycle.
@@ -689,17 +687,21 @@ impl<'s> Device<'s> {
         &self.names
     }
 
-    fn done(&self) -> bool {
-        self.next_tri == self.screen.tris.len()
-            && self.tri_fifo.is_empty()
-            && self.vlight.pipe.is_empty()
-            && self.setup.pipe.is_empty()
-            && !self.dispatch.active()
-            && self.sb.used() == 0
-    }
-
     /// Runs to completion.
     pub fn run(&mut self, opts: &mut RunOptions) -> Result<DeviceOutput, DeviceError> {
+        // One loop per fast-forward setting: a nap's fast-forward bookkeeping is compiled in
+        // only where a jump reads it.
+        if opts.no_fast_forward {
+            self.run_with::<false>(opts)
+        } else {
+            self.run_with::<true>(opts)
+        }
+    }
+
+    fn run_with<const FF: bool>(
+        &mut self,
+        opts: &mut RunOptions,
+    ) -> Result<DeviceOutput, DeviceError> {
         let t0 = Instant::now();
         let nu = self.names.len();
         let nl = self.lanes.len();
@@ -726,35 +728,47 @@ impl<'s> Device<'s> {
         let mut naps = vec![[0u64; 8]; nl];
         let mut front = [0u64; 4];
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
-        let ff = !opts.no_fast_forward;
+        let ff = FF;
         let mut now: u64 = 0;
         let mut last_progress: u64 = 0;
         let mut spec_skipped = 0u64;
         let sub_bits = self.screen.subpixel_bits;
         let (w, h) = (self.screen.width, self.screen.height);
+        // One context for the whole run: a cycle resets only its per-cycle fields.
+        let mut cx = Ctx {
+            now,
+            width: w,
+            height: h,
+            cfg: self.cfg,
+            fault: opts.fault,
+            sb: &mut self.sb,
+            fr: &self.fr,
+            units: &mut units,
+            moved: false,
+            wake_at: u64::MAX,
+            debug: opts.debug_pixel,
+            events: &mut events,
+            spec_skipped: 0,
+            want_transfers,
+            transfers: &mut transfers,
+            every: opts.tick_every_unit,
+        };
+        let ntris = self.screen.tris.len();
         loop {
-            if self.done() {
+            // Done: every triangle fed and every unit drained (the scoreboard empties last).
+            if self.next_tri == ntris
+                && self.tri_fifo.is_empty()
+                && self.vlight.pipe.is_empty()
+                && self.setup.pipe.is_empty()
+                && !self.dispatch.active()
+                && cx.sb.used() == 0
+            {
                 break;
             }
-            let mut cx = Ctx {
-                now,
-                width: w,
-                height: h,
-                cfg: self.cfg,
-                fault: opts.fault,
-                sb: &mut self.sb,
-                fr: &self.fr,
-                units: &mut units,
-                moved: false,
-                wake_at: u64::MAX,
-                debug: opts.debug_pixel,
-                events: &mut events,
-                spec_skipped: 0,
-                want_transfers,
-                transfers: &mut transfers,
-                ff,
-                every: opts.tick_every_unit,
-            };
+            cx.now = now;
+            cx.moved = false;
+            cx.wake_at = u64::MAX;
+            cx.spec_skipped = 0;
             let ov = |e: OverflowError| DeviceError::Overflow {
                 cycle: now,
                 source: e,
@@ -796,28 +810,38 @@ impl<'s> Device<'s> {
                     }
                 }
                 let [s0, s1, s2] = &mut lane.stages;
-                napped!(cx, nap, 1, s1.pipe.len(), s2.pipe.len(), |_i, _o| {}, {
+                napped!(FF, cx, nap, 1, s1.pipe.len(), s2.pipe.len(), |_i, _o| {}, {
                     s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
                 });
-                napped!(cx, nap, 2, s0.pipe.len(), s1.pipe.len(), |_i, _o| {}, {
+                napped!(FF, cx, nap, 2, s0.pipe.len(), s1.pipe.len(), |_i, _o| {}, {
                     s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
                 });
                 let interp = &mut lane.interp;
-                napped!(cx, nap, 3, interp.pipe.len(), s0.pipe.len(), |_i, _o| {}, {
-                    s0.tick(
-                        &mut cx,
-                        &mut self.clocks,
-                        &mut interp.pipe,
-                        &mut lane.dp,
-                        lu,
-                    )
-                    .map_err(ov)?;
-                });
+                napped!(
+                    FF,
+                    cx,
+                    nap,
+                    3,
+                    interp.pipe.len(),
+                    s0.pipe.len(),
+                    |_i, _o| {},
+                    {
+                        s0.tick(
+                            &mut cx,
+                            &mut self.clocks,
+                            &mut interp.pipe,
+                            &mut lane.dp,
+                            lu,
+                        )
+                        .map_err(ov)?;
+                    }
+                );
                 // The interpolator's input side includes the span slots it frees.
                 let seq = &mut lane.seq;
                 napped!(
+                    FF,
                     cx,
                     nap,
                     4,
@@ -839,6 +863,7 @@ impl<'s> Device<'s> {
                 );
                 let walker = &mut lane.walker;
                 napped!(
+                    FF,
                     cx,
                     nap,
                     5,
@@ -851,6 +876,7 @@ impl<'s> Device<'s> {
                     }
                 );
                 napped!(
+                    FF,
                     cx,
                     nap,
                     6,
@@ -868,6 +894,7 @@ impl<'s> Device<'s> {
                 );
             }
             napped!(
+                FF,
                 cx,
                 front,
                 0,
@@ -888,6 +915,7 @@ impl<'s> Device<'s> {
                 }
             );
             napped!(
+                FF,
                 cx,
                 front,
                 1,
@@ -907,6 +935,7 @@ impl<'s> Device<'s> {
                 }
             );
             napped!(
+                FF,
                 cx,
                 front,
                 2,
@@ -978,7 +1007,7 @@ impl<'s> Device<'s> {
             st.skipped += repeat - 1;
             if probing {
                 let stamp = now + 1;
-                for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(&units) {
+                for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(cx.units.iter()) {
                     *f = u.fire_at == stamp;
                     *s = u.state;
                 }
@@ -992,18 +1021,18 @@ impl<'s> Device<'s> {
                 };
                 for p in opts.probes.iter_mut() {
                     p.cycle(&view);
-                    for e in &events {
+                    for e in cx.events.iter() {
                         p.pixel(e);
                     }
                     if want_transfers {
-                        for t in &transfers {
+                        for t in cx.transfers.iter() {
                             p.transfer(t);
                         }
                     }
                 }
             }
-            events.clear();
-            transfers.clear();
+            cx.events.clear();
+            cx.transfers.clear();
             if moved {
                 last_progress = now;
             }
@@ -1012,7 +1041,7 @@ impl<'s> Device<'s> {
                 let units = self
                     .names
                     .iter()
-                    .zip(&units)
+                    .zip(cx.units.iter())
                     .map(|(n, u)| format!("{n}={}", STATE_NAMES[u.state as usize]))
                     .collect::<Vec<_>>()
                     .join(", ");
@@ -1023,6 +1052,7 @@ impl<'s> Device<'s> {
                 });
             }
         }
+        drop(cx);
         let host = t0.elapsed().as_secs_f64();
         for lane in &mut self.lanes {
             lane.dp.flush();
