@@ -272,7 +272,7 @@ impl EdgeWalker {
     }
 
     /// One cycle: start an item from `input` or walk one row of the current one.
-    #[inline]
+    #[inline(always)]
     pub fn tick(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
         // Fast paths, the same outcomes as the full tick's: interval running, or no item.
         let clk = &clocks[self.clock];

@@ -142,7 +142,7 @@ impl Interp {
     }
 
     /// One cycle.
-    #[inline]
+    #[inline(always)]
     pub fn tick(
         &mut self,
         cx: &mut Ctx,

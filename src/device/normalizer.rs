@@ -143,7 +143,7 @@ impl ZnormSeq {
     }
 
     /// One cycle.
-    #[inline]
+    #[inline(always)]
     pub fn tick(
         &mut self,
         cx: &mut Ctx,

@@ -179,7 +179,7 @@ impl Setup {
     }
 
     /// One cycle.
-    #[inline]
+    #[inline(always)]
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
