@@ -361,6 +361,7 @@ impl DepthUnit {
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
     /// Returns the lanes whose pixel FIFO it read (bit `l`).
+    #[inline(always)]
     pub fn tick(
         &mut self,
         cx: &mut Ctx,

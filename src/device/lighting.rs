@@ -131,7 +131,7 @@ impl PixStage {
     }
 
     /// One cycle: take the head of `input` if it is ready and this stage can accept it.
-    #[inline]
+    #[inline(always)]
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
