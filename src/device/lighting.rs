@@ -183,7 +183,7 @@ impl PixStage {
         Ok(())
     }
 
-    #[inline(never)]
+    #[inline(always)]
     fn tick_full(
         &mut self,
         cx: &mut Ctx,

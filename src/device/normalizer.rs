@@ -179,7 +179,7 @@ impl ZnormSeq {
         self.tick_full(cx, clocks, input, m, lane)
     }
 
-    #[inline(never)]
+    #[inline(always)]
     fn tick_full(
         &mut self,
         cx: &mut Ctx,
