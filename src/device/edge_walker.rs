@@ -140,7 +140,7 @@ pub struct TriWalk {
 
 impl TriWalk {
     /// Starts at row `y` (inside the triangle's clipped row range `bounds`).
-    #[inline]
+    #[inline(always)]
     pub fn start(v: &[(i64, i64); 3], bits: u32, bounds: (i64, i64, i64, i64), y: i64) -> TriWalk {
         let e = [
             EdgeDda::new(v[0], v[1], bits, y),

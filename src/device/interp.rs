@@ -214,7 +214,11 @@ impl Interp {
         let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
         input.pop();
         cx.fire(self.stat);
-        let s = &cx.sb.slot(seq).setup;
+        // The span's fragments are counted in flight at once: the scoreboard reads `frags`
+        // only together with `items == 0`, which this item reaches at its last pixel.
+        let slot_rec = cx.sb.slot_mut(seq);
+        slot_rec.frags += (xr - xl + 1) as u32;
+        let s = &slot_rec.setup;
         self.flat = s.flat;
         let (attrs, mode) = match s.class {
             Class::Flat => (None, Mode::Flat),
@@ -277,7 +281,6 @@ impl Interp {
         self.pipe.push(ready, p);
         self.pixels += 1;
         let c = &self.cur;
-        cx.sb.slot_mut(c.seq).frags += 1;
         cx.fire(self.stat);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
@@ -316,7 +319,7 @@ impl Interp {
         let (color, n, flags) = match c.mode {
             Mode::Flat => (*flat, [0; 3], 0),
             Mode::Gouraud => {
-                let cv = m.cconv;
+                let cv = &m.cconv;
                 let color = [
                     cv.apply(v[1], sat) as u8,
                     cv.apply(v[2], sat) as u8,
@@ -325,7 +328,7 @@ impl Interp {
                 (color, [0; 3], 0)
             }
             Mode::PhongExact => {
-                let cv = m.nconv;
+                let cv = &m.nconv;
                 let n = [
                     cv.apply(v[1], sat),
                     cv.apply(v[2], sat),
@@ -334,7 +337,7 @@ impl Interp {
                 ([0; 3], n, F_LIGHT | F_EXACT)
             }
             Mode::PhongZnorm => {
-                let cv = m.nconv;
+                let cv = &m.nconv;
                 let n = [
                     cv.apply(v[1], sat),
                     cv.apply(v[2], sat),
