@@ -52,6 +52,10 @@ pub struct Scoreboard {
     /// top-left rule folded into `c`), so the order search's coverage test is three dot
     /// products.
     edges: Vec<[[i64; 3]; 3]>,
+    /// Per entry: the entries (bit = ring index) that were in use when it was allocated (all
+    /// older) and whose boxes intersect its box. Only these can ever block its fragments, so
+    /// the order search visits them alone (set once per triangle at `alloc`).
+    overlap: Vec<u64>,
     /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
     mask: usize,
     /// Oldest unretired sequence number.
@@ -73,13 +77,14 @@ impl Scoreboard {
             dispatched: false,
         };
         assert!(
-            cap.is_power_of_two(),
-            "scoreboard capacity must be a power of two"
+            cap.is_power_of_two() && cap <= 64,
+            "scoreboard capacity must be a power of two of at most 64 (a u64 mask)"
         );
         Scoreboard {
             slots: vec![s; cap],
             boxes: vec![[1, 0, 1, 0]; cap],
             edges: vec![[[0; 3]; 3]; cap],
+            overlap: vec![0; cap],
             mask: cap - 1,
             head: 0,
             tail: 0,
@@ -115,7 +120,18 @@ impl Scoreboard {
     pub fn alloc(&mut self, setup: TriSetup, bbox: (i64, i64, i64, i64)) -> u32 {
         let seq = self.tail;
         let c = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
-        self.boxes[seq as usize & self.mask] = [c(bbox.0), c(bbox.1), c(bbox.2), c(bbox.3)];
+        let nb = [c(bbox.0), c(bbox.1), c(bbox.2), c(bbox.3)];
+        // Inclusive boxes intersect when each range starts before the other ends (an empty
+        // older box may pass: a superset is harmless, the pixel test rejects it).
+        let mut ov = 0u64;
+        for s in self.head..seq {
+            let i = s as usize & self.mask;
+            let b = self.boxes[i];
+            let hit = b[0] <= nb[1] && b[1] >= nb[0] && b[2] <= nb[3] && b[3] >= nb[2];
+            ov |= (hit as u64) << i;
+        }
+        self.overlap[seq as usize & self.mask] = ov;
+        self.boxes[seq as usize & self.mask] = nb;
         self.edges[seq as usize & self.mask] = edge_functions(&setup.geom.v, setup.geom.sub_bits);
         *self.slot_mut(seq) = SbSlot {
             setup,
@@ -152,11 +168,27 @@ impl Scoreboard {
     /// its last blocker instead of from the head.
     #[inline]
     pub fn blocker(&self, seq: u32, x: u32, y: u32, from: u32) -> Option<u32> {
+        let s0 = from.max(self.head);
+        if s0 >= seq {
+            return None;
+        }
+        // The candidates as offsets from `s0` (bit k: triangle s0 + k), oldest first, limited
+        // to `s0..seq` (at most 63 entries: `seq` holds one of at most 64).
+        let m = self.mask;
+        let ov = self.overlap[seq as usize & m];
+        let sh = s0 as usize & m;
+        let rot = if m == 63 {
+            ov.rotate_right(sh as u32)
+        } else {
+            (ov | ov << (m + 1)) >> sh
+        };
+        let mut cand = rot & ((1u64 << (seq - s0)) - 1);
         // Pixel coordinates are below 16384 (the viewport limit), so i32 holds them.
         let (xi, yi) = (x as i32, y as i32);
-        let mut s = from.max(self.head);
-        while s < seq {
-            let i = s as usize & self.mask;
+        while cand != 0 {
+            let s = s0 + cand.trailing_zeros();
+            cand &= cand - 1;
+            let i = s as usize & m;
             let b = self.boxes[i];
             if xi >= b[0]
                 && xi <= b[1]
@@ -167,7 +199,6 @@ impl Scoreboard {
             {
                 return Some(s);
             }
-            s += 1;
         }
         None
     }
@@ -262,6 +293,9 @@ pub struct DepthUnit {
     /// costs one compare.
     inflight: Flights,
     rr: usize,
+    /// Ports (bit `p`) that may not be idle-and-free: a port outside it holds state idle, is
+    /// past its interval and has room, so a cycle that offers it nothing leaves it as it is.
+    unsettled: u32,
     /// Fragments tested.
     pub tested: u64,
     /// Fragments written (depth passed).
@@ -341,6 +375,8 @@ impl DepthUnit {
                 next_issue: 0,
             })
             .collect();
+        let ports_n = ports.len();
+        assert!(ports_n <= 32, "the depth unit's port masks are u32");
         let regs = Pipe::<u32>::regs(lat, ii);
         let cap = (ports.len() * regs).max(1).next_power_of_two();
         DepthUnit {
@@ -352,6 +388,7 @@ impl DepthUnit {
                 len: 0,
             },
             rr: 0,
+            unsettled: if ports_n >= 32 { u32::MAX } else { (1u32 << ports_n) - 1 },
             tested: 0,
             writes: 0,
             order_waits: 0,
@@ -360,14 +397,13 @@ impl DepthUnit {
     }
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
-    /// Returns the lanes whose pixel FIFO it read (bit `l`).
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         fifos: &mut [Fifo<Pix>],
         fb: &mut Framebuffer,
-    ) -> u32 {
+    ) {
         let now = cx.now;
         // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
         if self.inflight.len != 0 {
@@ -379,25 +415,31 @@ impl DepthUnit {
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
-        for f in fifos.iter().rev() {
-            nonempty = (nonempty << 1) | !f.is_empty() as u32;
+        for (l, f) in fifos.iter().enumerate() {
+            nonempty |= (!f.is_empty() as u32) << l;
         }
         let regs = self.regs;
         if nonempty == 0 {
             // No head fragment anywhere: each port is busy in its interval, or output-full,
-            // or idle (the same outcome as the loop below, without the lane search).
-            for pt in &mut self.ports {
+            // or idle (the same outcome as the loop below, without the lane search). A
+            // settled port would stay idle, so only the others are looked at.
+            let mut u = self.unsettled;
+            while u != 0 {
+                let pi = u.trailing_zeros() as usize;
+                u &= u - 1;
+                let pt = &mut self.ports[pi];
                 let st = if now < pt.next_issue {
                     cx.wake(pt.next_issue);
                     ST_BUSY
                 } else if pt.busy == regs {
                     super::ST_OUT_FULL
                 } else {
+                    self.unsettled &= !(1 << pi);
                     ST_IDLE
                 };
                 cx.put(&mut pt.held, pt.stat, st);
             }
-            return 0;
+            return;
         }
         // Each free port takes the next lane of one round-robin walk from `rr` whose head
         // fragment is not blocked: a port searching from the lane after the previous port's
@@ -411,16 +453,20 @@ impl DepthUnit {
             ((nonempty >> rr) | (nonempty << (n - rr))) & full
         };
         let mut waiting = false;
-        let mut read: u32 = 0;
-        for (pi, pt) in self.ports.iter_mut().enumerate() {
+        let np = self.ports.len();
+        let mut pi = 0;
+        while pi < np {
+            let pt = &mut self.ports[pi];
             let stat = pt.stat;
             if now < pt.next_issue {
                 cx.wake(pt.next_issue);
                 cx.put(&mut pt.held, stat, ST_BUSY);
+                pi += 1;
                 continue;
             }
             if pt.busy == regs {
                 cx.put(&mut pt.held, stat, super::ST_OUT_FULL);
+                pi += 1;
                 continue;
             }
             let mut pick = None;
@@ -439,14 +485,8 @@ impl DepthUnit {
                 pick = Some(l);
                 break;
             }
-            let Some(l) = pick else {
-                if waiting {
-                    self.order_waits += 1;
-                }
-                cx.put(&mut pt.held, stat, if waiting { ST_ORDER } else { ST_IDLE });
-                continue;
-            };
-            read |= 1 << l;
+            // The walk is spent: this port and the rest find nothing.
+            let Some(l) = pick else { break };
             self.rr = if l + 1 == n { 0 } else { l + 1 };
             let clk = &mut clocks[pt.clock];
             let ready = clk.issue(now, stat as u16);
@@ -470,10 +510,41 @@ impl DepthUnit {
             fifo.pop();
             self.inflight.push(ready, seq, pi);
             pt.busy += 1;
+            self.unsettled |= 1 << pi;
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
+            pi += 1;
         }
-        read
+        if pi == np {
+            return;
+        }
+        // Ports `pi..` find no lane: order-stalled if a head fragment waits, else idle. Without
+        // a waiting fragment a settled port would stay idle, so only the others are looked at.
+        let from: u32 = !((1u32 << pi) - 1);
+        let mut rest = from & if waiting { u32::MAX } else { self.unsettled };
+        let fail = if waiting { ST_ORDER } else { ST_IDLE };
+        while rest != 0 {
+            let pi = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            let Some(pt) = self.ports.get_mut(pi) else {
+                break;
+            };
+            let st = if now < pt.next_issue {
+                cx.wake(pt.next_issue);
+                ST_BUSY
+            } else if pt.busy == regs {
+                super::ST_OUT_FULL
+            } else {
+                self.order_waits += waiting as u64;
+                fail
+            };
+            if st == ST_IDLE {
+                self.unsettled &= !(1 << pi);
+            } else {
+                self.unsettled |= 1 << pi;
+            }
+            cx.put(&mut pt.held, pt.stat, st);
+        }
     }
 
     /// Retires the writes whose time has come (they leave in issue order) and wakes the
