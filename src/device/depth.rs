@@ -453,6 +453,11 @@ impl DepthUnit {
             ((nonempty >> rr) | (nonempty << (n - rr))) & full
         };
         let mut waiting = false;
+        // The four framebuffer planes cut to one length: one bounds check per write.
+        let len = fb.depth.len();
+        let width = fb.width as usize;
+        let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
+        let (writer_lane, writer_cycle) = (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
         let np = self.ports.len();
         let mut pi = 0;
         while pi < np {
@@ -494,17 +499,17 @@ impl DepthUnit {
             self.tested += 1;
             let fifo = &mut fifos[l];
             let p = fifo.front();
-            let (seq, idx, z) = (p.seq, p.y as usize * fb.width as usize + p.x as usize, p.z);
-            let pass = z < fb.depth[idx];
+            let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
+            let pass = z < depth[idx];
             if cx.want_transfers || cx.debug.is_some() {
                 let p = *p;
                 Self::observe(cx, &p, l, pass);
             }
             if pass {
-                fb.depth[idx] = z;
-                fb.color[idx] = p.color;
-                fb.writer_lane[idx] = l as u8;
-                fb.writer_cycle[idx] = now;
+                depth[idx] = z;
+                color[idx] = p.color;
+                writer_lane[idx] = l as u8;
+                writer_cycle[idx] = now;
                 self.writes += 1;
             }
             fifo.pop();
