@@ -243,7 +243,7 @@ fn covers(e: &[[i64; 3]; 3], px: i64, py: i64) -> bool {
 
 /// True while an older unfinished triangle covers the pixel of head fragment `f` (the
 /// lane's memo remembers the last blocker, so a waiting fragment re-checks only that one).
-#[inline(never)]
+#[inline]
 fn order_blocked(sb: &Scoreboard, memo: &mut ((u32, u32, u32), u32), f: &Pix) -> bool {
     let key = (f.seq, f.x, f.y);
     let from = if memo.0 == key {
@@ -388,7 +388,11 @@ impl DepthUnit {
                 len: 0,
             },
             rr: 0,
-            unsettled: if ports_n >= 32 { u32::MAX } else { (1u32 << ports_n) - 1 },
+            unsettled: if ports_n >= 32 {
+                u32::MAX
+            } else {
+                (1u32 << ports_n) - 1
+            },
             tested: 0,
             writes: 0,
             order_waits: 0,
