@@ -1052,7 +1052,6 @@ impl<'s> Device<'s> {
                 });
             }
         }
-        drop(cx);
         let host = t0.elapsed().as_secs_f64();
         for lane in &mut self.lanes {
             lane.dp.flush();
