@@ -132,7 +132,8 @@ pub struct SpanTok {
 /// change). A change at the input clears the nap of the upstream unit `i + 1` (ticked later
 /// this cycle), one at the output that of the downstream unit `i − 1` (ticked earlier: it
 /// sees the change next cycle); then `$then` runs with `$din`, `$dout` telling which changed,
-/// for units outside the chain that read the same ports.
+/// for units outside the chain that read the same ports. `$ff` is the loop's const
+/// fast-forward flag: only then does a napping unit report its wake-up.
 macro_rules! napped {
     ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
