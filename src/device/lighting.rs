@@ -266,11 +266,11 @@ impl PixStage {
         match self.kind {
             Kind::Norm => {
                 if p.flags & F_EXACT != 0 {
-                    p.n = m.normalize(p.n)?;
+                    p.n = m.normalize(p.n, cx.memos)?;
                 }
             }
             Kind::Light => {
-                let (c, skipped) = m.color(p.n, cx.fr)?;
+                let (c, skipped) = m.color(p.n, cx.fr, cx.memos)?;
                 p.color = c;
                 if !skipped {
                     p.flags |= F_POW;

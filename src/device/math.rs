@@ -248,8 +248,6 @@ pub struct Math {
     /// The checked units and their counters.
     pub dp: Datapath,
     kernel: Option<PixelKernel>,
-    /// The kernel's memo tables (present with the kernel).
-    memo: Option<PhongMemo>,
     /// The kernel's rounding where [`ConstRound`] computes it.
     uniform: Option<Rounding>,
     /// The memo kernels' pending counts.
@@ -265,13 +263,34 @@ pub struct Math {
     lerp_ops: Option<(FastOp, FastOp, u32, u32)>,
     /// The node multiplier's stage, where it is on its i64 path.
     node_op: Option<FastOp>,
-    zmemo: Option<ZMemo>,
     /// Depth conversion.
     pub zconv: Conv,
     /// Gouraud colour conversion (to 8 bits).
     pub cconv: Conv,
     /// Normal-component conversion.
     pub nconv: Conv,
+}
+
+/// The memo tables of the fast kernels, shared by every lane of a device: each entry is a pure
+/// function of its key (a squared length, a pow input, an ends' cosine) under the device's
+/// functional section and the frame, so which lane filled it cannot change a value or a
+/// count, and one set of tables is a quarter of four lanes' footprint with the hits of all.
+#[derive(Debug, Clone)]
+pub struct Memos {
+    /// rsqrt and specular by input (present with the pixel kernel).
+    phong: Option<PhongMemo>,
+    /// z-recurrence chains by cosine.
+    z: Option<ZMemo>,
+}
+
+impl Memos {
+    /// Empty tables for the lanes of `m`'s datapath on frame `fr`.
+    pub fn new(m: &Math, fr: &Frame) -> Memos {
+        Memos {
+            phong: m.kernel.as_ref().map(|k| k.memo_dev(&m.dp)),
+            z: ZMemo::new(&m.dp, fr),
+        }
+    }
 }
 
 /// Runs a memo kernel method with the kernel's rounding as compile-time constants where
@@ -298,7 +317,6 @@ impl Math {
         let cconv = Conv::new(g + fm.color.frac(), ri, 0, 255);
         let nconv = Conv::new(g, ri, fm.normal.min_raw(), fm.normal.max_raw());
         let kernel = dp.pixel_kernel(fr);
-        let memo = kernel.as_ref().map(|k| k.memo_dev(&dp));
         let uniform = kernel.as_ref().and_then(|k| k.uniform_rounding());
         let lerp_ops = match (dp.zlerp.fast_op(), dp.zadd.fast_op()) {
             (Some(m), Some((a, sa, sb))) => Some((m, a, sa, sb)),
@@ -306,7 +324,6 @@ impl Math {
         };
         Math {
             kernel,
-            memo,
             uniform,
             tally: KernelTally::default(),
             fc: FastCounts::default(),
@@ -317,7 +334,6 @@ impl Math {
             zrecip: Counters::default(),
             lerp_ops,
             node_op: dp.znode.fast_op(),
-            zmemo: ZMemo::new(&dp, fr),
             dp,
             zconv,
             cconv,
@@ -327,8 +343,8 @@ impl Math {
 
     /// [`Datapath::normalize_exact`].
     #[inline]
-    pub fn normalize(&mut self, n: [i64; 3]) -> Result<[i64; 3], OverflowError> {
-        let fast = match (&self.kernel, &mut self.memo) {
+    pub fn normalize(&mut self, n: [i64; 3], mm: &mut Memos) -> Result<[i64; 3], OverflowError> {
+        let fast = match (&self.kernel, &mut mm.phong) {
             (Some(k), Some(m)) => {
                 let t = &mut self.tally;
                 by_rounding!(self.uniform, k.normalize_memo(n, m, t))
@@ -350,8 +366,13 @@ impl Math {
 
     /// [`Datapath::pixel_color`].
     #[inline]
-    pub fn color(&mut self, n: [i64; 3], fr: &Frame) -> Result<([u8; 3], bool), OverflowError> {
-        let fast = match (&self.kernel, &mut self.memo) {
+    pub fn color(
+        &mut self,
+        n: [i64; 3],
+        fr: &Frame,
+        mm: &mut Memos,
+    ) -> Result<([u8; 3], bool), OverflowError> {
+        let fast = match (&self.kernel, &mut mm.phong) {
             (Some(k), Some(m)) if k.lin_safe() => {
                 let t = &mut self.tally;
                 by_rounding!(self.uniform, k.color_dev(n, m, t))
@@ -446,13 +467,14 @@ impl Math {
         na: [i64; 3],
         nb: [i64; 3],
         len: u32,
+        mm: &mut Memos,
     ) -> Result<ZPlan, OverflowError> {
         let mut p = ZPlan {
             levels: 0,
             fallback: None,
             recips: [0; MAX_LEVELS + 1],
         };
-        self.plan_into(fr, na, nb, len, &mut p)?;
+        self.plan_into(fr, na, nb, len, &mut p, mm)?;
         Ok(p)
     }
 
@@ -467,6 +489,7 @@ impl Math {
         nb: [i64; 3],
         len: u32,
         out: &mut ZPlan,
+        mm: &mut Memos,
     ) -> Result<(), OverflowError> {
         if len > 1 {
             if let Some((c, dot_ie)) = self.dp.dot.dot_try(na, nb) {
@@ -479,11 +502,8 @@ impl Math {
                     return Ok(());
                 }
                 let kmax = znorm::max_levels(len);
-                if let Some(i) = self.chain(fr, c, kmax) {
-                    let zm = self
-                        .zmemo
-                        .as_ref()
-                        .expect("a chain index comes from the memo");
+                if let Some(i) = self.chain(fr, c, kmax, mm) {
+                    let zm = mm.z.as_ref().expect("a chain index comes from the memo");
                     let ch = &zm.chains[i];
                     let (l, fallback) = if ch.stop as u32 <= kmax {
                         (ch.stop as u32, None)
@@ -526,9 +546,9 @@ impl Math {
     /// `target` levels (created on first use); `None` without a memo or where the chain's
     /// first step declines.
     #[inline]
-    fn chain(&mut self, fr: &Frame, c: i64, target: u32) -> Option<usize> {
+    fn chain(&mut self, fr: &Frame, c: i64, target: u32, mm: &mut Memos) -> Option<usize> {
         let dp = &self.dp;
-        let zm = self.zmemo.as_mut()?;
+        let zm = mm.z.as_mut()?;
         if fr.fallback_cos != zm.base || fr.znorm_two_eps != zm.two_eps {
             return None;
         }
@@ -786,6 +806,7 @@ mod tests {
         for (name, edit, white) in cases {
             let (dp, fr) = setup_lit(edit, white);
             let mut m = Math::new(dp.clone(), &fr);
+            let mut mm = Memos::new(&m, &fr);
             // The fast kernels under test are the ones these variants are meant to reach.
             match name {
                 "default" | "white" => assert!(m.kernel.as_ref().is_some_and(|k| k.lin_safe())),
@@ -799,8 +820,16 @@ mod tests {
             let mut checked = dp;
             let mut rng = Rng(0x5eed_0001);
             for n in normals(&m.dp, &mut rng, 6000) {
-                assert_eq!(m.normalize(n), checked.normalize_exact(n), "{name} {n:?}");
-                assert_eq!(m.color(n, &fr), checked.pixel_color(n, &fr), "{name} {n:?}");
+                assert_eq!(
+                    m.normalize(n, &mut mm),
+                    checked.normalize_exact(n),
+                    "{name} {n:?}"
+                );
+                assert_eq!(
+                    m.color(n, &fr, &mut mm),
+                    checked.pixel_color(n, &fr),
+                    "{name} {n:?}"
+                );
             }
             m.flush();
             assert_same_counts(&m, &checked, name);
@@ -812,6 +841,7 @@ mod tests {
         for (name, edit) in variants() {
             let (dp, fr) = setup(edit);
             let mut m = Math::new(dp.clone(), &fr);
+            let mut mm = Memos::new(&m, &fr);
             let mut checked = dp;
             let mut rng = Rng(0x5eed_0002);
             let ub = checked.func.formats.znorm_u.frac();
@@ -827,7 +857,7 @@ mod tests {
                 let len = [1u32, 2, 3, 7, 16, 100, 511, 4000][rng.range(0, 7) as usize];
                 let want = znorm::plan(&mut checked, &fr, a, b, len);
                 assert_eq!(
-                    m.plan(&fr, a, b, len),
+                    m.plan(&fr, a, b, len, &mut mm),
                     want,
                     "{name} plan {a:?} {b:?} {len}"
                 );
@@ -849,6 +879,7 @@ mod tests {
         // (where spans plan) at every depth limit, twice (the second pass hits the memo).
         let (dp, fr) = setup(|_| {});
         let mut m = Math::new(dp.clone(), &fr);
+        let mut mm = Memos::new(&m, &fr);
         let mut checked = dp;
         let one = 1i64 << checked.func.formats.normal.frac();
         for pass in 0..2 {
@@ -863,7 +894,11 @@ mod tests {
                 ];
                 for len in [2u32, 3, 5, 9, 17, 33, 65, 129, 257, 1025, 1 << 15] {
                     let want = znorm::plan(&mut checked, &fr, a, b, len);
-                    assert_eq!(m.plan(&fr, a, b, len), want, "pass {pass} i {i} len {len}");
+                    assert_eq!(
+                        m.plan(&fr, a, b, len, &mut mm),
+                        want,
+                        "pass {pass} i {i} len {len}"
+                    );
                 }
             }
         }

@@ -285,6 +285,8 @@ pub struct Ctx<'a> {
     pub sb: &'a mut Scoreboard,
     /// Per-frame constants.
     pub fr: &'a Frame,
+    /// The lanes' shared memo tables.
+    pub memos: &'a mut math::Memos,
     /// Per unit: its held state and its accounting (one record, one bounds check).
     pub units: &'a mut [UnitAcc],
     /// Something moved this cycle.
@@ -522,6 +524,7 @@ pub struct Device<'s> {
     lanes: Vec<Lane>,
     pix_fifos: Vec<Fifo<Pix>>,
     depth: DepthUnit,
+    memos: math::Memos,
     sb: Scoreboard,
     fb: Framebuffer,
 }
@@ -583,6 +586,8 @@ impl<'s> Device<'s> {
             interval: 1,
             per_lane: true,
         };
+        let lane_math = math::Math::new(dp.clone(), &fr);
+        let memos = math::Memos::new(&lane_math, &fr);
         let mut lanes = Vec::new();
         let mut pix_fifos = Vec::new();
         for l in 0..t.lanes {
@@ -644,7 +649,7 @@ impl<'s> Device<'s> {
                 seq,
                 interp,
                 stages,
-                dp: math::Math::new(dp.clone(), &fr),
+                dp: lane_math.clone(),
             });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
@@ -672,6 +677,7 @@ impl<'s> Device<'s> {
             lanes,
             pix_fifos,
             depth,
+            memos,
             sb: Scoreboard::new(SCOREBOARD, blank),
             fb: Framebuffer {
                 width: screen.width,
@@ -744,6 +750,7 @@ impl<'s> Device<'s> {
             fault: opts.fault,
             sb: &mut self.sb,
             fr: &self.fr,
+            memos: &mut self.memos,
             units: &mut units,
             moved: false,
             wake_at: u64::MAX,

@@ -317,9 +317,13 @@ impl ZnormSeq {
             );
         }
         let slot = &mut self.slots.s[t.slot as usize];
-        slot.na = m.normalize(nl)?;
-        slot.nb = if len > 0 { m.normalize(nr)? } else { slot.na };
-        m.plan_into(cx.fr, slot.na, slot.nb, len, &mut slot.plan)?;
+        slot.na = m.normalize(nl, cx.memos)?;
+        slot.nb = if len > 0 {
+            m.normalize(nr, cx.memos)?
+        } else {
+            slot.na
+        };
+        m.plan_into(cx.fr, slot.na, slot.nb, len, &mut slot.plan, cx.memos)?;
         let (levels, fallback) = (slot.plan.levels, slot.plan.fallback);
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {
