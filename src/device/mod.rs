@@ -705,6 +705,7 @@ impl<'s> Device<'s> {
         }
     }
 
+    /// [`Device::run`] with fast-forward on (`FF`) or off.
     fn run_with<const FF: bool>(
         &mut self,
         opts: &mut RunOptions,
