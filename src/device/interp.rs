@@ -7,7 +7,6 @@
 //! Unit `interpolator`: latency and interval from the device file; ports `span_in` (from the
 //! sequencer) and `pix_out` (to the normaliser stage).
 
-use super::edge_walker::pixel_bounds;
 use super::fifo::Pipe;
 use super::math::Math;
 use super::normalizer::Slots;
@@ -15,8 +14,6 @@ use super::{
     Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
-use crate::shade::plane::Plane;
-use crate::shade::setup::TriSetup;
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize};
 
@@ -43,23 +40,6 @@ fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
         v[10 + k] = planes[k].gx as i128;
     }
     cx.tap(super::Tap::InterpIn, lane, &v);
-}
-
-/// True when every value the interpolator can reach on triangle `s` fits an i64 with a bit to
-/// spare, so its spans step exactly in i64 (the value one past a span's end included).
-///
-/// The formats do not bound this: `a0`, `gx`, `gy` are saturating 64-bit registers and
-/// `gradient_extra_bits` is free, so `a0 + gx·dx + gy·dy` can exceed i64 within the guard
-/// band. The bound is checked per triangle instead, over its clipped pixel box widened by
-/// one column (items and their spans lie inside their parent's box; a value there is at most
-/// `|a0| + |gx|·dx + |gy|·dy`, [`Plane::fits_i64`]).
-fn fits_i64(s: &TriSetup, attrs: Option<&[Plane; 3]>, w: u32, h: u32) -> bool {
-    let g = &s.geom;
-    let b = pixel_bounds(&g.v, g.sub_bits, w, h);
-    let (ax, ay) = g.anchor;
-    let dx = (b.0 - ax).abs().max((b.1 + 1 - ax).abs());
-    let dy = (b.2 - ay).abs().max((b.3 - ay).abs());
-    s.depth.fits_i64(dx, dy) && attrs.is_none_or(|pl| pl.iter().all(|p| p.fits_i64(dx, dy)))
 }
 
 /// How the current span's pixels are formed.
@@ -98,15 +78,8 @@ pub struct Interp {
     active: bool,
     cur: Cur,
     x: i32,
-    /// The span's values are stepped in i64 (`v64`, `g64`): proven exact for its triangle.
-    narrow: bool,
-    v64: [i64; 4],
-    g64: [i64; 4],
-    /// The wide values and steps, otherwise.
     vals: [i128; 4],
     gx: [i128; 4],
-    /// The last triangle checked for the i64 path, and the result.
-    fit: Option<(u32, bool)>,
     flat: [u8; 3],
     /// Clock index.
     pub clock: usize,
@@ -129,12 +102,8 @@ impl Interp {
             active: false,
             cur: Cur::default(),
             x: 0,
-            narrow: false,
-            v64: [0; 4],
-            g64: [0; 4],
             vals: [0; 4],
             gx: [0; 4],
-            fit: None,
             flat: [0; 3],
             clock,
             stat,
@@ -241,7 +210,7 @@ impl Interp {
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        let start = t.start;
+        self.vals = t.start;
         let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
         input.pop();
         cx.fire(self.stat);
@@ -263,28 +232,11 @@ impl Interp {
                 },
             ),
         };
-        let narrow = match self.fit {
-            Some((q, ok)) if q == seq => ok,
-            _ => {
-                let ok = fits_i64(s, attrs, cx.width, cx.height);
-                self.fit = Some((seq, ok));
-                ok
-            }
-        };
-        self.narrow = narrow;
-        let d = s.depth.gx;
-        let g = match attrs {
-            Some(pl) => [d, pl[0].gx, pl[1].gx, pl[2].gx],
+        let d = s.depth.gx as i128;
+        self.gx = match attrs {
+            Some(pl) => [d, pl[0].gx as i128, pl[1].gx as i128, pl[2].gx as i128],
             None => [d; 4],
         };
-        if narrow {
-            // Exact: every value of the triangle's box fits (see `fits_i64`).
-            self.v64 = start.map(|v| v as i64);
-            self.g64 = g;
-        } else {
-            self.vals = start;
-            self.gx = g.map(|v| v as i128);
-        }
         self.x = xl;
         self.cur = Cur {
             seq,
@@ -316,14 +268,7 @@ impl Interp {
         lane: u16,
     ) -> Result<(), OverflowError> {
         let ready = clocks[self.clock].issue(cx.now, self.stat as u16);
-        // Two copies of the pixel path: in the i64 one every conversion's range check folds.
-        let p = if self.narrow {
-            let v = self.v64.map(|v| v as i128);
-            self.pixel(v, slots, m)?
-        } else {
-            let v = self.vals;
-            self.pixel(v, slots, m)?
-        };
+        let p = self.pixel(slots, m)?;
         if cx.debug.is_some() && cx.debug_hit(p.x, p.y) {
             cx.event(
                 "interpolator",
@@ -339,15 +284,7 @@ impl Interp {
         cx.fire(self.stat);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
-        if self.narrow {
-            if c.mode == Mode::Flat {
-                self.v64[0] += self.g64[0];
-            } else {
-                for i in 0..4 {
-                    self.v64[i] += self.g64[i];
-                }
-            }
-        } else if c.mode == Mode::Flat {
+        if c.mode == Mode::Flat {
             self.vals[0] += self.gx[0];
         } else {
             for i in 0..4 {
@@ -368,9 +305,10 @@ impl Interp {
 
     /// The pixel at `self.x`.
     #[inline(always)]
-    fn pixel(&mut self, v: [i128; 4], slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
+    fn pixel(&mut self, slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
         let Interp {
             cur: c,
+            vals: v,
             saturations: sat,
             x,
             flat,
