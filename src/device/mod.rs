@@ -144,7 +144,9 @@ macro_rules! napped {
             }
         } else {
             let (in0, out0): (usize, usize) = ($inp, $out);
-            let (m0, w0) = ($cx.moved, $cx.wake_at);
+            // Without fast-forward the cycle's earliest wake-up is never read, so only the
+            // unit's own is kept (for its nap).
+            let (m0, w0) = ($cx.moved, if $ff { $cx.wake_at } else { u64::MAX });
             $cx.moved = false;
             $cx.wake_at = u64::MAX;
             $tick
@@ -162,7 +164,7 @@ macro_rules! napped {
                 $nap[i] = if $cx.every { 0 } else { $cx.wake_at };
             }
             $cx.moved |= m0;
-            if w0 < $cx.wake_at {
+            if $ff && w0 < $cx.wake_at {
                 $cx.wake_at = w0;
             }
         }
@@ -187,6 +189,18 @@ fn observe(
             *m = l;
         }
     }
+}
+
+/// One lane's end-of-cycle observation (activity and pixel-FIFO level) and their sums.
+#[derive(Debug, Clone, Copy, Default)]
+struct LaneObs {
+    active: bool,
+    pix: u32,
+    active_sum: u64,
+    pix_sum: u64,
+    pix_max: u32,
+    item_sum: u64,
+    item_max: u32,
 }
 
 /// A pixel in flight.
@@ -725,6 +739,9 @@ impl<'s> Device<'s> {
         let fifo_names = self.fifo_names();
         let mut levels = vec![0u32; fifo_names.len()];
         let mut lane_active = vec![false; nl];
+        let mut obs = vec![LaneObs::default(); nl];
+        // Cycles the last observed step stood for (none before the first).
+        let mut prev_repeat = 0u64;
         let mut st = stats::StatsProbe::new(&self.names, &fifo_names);
         st.lane_active = vec![0; nl];
         for p in opts.probes.iter_mut() {
@@ -870,6 +887,12 @@ impl<'s> Device<'s> {
                             .map_err(ov)?;
                     }
                 );
+                // The item FIFO is as the previous cycle left it (dispatch, its writer, ticks
+                // after the lanes): count that cycle's level here, where the lane is in cache.
+                let o = &mut obs[l];
+                let il = lane.fifo.len() as u32;
+                o.item_sum += il as u64 * prev_repeat;
+                o.item_max = o.item_max.max(il);
                 let walker = &mut lane.walker;
                 napped!(
                     FF,
@@ -901,6 +924,14 @@ impl<'s> Device<'s> {
                         walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
                     }
                 );
+                // Nothing else touches this lane's units or its pixel FIFO this cycle, so its
+                // activity and pixel-FIFO level are final here, where they are in cache.
+                let o = &mut obs[l];
+                o.active = lane.active();
+                o.active_sum += o.active as u64;
+                o.pix = pf.len() as u32;
+                o.pix_sum += o.pix as u64;
+                o.pix_max = o.pix_max.max(o.pix);
             }
             napped!(
                 FF,
@@ -974,8 +1005,8 @@ impl<'s> Device<'s> {
                 wake_at - now
             };
             {
-                // Level slots: the triangle FIFO, then the lanes' item FIFOs, then their pixel
-                // FIFOs; each group through zipped slices, so no per-FIFO bounds checks.
+                // The triangle FIFO's level; the lanes' item and pixel FIFOs are counted in the
+                // lane loop.
                 let (ls, ss, ms) = (&mut levels[..], &mut st.occ_sum[..], &mut st.occ_max[..]);
                 observe(
                     &mut ls[..1],
@@ -984,37 +1015,22 @@ impl<'s> Device<'s> {
                     [self.tri_fifo.len()],
                     repeat,
                 );
-                let r = 1..1 + nl;
-                let lens = self.lanes.iter().map(|l| l.fifo.len());
-                observe(
-                    &mut ls[r.clone()],
-                    &mut ss[r.clone()],
-                    &mut ms[r],
-                    lens,
-                    repeat,
-                );
-                let r = 1 + nl..1 + 2 * nl;
-                let lens = self.pix_fifos.iter().map(|f| f.len());
-                observe(
-                    &mut ls[r.clone()],
-                    &mut ss[r.clone()],
-                    &mut ms[r],
-                    lens,
-                    repeat,
-                );
+                if FF && repeat > 1 {
+                    for o in obs.iter_mut() {
+                        o.active_sum += o.active as u64 * (repeat - 1);
+                        o.pix_sum += o.pix as u64 * (repeat - 1);
+                    }
+                }
             }
-            for ((la, sa), lane) in lane_active
-                .iter_mut()
-                .zip(st.lane_active.iter_mut())
-                .zip(&self.lanes)
-            {
-                let a = lane.active();
-                *la = a;
-                *sa += a as u64 * repeat;
-            }
+            prev_repeat = repeat;
             st.cycles += repeat;
             st.skipped += repeat - 1;
             if probing {
+                for (k, o) in obs.iter().enumerate() {
+                    levels[1 + k] = self.lanes[k].fifo.len() as u32;
+                    levels[1 + nl + k] = o.pix;
+                    lane_active[k] = o.active;
+                }
                 let stamp = now + 1;
                 for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(cx.units.iter()) {
                     *f = u.fire_at == stamp;
@@ -1062,6 +1078,13 @@ impl<'s> Device<'s> {
             }
         }
         let host = t0.elapsed().as_secs_f64();
+        for (k, o) in obs.iter().enumerate() {
+            st.lane_active[k] = o.active_sum;
+            st.occ_sum[1 + k] = o.item_sum;
+            st.occ_max[1 + k] = o.item_max;
+            st.occ_sum[1 + nl + k] = o.pix_sum;
+            st.occ_max[1 + nl + k] = o.pix_max;
+        }
         for lane in &mut self.lanes {
             lane.dp.flush();
         }
