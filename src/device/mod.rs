@@ -130,12 +130,16 @@ pub struct SpanTok {
 /// the accounting is unchanged); otherwise 0. `$inp` and `$out` are the levels of its input
 /// and output ports (read before and after the tick; a take without a handshake is a
 /// change). A change at the input clears the nap of the upstream unit `i + 1` (ticked later
-/// this cycle), one at the output that of the downstream unit `i − 1` (ticked earlier: it
-/// sees the change next cycle); then `$then` runs with `$din`, `$dout` telling which changed,
+/// this cycle) when `up` (evaluated before the tick) says the upstream can see it — for a
+/// producer that reads only whether its output is full, only a pop from a full pipe; one at
+/// the output brings the downstream unit `i − 1`'s nap (ticked earlier: it sees the change
+/// next cycle) forward to `down` (given the output level before the tick) — for a consumer
+/// that reads only its input's head, the new head's leaving cycle, or never when the head
+/// was already there; then `$then` runs with `$din`, `$dout` telling which changed,
 /// for units outside the chain that read the same ports. `$ff` is the loop's const
 /// fast-forward flag: only then does a napping unit report its wake-up.
 macro_rules! napped {
-    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
+    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
         if $cx.now < $nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
@@ -144,6 +148,7 @@ macro_rules! napped {
             }
         } else {
             let (in0, out0): (usize, usize) = ($inp, $out);
+            let upb: bool = $upb;
             // Without fast-forward the cycle's earliest wake-up is never read, so only the
             // unit's own is kept (for its nap).
             let (m0, w0) = ($cx.moved, if $ff { $cx.wake_at } else { u64::MAX });
@@ -153,11 +158,15 @@ macro_rules! napped {
             let ($din, $dout) = ($inp != in0, $out != out0);
             if $cx.moved || $din || $dout {
                 $nap[i] = 0;
-                if $din {
+                if $din && upb {
                     $nap[i + 1] = 0;
                 }
                 if $dout && i > 0 {
-                    $nap[i - 1] = 0;
+                    let $o0: usize = out0;
+                    let t: u64 = $dw;
+                    if t < $nap[i - 1] {
+                        $nap[i - 1] = t;
+                    }
                 }
                 $then
             } else {
@@ -169,6 +178,18 @@ macro_rules! napped {
             }
         }
     }};
+}
+
+/// When a consumer that reads only the head of pipe `p` must look again after its producer's
+/// tick changed `p` from `before` tokens: at the new head's leaving cycle if `p` was empty,
+/// else never (its head is the one it already saw).
+#[inline(always)]
+fn head_wake<T: Copy + Default>(p: &fifo::Pipe<T>, before: usize) -> u64 {
+    match p.head() {
+        Some(&(r, _)) if before == 0 => r,
+        Some(_) => u64::MAX,
+        None => 0,
+    }
 }
 
 /// Records FIFO levels `lens` for one observed step of `repeat` cycles: the level seen,
@@ -822,25 +843,31 @@ impl<'s> Device<'s> {
                     let pow = &mut lane.stages[2].pipe;
                     if let Some(&p) = pow.ready(now) {
                         if !pf.is_full() {
+                            // The pow stage reads only whether its output is full.
+                            let was_full = pow.is_full();
                             pow.pop();
                             if cx.want_transfers && p.flags & F_POW != 0 {
                                 lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                             }
                             pf.push(p);
                             cx.progress();
-                            // The pow stage's output has room again.
-                            nap[1] = 0;
+                            if was_full {
+                                // The pow stage's output has room again.
+                                nap[1] = 0;
+                            }
                         }
-                    } else if let Some(t) = pow.pending(now) {
-                        cx.wake(t);
+                    } else if FF {
+                        if let Some(t) = pow.pending(now) {
+                            cx.wake(t);
+                        }
                     }
                 }
                 let [s0, s1, s2] = &mut lane.stages;
-                napped!(FF, cx, nap, 1, s1.pipe.len(), s2.pipe.len(), |_i, _o| {}, {
+                napped!(FF, cx, nap, 1, s1.pipe.len(), s2.pipe.len(), up s1.pipe.is_full(), down |_o| 0, |_i, _o| {}, {
                     s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
                 });
-                napped!(FF, cx, nap, 2, s0.pipe.len(), s1.pipe.len(), |_i, _o| {}, {
+                napped!(FF, cx, nap, 2, s0.pipe.len(), s1.pipe.len(), up s0.pipe.is_full(), down |o| head_wake(&s1.pipe, o), |_i, _o| {}, {
                     s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
                 });
@@ -852,6 +879,8 @@ impl<'s> Device<'s> {
                     3,
                     interp.pipe.len(),
                     s0.pipe.len(),
+                    up interp.pipe.is_full(),
+                    down |o| head_wake(&s0.pipe, o),
                     |_i, _o| {},
                     {
                         s0.tick(
@@ -873,6 +902,9 @@ impl<'s> Device<'s> {
                     4,
                     seq.out.len() | seq.slots.len() << 20,
                     interp.pipe.len(),
+                    // The sequencer also reads the span slots the interpolator frees.
+                    up true,
+                    down |o| head_wake(&interp.pipe, o),
                     |_i, _o| {},
                     {
                         interp
@@ -901,6 +933,9 @@ impl<'s> Device<'s> {
                     5,
                     walker.out.len(),
                     seq.out.len() | seq.slots.len() << 20,
+                    up walker.out.is_full(),
+                    // The interpolator also reads the span slots the sequencer fills.
+                    down |_o| 0,
                     |_i, _o| {},
                     {
                         seq.tick(&mut cx, &mut self.clocks, &mut walker.out, &mut lane.dp, lu)
@@ -914,6 +949,8 @@ impl<'s> Device<'s> {
                     6,
                     lane.fifo.len(),
                     walker.out.len(),
+                    up true,
+                    down |o| head_wake(&walker.out, o),
                     |took, _o| {
                         if took {
                             // An item entry freed: dispatch may send again.
@@ -940,6 +977,8 @@ impl<'s> Device<'s> {
                 0,
                 self.setup.pipe.len(),
                 self.lanes.iter().map(|l| l.fifo.len()).sum::<usize>(),
+                up true,
+                down |_o| 0,
                 |_i, sent| {
                     if sent {
                         for n in naps.iter_mut() {
@@ -961,6 +1000,8 @@ impl<'s> Device<'s> {
                 1,
                 self.vlight.pipe.len(),
                 self.setup.pipe.len(),
+                up true,
+                down |_o| 0,
                 |_i, _o| {},
                 {
                     self.setup
@@ -981,6 +1022,8 @@ impl<'s> Device<'s> {
                 2,
                 self.tri_fifo.len(),
                 self.vlight.pipe.len(),
+                up true,
+                down |_o| 0,
                 |_i, _o| {},
                 {
                     self.vlight
