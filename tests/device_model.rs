@@ -311,6 +311,18 @@ proptest! {
         prop_assert!(plain.stats.units == out.stats.units, "{} {}: per-unit accounting", name, c.label());
         prop_assert!(plain.writer_cycle == out.writer_cycle, "{} {}: write cycles", name, c.label());
         prop_assert!(plain.image == out.image, "{} {}: image", name, c.label());
+        prop_assert!(plain.stats.fifos == out.stats.fifos, "{} {}: FIFO occupancy", name, c.label());
+        prop_assert!(plain.stats.lanes == out.stats.lanes, "{} {}: lane activity", name, c.label());
+        // Naps without fast-forward (the `--no-fast-forward` loop) give the same as well.
+        let napped = device::run(&s, &sm, &d, &c, &mut RunOptions {
+            no_fast_forward: true,
+            ..Default::default()
+        }).unwrap();
+        prop_assert_eq!(plain.stats.cycles, napped.stats.cycles, "{} {}: cycles (no fast-forward)", name, c.label());
+        prop_assert!(plain.stats.units == napped.stats.units, "{} {}: per-unit accounting (no fast-forward)", name, c.label());
+        prop_assert!(plain.writer_cycle == napped.writer_cycle, "{} {}: write cycles (no fast-forward)", name, c.label());
+        prop_assert!(plain.stats.fifos == napped.stats.fifos, "{} {}: FIFO occupancy (no fast-forward)", name, c.label());
+        prop_assert!(plain.stats.lanes == napped.stats.lanes, "{} {}: lane activity (no fast-forward)", name, c.label());
     }
 }
 
