@@ -289,6 +289,10 @@ impl Clock {
     }
 }
 
+/// Statistics slots the cycle loop's unit table holds (3 front units, 6 per lane for 16 lanes,
+/// 32 write ports at most, and room to spare).
+pub const MAX_UNITS: usize = 256;
+
 /// One unit's held state and statistics, kept on state change.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct UnitAcc {
@@ -323,7 +327,7 @@ pub struct Ctx<'a> {
     /// The lanes' shared memo tables.
     pub memos: &'a mut math::Memos,
     /// Per unit: its held state and its accounting (one record, one bounds check).
-    pub units: &'a mut [UnitAcc],
+    pub units: &'a mut [UnitAcc; MAX_UNITS],
     /// Something moved this cycle.
     pub moved: bool,
     /// Earliest future cycle at which a latency or interval expires.
@@ -349,7 +353,7 @@ impl Ctx<'_> {
         // Accounting on change only: a state held for many cycles (or over a fast-forward
         // jump) costs one compare per cycle, and the per-cycle totals are unchanged.
         let now = self.now;
-        let u = &mut self.units[i];
+        let u = &mut self.units[i & (MAX_UNITS - 1)];
         if u.state != s {
             u.acc[(u.state & 7) as usize] += now - u.since;
             u.since = now;
@@ -372,7 +376,7 @@ impl Ctx<'_> {
     pub fn fire(&mut self, i: usize) {
         // A unit may fire twice in a cycle (take a span, emit a pixel): one handshake cycle.
         let stamp = self.now + 1;
-        let u = &mut self.units[i];
+        let u = &mut self.units[i & (MAX_UNITS - 1)];
         if u.fire_at != stamp {
             u.fire_at = stamp;
             u.fires += 1;
@@ -748,7 +752,9 @@ impl<'s> Device<'s> {
         let t0 = Instant::now();
         let nu = self.names.len();
         let nl = self.lanes.len();
-        let mut units = vec![UnitAcc::default(); nu];
+        // A fixed power-of-two table: a unit's masked index needs no bounds check.
+        assert!(nu <= MAX_UNITS, "at most {MAX_UNITS} units");
+        let mut units_all = Box::new([UnitAcc::default(); MAX_UNITS]);
         let mut states = vec![ST_IDLE; nu];
         // Only probes attached by the caller see per-cycle views; the statistics are kept in
         // plain counters (on state change, per handshake cycle, per FIFO level).
@@ -790,7 +796,7 @@ impl<'s> Device<'s> {
             sb: &mut self.sb,
             fr: &self.fr,
             memos: &mut self.memos,
-            units: &mut units,
+            units: &mut units_all,
             moved: false,
             wake_at: u64::MAX,
             debug: opts.debug_pixel,
@@ -1075,7 +1081,7 @@ impl<'s> Device<'s> {
                     lane_active[k] = o.active;
                 }
                 let stamp = now + 1;
-                for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(cx.units.iter()) {
+                for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(&cx.units[..nu]) {
                     *f = u.fire_at == stamp;
                     *s = u.state;
                 }
@@ -1109,7 +1115,7 @@ impl<'s> Device<'s> {
                 let units = self
                     .names
                     .iter()
-                    .zip(cx.units.iter())
+                    .zip(&cx.units[..nu])
                     .map(|(n, u)| format!("{n}={}", STATE_NAMES[u.state as usize]))
                     .collect::<Vec<_>>()
                     .join(", ");
@@ -1131,6 +1137,7 @@ impl<'s> Device<'s> {
         for lane in &mut self.lanes {
             lane.dp.flush();
         }
+        let units = &mut units_all[..nu];
         for u in units.iter_mut() {
             u.acc[(u.state & 7) as usize] += now - u.since;
         }
