@@ -87,6 +87,22 @@ impl Dispatcher {
         self.next < self.items.len()
     }
 
+    /// Queues piece `v` (grid of `bits`) as an item of the current triangle, or drops it
+    /// when its box holds no pixel centre.
+    #[inline]
+    fn add_piece(&mut self, v: [(i64, i64); 3], bits: u32, w: u32, h: u32) {
+        let b = pixel_bounds(&v, bits, w, h);
+        if b.0 > b.1 || b.2 > b.3 {
+            self.dropped += 1;
+            return;
+        }
+        self.items.push(WorkItem {
+            seq: self.seq,
+            v,
+            bits,
+        });
+    }
+
     /// One cycle.
     pub fn tick(
         &mut self,
@@ -133,24 +149,29 @@ impl Dispatcher {
             }
             self.items.clear();
             self.next = 0;
-            self.pieces.clear();
             let levels = if self.policy == Policy::Midline {
                 self.levels
             } else {
                 0
             };
-            subdivide(&s.geom.v, s.geom.sub_bits, levels, &mut self.pieces);
-            for &(v, bits) in &self.pieces {
-                let b = pixel_bounds(&v, bits, w, h);
-                if b.0 > b.1 || b.2 > b.3 {
-                    self.dropped += 1;
-                    continue;
+            let (v0, b0) = (s.geom.v, s.geom.sub_bits);
+            // Levels 0 and 1 (every shipped device) without the recursion's buffer; the
+            // pieces come in `subdivide`'s order either way.
+            match levels {
+                0 => self.add_piece(v0, b0, w, h),
+                1 => {
+                    for v in split4(&v0) {
+                        self.add_piece(v, b0 + 1, w, h);
+                    }
                 }
-                self.items.push(WorkItem {
-                    seq: self.seq,
-                    v,
-                    bits,
-                });
+                _ => {
+                    self.pieces.clear();
+                    subdivide(&v0, b0, levels, &mut self.pieces);
+                    for k in 0..self.pieces.len() {
+                        let (v, bits) = self.pieces[k];
+                        self.add_piece(v, bits, w, h);
+                    }
+                }
             }
             let slot = cx.sb.slot_mut(self.seq);
             slot.items = self.items.len() as u32;
@@ -171,13 +192,16 @@ impl Dispatcher {
             if self.next >= self.items.len() {
                 break;
             }
-            let l = (self.rr + i) % n;
-            if !lanes.fifo(l).is_full() {
-                lanes.fifo(l).push(self.items[self.next]);
+            // (rr + i) mod n, with rr < n and i < n: one compare instead of a division.
+            let t = self.rr + i;
+            let l = if t >= n { t - n } else { t };
+            let f = lanes.fifo(l);
+            if !f.is_full() {
+                f.push(self.items[self.next]);
                 self.next += 1;
                 self.sent += 1;
                 sent = true;
-                self.rr = (l + 1) % n;
+                self.rr = if l + 1 == n { 0 } else { l + 1 };
             }
         }
         if self.next >= self.items.len() {

@@ -82,6 +82,11 @@ pub struct PixStage {
     pub pipe: Pipe<Pix>,
     /// Unit operations issued.
     pub ops: u64,
+    /// `next_issue` of `clock` after this stage's last issue on it. Every issuer waits for a
+    /// free clock, so nobody else can take it before then: the stage's own interval runs
+    /// exactly while `now < busy_until` (the clock's `!free && owner == me`, without
+    /// reading the clock).
+    busy_until: u64,
     /// The pixel flags that make this stage use its unit (fixed by `kind`; kept as a mask so
     /// the per-pixel test is one AND).
     need_mask: u8,
@@ -105,6 +110,7 @@ impl PixStage {
             st: 0,
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             ops: 0,
+            busy_until: 0,
             need_mask: match kind {
                 Kind::Norm => F_EXACT | F_LERP,
                 Kind::Light => F_LIGHT,
@@ -151,13 +157,11 @@ impl PixStage {
                 }
                 // A pixel passing through without the unit: the full tick's outcome, without
                 // its (large) frame.
-                let c = &clocks[self.clock];
-                let own_busy = !c.free(now) && c.owner == self.stat as u16;
+                let own_busy = now < self.busy_until;
                 if own_busy {
-                    cx.wake(c.next_issue);
+                    cx.wake(self.busy_until);
                 }
-                let p = input.pop();
-                self.pipe.push(now, p);
+                self.pipe.push_from(now, input);
                 cx.fire(self.stat);
                 cx.put(
                     &mut self.st,
@@ -167,10 +171,9 @@ impl PixStage {
                 return Ok(());
             }
         };
-        let c = &clocks[self.clock];
-        let own_busy = !c.free(now) && c.owner == self.stat as u16;
+        let own_busy = now < self.busy_until;
         if own_busy {
-            cx.wake(c.next_issue);
+            cx.wake(self.busy_until);
         }
         if let Some(r) = waiting {
             cx.wake(r);
@@ -194,12 +197,9 @@ impl PixStage {
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         let me = self.stat as u16;
-        let own_busy = {
-            let c = &clocks[self.clock];
-            !c.free(now) && c.owner == me
-        };
+        let own_busy = now < self.busy_until;
         if own_busy {
-            cx.wake(clocks[self.clock].next_issue);
+            cx.wake(self.busy_until);
         }
         let Some(head) = input.ready(now) else {
             if let Some(t) = input.pending(now) {
@@ -252,6 +252,9 @@ impl PixStage {
             return Ok(());
         }
         let ready = clk.issue(now, me);
+        if ci == self.clock {
+            self.busy_until = clk.next_issue;
+        }
         let mut p = input.pop();
         self.ops += 1;
         if cx.want_transfers {
