@@ -294,30 +294,21 @@ impl EdgeWalker {
         self.tick_full(cx, clocks, input)
     }
 
+    /// The rest of [`EdgeWalker::tick`], which has checked that the clock is free and that
+    /// there is work: an item held with room at the output, or one at the input.
     #[inline(never)]
     fn tick_full(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
         let now = cx.now;
-        let clk = &mut clocks[self.clock];
-        if !clk.free(now) {
-            cx.wake(clk.next_issue);
-            let st = self.taken_state(clk, input);
-            cx.put(&mut self.st, self.stat, st);
-            return;
-        }
         if !self.busy {
-            if input.is_empty() {
-                cx.put(&mut self.st, self.stat, ST_IDLE);
-                return;
-            }
             self.start(cx, input.front());
             input.pop();
             self.items += 1;
+            if self.out.is_full() {
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+                return;
+            }
         }
-        if self.out.is_full() {
-            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            return;
-        }
-        let ready = clk.issue(now, self.stat as u16);
+        let ready = clocks[self.clock].issue(now, self.stat as u16);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         cx.fire(self.stat);
         self.emit_row(cx, ready);

@@ -90,6 +90,9 @@ pub struct PixStage {
     /// The pixel flags that make this stage use its unit (fixed by `kind`; kept as a mask so
     /// the per-pixel test is one AND).
     need_mask: u8,
+    /// The pixel flags that send this stage's operation to `lerp_clock` instead (Norm:
+    /// the z-recurrence lerp; none for the others).
+    lerp_mask: u8,
 }
 
 impl PixStage {
@@ -115,6 +118,10 @@ impl PixStage {
                 Kind::Norm => F_EXACT | F_LERP,
                 Kind::Light => F_LIGHT,
                 Kind::Pow => F_POW,
+            },
+            lerp_mask: match kind {
+                Kind::Norm => F_LERP,
+                Kind::Light | Kind::Pow => 0,
             },
         }
     }
@@ -232,11 +239,8 @@ impl PixStage {
             );
             return Ok(());
         }
-        let ci = if self.kind == Kind::Norm && flags & F_LERP != 0 {
-            self.lerp_clock
-        } else {
-            self.clock
-        };
+        let lerp = flags & self.lerp_mask != 0;
+        let ci = if lerp { self.lerp_clock } else { self.clock };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
             cx.wake(clk.next_issue);
@@ -252,7 +256,7 @@ impl PixStage {
             return Ok(());
         }
         let ready = clk.issue(now, me);
-        if ci == self.clock {
+        if !lerp {
             self.busy_until = clk.next_issue;
         }
         let mut p = input.pop();
