@@ -14,6 +14,7 @@ use super::edge_walker::pixel_bounds;
 use super::fifo::Pipe;
 use super::{Ctx, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
 use crate::hw::timing::Dispatch as Policy;
+use crate::shade::setup::TriSetup;
 
 /// Splits triangle `v` (grid of `bits` fraction bits) into its four midline pieces on the
 /// grid of `bits + 1`: AKG, KBD, GDC, DGK, each counter-clockwise like the parent.
@@ -103,6 +104,67 @@ impl Dispatcher {
         });
     }
 
+    /// Takes set-up triangle `s`: its scoreboard entry and its items. True when it has no
+    /// item (nothing to send). Out of line, so the cycles that only send keep a small frame.
+    #[inline(never)]
+    fn begin(&mut self, cx: &mut Ctx, s: &TriSetup) -> bool {
+        let (w, h) = (cx.width, cx.height);
+        let bbox = pixel_bounds(&s.geom.v, s.geom.sub_bits, w, h);
+        self.seq = cx.sb.alloc(*s, bbox);
+        if cx.want_transfers {
+            let planes = match s.class {
+                crate::shade::Class::Phong => s.normal,
+                _ => s.color,
+            };
+            let mut v = [0i128; 17];
+            v[0] = self.seq as i128;
+            v[1] = super::setup::class_code(s.class);
+            for k in 0..3 {
+                v[2 + k] = s.flat[k] as i128;
+            }
+            for (k, p) in std::iter::once(s.depth).chain(planes).enumerate() {
+                v[5 + 3 * k] = p.a0 as i128;
+                v[6 + 3 * k] = p.gx as i128;
+                v[7 + 3 * k] = p.gy as i128;
+            }
+            cx.tap(super::Tap::SetupOut, 0, &v);
+        }
+        self.items.clear();
+        self.next = 0;
+        let levels = if self.policy == Policy::Midline {
+            self.levels
+        } else {
+            0
+        };
+        let (v0, b0) = (s.geom.v, s.geom.sub_bits);
+        // Levels 0 and 1 (every shipped device) without the recursion's buffer; the
+        // pieces come in `subdivide`'s order either way.
+        match levels {
+            0 => self.add_piece(v0, b0, w, h),
+            1 => {
+                for v in split4(&v0) {
+                    self.add_piece(v, b0 + 1, w, h);
+                }
+            }
+            _ => {
+                self.pieces.clear();
+                subdivide(&v0, b0, levels, &mut self.pieces);
+                for k in 0..self.pieces.len() {
+                    let (v, bits) = self.pieces[k];
+                    self.add_piece(v, bits, w, h);
+                }
+            }
+        }
+        let slot = cx.sb.slot_mut(self.seq);
+        slot.items = self.items.len() as u32;
+        if self.items.is_empty() {
+            slot.dispatched = true;
+            cx.put(&mut self.st, self.stat, ST_BUSY);
+            return true;
+        }
+        false
+    }
+
     /// One cycle.
     pub fn tick(
         &mut self,
@@ -123,61 +185,10 @@ impl Dispatcher {
                 cx.put(&mut self.st, self.stat, ST_ORDER);
                 return;
             }
-            let s = s.0;
-            input.pop();
             cx.fire(self.stat);
-            let (w, h) = (cx.width, cx.height);
-            let bbox = pixel_bounds(&s.geom.v, s.geom.sub_bits, w, h);
-            self.seq = cx.sb.alloc(s, bbox);
-            if cx.want_transfers {
-                let planes = match s.class {
-                    crate::shade::Class::Phong => s.normal,
-                    _ => s.color,
-                };
-                let mut v = [0i128; 17];
-                v[0] = self.seq as i128;
-                v[1] = super::setup::class_code(s.class);
-                for k in 0..3 {
-                    v[2 + k] = s.flat[k] as i128;
-                }
-                for (k, p) in std::iter::once(s.depth).chain(planes).enumerate() {
-                    v[5 + 3 * k] = p.a0 as i128;
-                    v[6 + 3 * k] = p.gx as i128;
-                    v[7 + 3 * k] = p.gy as i128;
-                }
-                cx.tap(super::Tap::SetupOut, 0, &v);
-            }
-            self.items.clear();
-            self.next = 0;
-            let levels = if self.policy == Policy::Midline {
-                self.levels
-            } else {
-                0
-            };
-            let (v0, b0) = (s.geom.v, s.geom.sub_bits);
-            // Levels 0 and 1 (every shipped device) without the recursion's buffer; the
-            // pieces come in `subdivide`'s order either way.
-            match levels {
-                0 => self.add_piece(v0, b0, w, h),
-                1 => {
-                    for v in split4(&v0) {
-                        self.add_piece(v, b0 + 1, w, h);
-                    }
-                }
-                _ => {
-                    self.pieces.clear();
-                    subdivide(&v0, b0, levels, &mut self.pieces);
-                    for k in 0..self.pieces.len() {
-                        let (v, bits) = self.pieces[k];
-                        self.add_piece(v, bits, w, h);
-                    }
-                }
-            }
-            let slot = cx.sb.slot_mut(self.seq);
-            slot.items = self.items.len() as u32;
-            if self.items.is_empty() {
-                slot.dispatched = true;
-                cx.put(&mut self.st, self.stat, ST_BUSY);
+            let empty = self.begin(cx, &s.0);
+            input.pop();
+            if empty {
                 return;
             }
         }

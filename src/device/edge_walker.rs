@@ -333,7 +333,8 @@ impl EdgeWalker {
     /// Loads `item` into `cur` in place: its first row's edges and accumulators, and the
     /// parent's edges on that row when the z-recurrence needs the parent's spans.
     fn start(&mut self, cx: &Ctx, item: &WorkItem) {
-        let s = &cx.sb.slot(item.seq).setup;
+        let slot = cx.sb.slot(item.seq);
+        let s = &slot.setup;
         let b = pixel_bounds(&item.v, item.bits, cx.width, cx.height);
         let c = &mut self.cur;
         self.busy = true;
@@ -367,7 +368,8 @@ impl EdgeWalker {
         let sub = item.bits != s.geom.sub_bits;
         c.has_p = s.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm && sub;
         if c.has_p {
-            let pb = pixel_bounds(&s.geom.v, s.geom.sub_bits, cx.width, cx.height);
+            // The parent's clipped box, as dispatch computed it for the scoreboard.
+            let pb = slot.bbox;
             c.pwalk = TriWalk::start(&s.geom.v, s.geom.sub_bits, pb, b.2);
             c.pacc = [c.acc[1], c.acc[2], c.acc[3]];
             c.pxref = b.0;
