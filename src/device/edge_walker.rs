@@ -294,30 +294,21 @@ impl EdgeWalker {
         self.tick_full(cx, clocks, input)
     }
 
+    /// The rest of [`EdgeWalker::tick`], which has checked that the clock is free and that
+    /// there is work: an item held with room at the output, or one at the input.
     #[inline(never)]
     fn tick_full(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
         let now = cx.now;
-        let clk = &mut clocks[self.clock];
-        if !clk.free(now) {
-            cx.wake(clk.next_issue);
-            let st = self.taken_state(clk, input);
-            cx.put(&mut self.st, self.stat, st);
-            return;
-        }
         if !self.busy {
-            if input.is_empty() {
-                cx.put(&mut self.st, self.stat, ST_IDLE);
-                return;
-            }
             self.start(cx, input.front());
             input.pop();
             self.items += 1;
+            if self.out.is_full() {
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+                return;
+            }
         }
-        if self.out.is_full() {
-            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            return;
-        }
-        let ready = clk.issue(now, self.stat as u16);
+        let ready = clocks[self.clock].issue(now, self.stat as u16);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         cx.fire(self.stat);
         self.emit_row(cx, ready);
@@ -342,7 +333,8 @@ impl EdgeWalker {
     /// Loads `item` into `cur` in place: its first row's edges and accumulators, and the
     /// parent's edges on that row when the z-recurrence needs the parent's spans.
     fn start(&mut self, cx: &Ctx, item: &WorkItem) {
-        let s = &cx.sb.slot(item.seq).setup;
+        let slot = cx.sb.slot(item.seq);
+        let s = &slot.setup;
         let b = pixel_bounds(&item.v, item.bits, cx.width, cx.height);
         let c = &mut self.cur;
         self.busy = true;
@@ -376,7 +368,8 @@ impl EdgeWalker {
         let sub = item.bits != s.geom.sub_bits;
         c.has_p = s.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm && sub;
         if c.has_p {
-            let pb = pixel_bounds(&s.geom.v, s.geom.sub_bits, cx.width, cx.height);
+            // The parent's clipped box, as dispatch computed it for the scoreboard.
+            let pb = slot.bbox;
             c.pwalk = TriWalk::start(&s.geom.v, s.geom.sub_bits, pb, b.2);
             c.pacc = [c.acc[1], c.acc[2], c.acc[3]];
             c.pxref = b.0;
