@@ -70,6 +70,9 @@ struct Cur {
     mode: Mode,
     /// Fraction bits of the z-recurrence's in-piece parameter.
     ub: u32,
+    /// The triangle is proven in range ([`Math::tri_in_range`]): values step in `v64`
+    /// and round with no clamp.
+    fast: bool,
 }
 
 /// The interpolator unit of one lane.
@@ -80,6 +83,10 @@ pub struct Interp {
     x: i32,
     vals: [i128; 4],
     gx: [i128; 4],
+    /// `vals` and `gx` of a proven span (every value it rounds has |v| < 2^62; the step
+    /// past its end may wrap and is never rounded).
+    v64: [i64; 4],
+    g64: [i64; 4],
     flat: [u8; 3],
     /// Clock index.
     pub clock: usize,
@@ -104,6 +111,8 @@ impl Interp {
             x: 0,
             vals: [0; 4],
             gx: [0; 4],
+            v64: [0; 4],
+            g64: [0; 4],
             flat: [0; 3],
             clock,
             stat,
@@ -210,7 +219,7 @@ impl Interp {
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        self.vals = t.start;
+        let start = t.start;
         let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
         input.pop();
         cx.fire(self.stat);
@@ -218,7 +227,13 @@ impl Interp {
         // only together with `items == 0`, which this item reaches at its last pixel.
         let slot_rec = cx.sb.slot_mut(seq);
         slot_rec.frags += (xr - xl + 1) as u32;
+        let b = slot_rec.bbox;
+        debug_assert!(
+            b.0 <= xl as i64 && xr as i64 <= b.1 && b.2 <= y as i64 && y as i64 <= b.3,
+            "span outside its triangle's pixel box"
+        );
         let s = &slot_rec.setup;
+        let fast = m.tri_in_range(cx.memos, seq, s, b);
         self.flat = s.flat;
         let (attrs, mode) = match s.class {
             Class::Flat => (None, Mode::Flat),
@@ -232,11 +247,19 @@ impl Interp {
                 },
             ),
         };
-        let d = s.depth.gx as i128;
-        self.gx = match attrs {
-            Some(pl) => [d, pl[0].gx as i128, pl[1].gx as i128, pl[2].gx as i128],
+        let d = s.depth.gx;
+        let g = match attrs {
+            Some(pl) => [d, pl[0].gx, pl[1].gx, pl[2].gx],
             None => [d; 4],
         };
+        if fast {
+            // Proven: |start| < 2^62 (the span's first pixel is in the box).
+            self.v64 = start.map(|v| v as i64);
+            self.g64 = g;
+        } else {
+            self.vals = start;
+            self.gx = g.map(|v| v as i128);
+        }
         self.x = xl;
         self.cur = Cur {
             seq,
@@ -248,6 +271,7 @@ impl Interp {
             last,
             mode,
             ub: m.dp.func.formats.znorm_u.frac(),
+            fast,
         };
         self.active = true;
         if self.pipe.is_full() {
@@ -268,7 +292,11 @@ impl Interp {
         lane: u16,
     ) -> Result<(), OverflowError> {
         let ready = clocks[self.clock].issue(cx.now, self.stat as u16);
-        let p = self.pixel(slots, m)?;
+        let p = if self.cur.fast {
+            self.pixel_fast(slots, m)?
+        } else {
+            self.pixel(slots, m)?
+        };
         if cx.debug.is_some() && cx.debug_hit(p.x, p.y) {
             cx.event(
                 "interpolator",
@@ -284,7 +312,11 @@ impl Interp {
         cx.fire(self.stat);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
-        if c.mode == Mode::Flat {
+        if c.fast {
+            for i in 0..4 {
+                self.v64[i] = self.v64[i].wrapping_add(self.g64[i]);
+            }
+        } else if c.mode == Mode::Flat {
             self.vals[0] += self.gx[0];
         } else {
             for i in 0..4 {
@@ -301,6 +333,84 @@ impl Interp {
             self.active = false;
         }
         Ok(())
+    }
+
+    /// [`Interp::pixel`] for a proven span: the same values, no clamp and no saturation
+    /// (none can occur), the normal rounded only where it is used.
+    #[inline(always)]
+    fn pixel_fast(&mut self, slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
+        let Interp {
+            cur: c,
+            v64: v,
+            x,
+            flat,
+            ..
+        } = self;
+        let x = *x;
+        let z = m.zconv.round_bare(v[0]) as u32;
+        let (color, n, flags) = match c.mode {
+            Mode::Flat => (*flat, [0; 3], 0),
+            Mode::Gouraud => {
+                let cv = &m.cconv;
+                let color = [
+                    cv.round_bare(v[1]) as u8,
+                    cv.round_bare(v[2]) as u8,
+                    cv.round_bare(v[3]) as u8,
+                ];
+                (color, [0; 3], 0)
+            }
+            Mode::PhongExact => {
+                let cv = &m.nconv;
+                let n = [
+                    cv.round_bare(v[1]),
+                    cv.round_bare(v[2]),
+                    cv.round_bare(v[3]),
+                ];
+                ([0; 3], n, F_LIGHT | F_EXACT)
+            }
+            Mode::PhongZnorm => {
+                let sl = &slots.s[c.slot as usize];
+                let (n, flags) = match sl.plan.fallback {
+                    Some(Fallback::EndsOnly) => (if x == c.pxl { sl.na } else { sl.nb }, F_LIGHT),
+                    Some(_) => {
+                        if x == c.pxl {
+                            (sl.na, F_LIGHT)
+                        } else if x == c.pxr {
+                            (sl.nb, F_LIGHT)
+                        } else {
+                            let cv = &m.nconv;
+                            let n = [
+                                cv.round_bare(v[1]),
+                                cv.round_bare(v[2]),
+                                cv.round_bare(v[3]),
+                            ];
+                            (n, F_LIGHT | F_EXACT)
+                        }
+                    }
+                    None => {
+                        let len = (c.pxr - c.pxl) as u32;
+                        let (j, rem, u) =
+                            znorm::param((x - c.pxl) as u32, len, sl.plan.levels, c.ub);
+                        let j = j as usize;
+                        if rem == 0 {
+                            (sl.nodes[j], F_LIGHT)
+                        } else {
+                            (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
+                        }
+                    }
+                };
+                ([0; 3], n, flags)
+            }
+        };
+        Ok(Pix {
+            seq: c.seq,
+            x: x as u32,
+            y: c.y,
+            z,
+            color,
+            n,
+            flags,
+        })
     }
 
     /// The pixel at `self.x`.

@@ -10,10 +10,15 @@
 use crate::fixed::mode::{HalfEven, HalfUp, Trunc};
 use crate::fixed::round::{round_shift, round_shift_i64, FastOp, Rounder};
 use crate::fixed::{Counters, Format, OverflowError, Rounding};
+use crate::fixed::mode::RoundMode;
 use crate::shade::datapath::{
-    ConstRound, Datapath, DynRound, FastCounts, KernelTally, PhongMemo, PixelKernel,
+    round_const, ConstRound, Datapath, DynRound, FastCounts, KernelTally, PhongMemo, PixelKernel,
+    UNIT_SHIFT,
 };
 use crate::shade::frame::Frame;
+use crate::shade::plane::Plane;
+use crate::shade::setup::TriSetup;
+use crate::shade::Class;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
 
 /// [`crate::fixed::round::requantize`] of `v · 2^−from` into `to` on i64, when the result is
@@ -51,6 +56,12 @@ pub struct Conv {
     rounder: Rounder,
     /// `shift ≤ 63`: the i64 rounder is `round_shift` for every i64 value.
     fast: bool,
+    /// `shift ≤ 62`: [`Conv::round_bare`] is the rounding for every |v| < 2^62.
+    bare: bool,
+    /// The rounder's constants for [`Conv::round_bare`].
+    bias: i64,
+    /// See `bias`.
+    lsb: i64,
     lo: i64,
     hi: i64,
 }
@@ -58,14 +69,49 @@ pub struct Conv {
 impl Conv {
     /// The conversion by `shift` bits with `r` into `[lo, hi]`.
     pub fn new(shift: u32, r: Rounding, lo: i64, hi: i64) -> Conv {
+        let rounder = Rounder::new(shift.min(63), r);
+        let (bias, lsb) = rounder.bias_lsb();
         Conv {
             shift,
             r,
-            rounder: Rounder::new(shift.min(63), r),
+            rounder,
             fast: shift <= 63,
+            bare: shift <= 62,
+            bias,
+            lsb,
             lo,
             hi,
         }
+    }
+
+    /// `round(v / 2^shift)` with no clamp: the converted value of a `v` proven in range
+    /// ([`Math::tri_in_range`]), valid for |v| < 2^62 when `shift ≤ 62` (the bias is then
+    /// below 2^61, so nothing wraps; [`Rounder::bias_lsb`]).
+    #[inline(always)]
+    pub fn round_bare(&self, v: i64) -> i64 {
+        (v + self.bias + ((v >> self.shift) & self.lsb)) >> self.shift
+    }
+
+    /// True when every value of plane `p` (anchor `a`) over the pixel box `b` (x_lo, x_hi,
+    /// y_lo, y_hi) has |v| < 2^62 and converts inside `[lo, hi]`: the plane is linear, so its
+    /// extremes over the box are at corners, and the rounding is monotone, so no pixel of the
+    /// box clamps (counts a saturation) and [`Conv::round_bare`] is its conversion.
+    fn plane_in_range(&self, p: &Plane, a: (i64, i64), b: (i64, i64, i64, i64)) -> bool {
+        // i128 throughout: i64 products and sums of three cannot wrap.
+        let w = |v: i64| v as i128;
+        let (dx0, dx1) = (w(b.0) - w(a.0), w(b.1) - w(a.0));
+        let (dy0, dy1) = (w(b.2) - w(a.1), w(b.3) - w(a.1));
+        let (ex0, ex1) = (w(p.gx) * dx0, w(p.gx) * dx1);
+        let (ey0, ey1) = (w(p.gy) * dy0, w(p.gy) * dy1);
+        let vlo = w(p.a0) + ex0.min(ex1) + ey0.min(ey1);
+        let vhi = w(p.a0) + ex0.max(ex1) + ey0.max(ey1);
+        // Every value over the box lies in [vlo, vhi].
+        let lim = 1i128 << 62;
+        self.bare
+            && vlo > -lim
+            && vhi < lim
+            && self.round_bare(vlo as i64) >= self.lo
+            && self.round_bare(vhi as i64) <= self.hi
     }
 
     /// The converted value; `sat` counts a clamp.
@@ -261,6 +307,9 @@ pub struct Math {
     /// The lerp's multiplier and adder stages (with the adder's alignments), where both are
     /// on their i64 paths.
     lerp_ops: Option<(FastOp, FastOp, u32, u32)>,
+    /// The multiplier's rounding where [`Math::lerp_const`] computes the lerp: the adder is
+    /// exact (no alignment, no shift) and the multiplier shifts by [`UNIT_SHIFT`].
+    lerp_mode: Option<Rounding>,
     /// The node multiplier's stage, where it is on its i64 path.
     node_op: Option<FastOp>,
     /// Depth conversion.
@@ -272,16 +321,23 @@ pub struct Math {
 }
 
 /// The memo tables of the fast kernels, shared by every lane of a device: each entry is a pure
-/// function of its key (a squared length, a pow input, an ends' cosine) under the device's
-/// functional section and the frame, so which lane filled it cannot change a value or a
-/// count, and one set of tables is a quarter of four lanes' footprint with the hits of all.
+/// function of its key (a squared length, a pow input, an ends' cosine, a triangle) under the
+/// device's functional section and the frame, so which lane filled it cannot change a value or
+/// a count, and one set of tables is a quarter of four lanes' footprint with the hits of all.
 #[derive(Debug, Clone)]
 pub struct Memos {
     /// rsqrt and specular by input (present with the pixel kernel).
     phong: Option<PhongMemo>,
     /// z-recurrence chains by cosine.
     z: Option<ZMemo>,
+    /// [`Math::tri_in_range`] by sequence number (`seq mod TRI_MEMO`): `(seq, proven)`, or
+    /// `u64::MAX` for an empty entry. The scoreboard holds at most 64 triangles in flight,
+    /// so those never evict each other.
+    tri: [(u64, bool); TRI_MEMO],
 }
+
+/// Entries of [`Memos::tri`] (the scoreboard's largest capacity).
+const TRI_MEMO: usize = 64;
 
 impl Memos {
     /// Empty tables for the lanes of `m`'s datapath on frame `fr`.
@@ -289,6 +345,7 @@ impl Memos {
         Memos {
             phong: m.kernel.as_ref().map(|k| k.memo_dev(&m.dp)),
             z: ZMemo::new(&m.dp, fr),
+            tri: [(u64::MAX, false); TRI_MEMO],
         }
     }
 }
@@ -322,9 +379,20 @@ impl Math {
             (Some(m), Some((a, sa, sb))) => Some((m, a, sa, sb)),
             _ => None,
         };
+        let rn = f.rounding.normalize;
+        let lerp_mode = lerp_ops.and_then(|(m, a, sa, sb)| {
+            let r16 = Rounder::new(UNIT_SHIFT, rn);
+            (m.rounder.shift() == UNIT_SHIFT
+                && m.rounder.bias_lsb() == r16.bias_lsb()
+                && a.rounder.shift() == 0
+                && sa == 0
+                && sb == 0)
+                .then_some(rn)
+        });
         Math {
             kernel,
             uniform,
+            lerp_mode,
             tally: KernelTally::default(),
             fc: FastCounts::default(),
             zlerp: Counters::default(),
@@ -339,6 +407,37 @@ impl Math {
             cconv,
             nconv,
         }
+    }
+
+    /// True when every pixel of triangle `seq` (set-up `s`, pixel box `b`, which holds every
+    /// pixel its items emit) converts its depth and its colour or normal components in
+    /// range: then the interpolator rounds them with [`Conv::round_bare`] (no clamp, no
+    /// saturation to count) and steps them in i64. Memoised by `seq` in `mm`.
+    #[inline]
+    pub fn tri_in_range(
+        &self,
+        mm: &mut Memos,
+        seq: u32,
+        s: &TriSetup,
+        b: (i64, i64, i64, i64),
+    ) -> bool {
+        let e = &mut mm.tri[seq as usize % TRI_MEMO];
+        if e.0 != seq as u64 {
+            *e = (seq as u64, self.prove_tri(s, b));
+        }
+        e.1
+    }
+
+    #[inline(never)]
+    fn prove_tri(&self, s: &TriSetup, b: (i64, i64, i64, i64)) -> bool {
+        let a = s.geom.anchor;
+        let attrs = match s.class {
+            Class::Flat => return self.zconv.plane_in_range(&s.depth, a, b),
+            Class::Gouraud => (&s.color, &self.cconv),
+            Class::Phong => (&s.normal, &self.nconv),
+        };
+        self.zconv.plane_in_range(&s.depth, a, b)
+            && attrs.0.iter().all(|p| attrs.1.plane_in_range(p, a, b))
     }
 
     /// [`Datapath::normalize_exact`].
@@ -395,6 +494,15 @@ impl Math {
     /// [`crate::shade::znorm::lerp`].
     #[inline]
     pub fn lerp(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
+        let done = match self.lerp_mode {
+            Some(Rounding::HalfEven) => self.lerp_const::<HalfEven>(nl, nr, u),
+            Some(Rounding::HalfUp) => self.lerp_const::<HalfUp>(nl, nr, u),
+            Some(Rounding::Truncate) => self.lerp_const::<Trunc>(nl, nr, u),
+            None => None,
+        };
+        if let Some(out) = done {
+            return Ok(out);
+        }
         if let Some((m, a, sa, sb)) = &self.lerp_ops {
             // Wrapping: a value out of range has already cleared `ok`.
             let mut ok = true;
@@ -417,6 +525,37 @@ impl Math {
             }
         }
         self.lerp_checked(nl, nr, u)
+    }
+
+    /// [`Math::lerp`]'s i64 path with the multiplier's shift and bias as constants and the
+    /// exact adder as a plain add (its rounding is the identity, never inexact); counts as
+    /// that path, `None` (nothing counted) where a stage leaves its range.
+    #[inline(always)]
+    fn lerp_const<R: RoundMode>(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Option<[i64; 3]> {
+        let (m, a, _, _) = self.lerp_ops.as_ref()?;
+        let (mspan, aspan) = (
+            m.hi.wrapping_sub(m.lo) as u64,
+            a.hi.wrapping_sub(a.lo) as u64,
+        );
+        // Wrapping as the run-time path: a value out of range clears `ok`.
+        let mut ok = true;
+        let mut e0 = 0u64;
+        let mut out = [0i64; 3];
+        for c in 0..3 {
+            let (d, e) = round_const::<R, UNIT_SHIFT>(nr[c].wrapping_sub(nl[c]).wrapping_mul(u));
+            e0 += e as u64;
+            ok &= (d.wrapping_sub(m.lo) as u64) <= mspan;
+            let o = nl[c].wrapping_add(d);
+            ok &= (o.wrapping_sub(a.lo) as u64) <= aspan;
+            out[c] = o;
+        }
+        if !ok {
+            return None;
+        }
+        self.zlerp.ops += 3;
+        self.zlerp.inexact += e0;
+        self.zadd.ops += 3;
+        Some(out)
     }
 
     #[cold]
@@ -788,6 +927,13 @@ mod tests {
                 }),
             ),
             (
+                // The lerp's multiplier shifts by 12: the run-time lerp path.
+                "u12",
+                Box::new(|f: &mut Functional| {
+                    f.formats.znorm_u = "u0.12".parse().expect("format");
+                }),
+            ),
+            (
                 "narrow_error",
                 Box::new(|f: &mut Functional| {
                     f.formats.rsqrt = "u2.16".parse().expect("format");
@@ -842,6 +988,13 @@ mod tests {
             let (dp, fr) = setup(edit);
             let mut m = Math::new(dp.clone(), &fr);
             let mut mm = Memos::new(&m, &fr);
+            // Both lerp paths are reached: constant shifts for the 16-bit default, run-time
+            // ones for the 12-bit parameter.
+            match name {
+                "default" | "truncate" | "half_up" | "mixed" => assert!(m.lerp_mode.is_some()),
+                "u12" => assert!(m.lerp_mode.is_none() && m.lerp_ops.is_some()),
+                _ => {}
+            }
             let mut checked = dp;
             let mut rng = Rng(0x5eed_0002);
             let ub = checked.func.formats.znorm_u.frac();
