@@ -4,6 +4,11 @@
 //! pixel; intensities (Gouraud) or normal components (Phong); for the z-recurrence it looks up
 //! the pixel's piece and node values prepared by the sequencer.
 //!
+//! Host speed only: a triangle whose depth and attribute planes convert in range over its
+//! whole pixel box (proved once per triangle, [`Math::tri_in_range`]) has its spans stepped in
+//! i64 and rounded with no clamp (no pixel can saturate); other triangles take the i128 path
+//! with the clamp and saturation count. Both give the same pixels and counts.
+//!
 //! Unit `interpolator`: latency and interval from the device file; ports `span_in` (from the
 //! sequencer) and `pix_out` (to the normaliser stage).
 

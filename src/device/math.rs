@@ -7,10 +7,10 @@
 //! erroring as configured). [`Math::flush`] adds the fast counts to the units before the
 //! statistics are read.
 
+use crate::fixed::mode::RoundMode;
 use crate::fixed::mode::{HalfEven, HalfUp, Trunc};
 use crate::fixed::round::{round_shift, round_shift_i64, FastOp, Rounder};
 use crate::fixed::{Counters, Format, OverflowError, Rounding};
-use crate::fixed::mode::RoundMode;
 use crate::shade::datapath::{
     round_const, ConstRound, Datapath, DynRound, FastCounts, KernelTally, PhongMemo, PixelKernel,
     UNIT_SHIFT,
@@ -18,8 +18,8 @@ use crate::shade::datapath::{
 use crate::shade::frame::Frame;
 use crate::shade::plane::Plane;
 use crate::shade::setup::TriSetup;
-use crate::shade::Class;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
+use crate::shade::Class;
 
 /// [`crate::fixed::round::requantize`] of `v · 2^−from` into `to` on i64, when the result is
 /// in range: `(raw, inexact)`; `None` where the checked conversion would saturate or the
@@ -101,13 +101,16 @@ impl Conv {
         let w = |v: i64| v as i128;
         let (dx0, dx1) = (w(b.0) - w(a.0), w(b.1) - w(a.0));
         let (dy0, dy1) = (w(b.2) - w(a.1), w(b.3) - w(a.1));
-        let (ex0, ex1) = (w(p.gx) * dx0, w(p.gx) * dx1);
-        let (ey0, ey1) = (w(p.gy) * dy0, w(p.gy) * dy1);
-        let vlo = w(p.a0) + ex0.min(ex1) + ey0.min(ey1);
-        let vhi = w(p.a0) + ex0.max(ex1) + ey0.max(ey1);
+        // With dx0 ≤ dx1, g·d is smallest at dx0 for g ≥ 0 and at dx1 otherwise.
+        let (xl, xh) = if p.gx >= 0 { (dx0, dx1) } else { (dx1, dx0) };
+        let (yl, yh) = if p.gy >= 0 { (dy0, dy1) } else { (dy1, dy0) };
+        let vlo = w(p.a0) + w(p.gx) * xl + w(p.gy) * yl;
+        let vhi = w(p.a0) + w(p.gx) * xh + w(p.gy) * yh;
         // Every value over the box lies in [vlo, vhi].
         let lim = 1i128 << 62;
         self.bare
+            && dx0 <= dx1
+            && dy0 <= dy1
             && vlo > -lim
             && vhi < lim
             && self.round_bare(vlo as i64) >= self.lo
@@ -665,8 +668,10 @@ impl Math {
                         self.zrecip.inexact += (ch.recip as u32 & recips).count_ones() as u64;
                         out.levels = if fallback.is_none() { l } else { 0 };
                         out.fallback = fallback;
-                        for (k, (o, &r)) in out.recips.iter_mut().zip(&ch.recips).enumerate() {
-                            *o = r & -((k as u32 <= l) as i64);
+                        // Levels beyond l are zero in a plan.
+                        out.recips = ch.recips;
+                        if let Some(tail) = out.recips.get_mut(l as usize + 1..) {
+                            tail.fill(0);
                         }
                         return Ok(());
                     }
@@ -1057,6 +1062,70 @@ mod tests {
         }
         m.flush();
         assert_same_counts(&m, &checked, "chains");
+    }
+
+    #[test]
+    fn a_proven_triangle_converts_every_pixel_of_its_box_in_range() {
+        // Random planes over small boxes, near and across the formats' ends: where the proof
+        // holds, every pixel converts by the bare rounding to the clamping conversion's value
+        // with no saturation; both outcomes occur (the interpolator's two paths).
+        let (dp, fr) = setup(|_| {});
+        let m = Math::new(dp, &fr);
+        let mut mm = Memos::new(&m, &fr);
+        let mut rng = Rng(0x5eed_0004);
+        let mut proven = [0u32; 2];
+        for seq in 0..3000u32 {
+            let mut s = crate::device::setup::blank_setup();
+            s.class = [Class::Flat, Class::Gouraud, Class::Phong][seq as usize % 3];
+            s.geom.anchor = (rng.range(0, 60), rng.range(0, 60));
+            let (x0, y0) = (rng.range(0, 60), rng.range(0, 60));
+            let b = (x0, x0 + rng.range(0, 12), y0, y0 + rng.range(0, 12));
+            let plane = |rng: &mut Rng, conv: &Conv| {
+                let span = conv.hi - conv.lo;
+                let at = conv.lo + rng.range(-span / 8, span + span / 8);
+                let g = rng.range(-(span >> 6), span >> 6) << conv.shift >> 4;
+                Plane {
+                    a0: (at << conv.shift) + rng.range(-999, 999),
+                    gx: g + rng.range(-999, 999),
+                    gy: -g / 2 + rng.range(-999, 999),
+                }
+            };
+            s.depth = plane(&mut rng, &m.zconv);
+            let conv = match s.class {
+                Class::Gouraud => m.cconv,
+                _ => m.nconv,
+            };
+            for k in 0..3 {
+                s.color[k] = plane(&mut rng, &m.cconv);
+                s.normal[k] = plane(&mut rng, &m.nconv);
+            }
+            let ok = m.tri_in_range(&mut mm, seq, &s, b);
+            // A second ask is the memo's answer.
+            assert_eq!(m.tri_in_range(&mut mm, seq, &s, b), ok);
+            proven[ok as usize] += 1;
+            if !ok {
+                continue;
+            }
+            let attrs = match s.class {
+                Class::Flat => vec![],
+                Class::Gouraud => s.color.to_vec(),
+                Class::Phong => s.normal.to_vec(),
+            };
+            for y in b.2..=b.3 {
+                for x in b.0..=b.1 {
+                    for (p, cv) in
+                        std::iter::once((s.depth, m.zconv)).chain(attrs.iter().map(|&p| (p, conv)))
+                    {
+                        let v = p.eval(s.geom.anchor, x, y);
+                        let mut sat = 0;
+                        let want = cv.apply(v, &mut sat);
+                        assert_eq!(sat, 0, "seq {seq} ({x}, {y})");
+                        assert_eq!(cv.round_bare(v as i64), want, "seq {seq} ({x}, {y})");
+                    }
+                }
+            }
+        }
+        assert!(proven[0] > 100 && proven[1] > 100, "{proven:?}");
     }
 
     #[test]

@@ -306,15 +306,24 @@ impl ZnormSeq {
         // The span ends' normals as the interpolator rounds them (a clamp here is not a
         // counted saturation: the interpolator counts its own).
         let nc = m.nconv;
-        let mut no_count = 0;
         let mut nl = [0i64; 3];
         let mut nr = [0i64; 3];
-        for k in 0..3 {
-            nl[k] = nc.apply(t.pstart[k], &mut no_count);
-            nr[k] = nc.apply(
-                t.pstart[k] + s.normal[k].gx as i128 * len as i128,
-                &mut no_count,
-            );
+        if m.tri_in_range(cx.memos, t.seq, s, cx.sb.slot(t.seq).bbox) {
+            // Both ends lie in the triangle's pixel box: in range, |v| < 2^62, no clamp.
+            for k in 0..3 {
+                let v = t.pstart[k] as i64;
+                nl[k] = nc.round_bare(v);
+                nr[k] = nc.round_bare(v.wrapping_add(s.normal[k].gx.wrapping_mul(len as i64)));
+            }
+        } else {
+            let mut no_count = 0;
+            for k in 0..3 {
+                nl[k] = nc.apply(t.pstart[k], &mut no_count);
+                nr[k] = nc.apply(
+                    t.pstart[k] + s.normal[k].gx as i128 * len as i128,
+                    &mut no_count,
+                );
+            }
         }
         let slot = &mut self.slots.s[t.slot as usize];
         slot.na = m.normalize(nl, cx.memos)?;
