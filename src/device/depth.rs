@@ -420,8 +420,11 @@ impl DepthUnit {
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
-        for (l, f) in fifos.iter().enumerate() {
-            nonempty |= (!f.is_empty() as u32) << l;
+        // An index loop: its trip count is `n` itself (an iterator over the slice derives it
+        // from the pointers with a division by the FIFO's size, every cycle).
+        #[allow(clippy::needless_range_loop)]
+        for l in 0..n {
+            nonempty |= (!fifos[l].is_empty() as u32) << l;
         }
         let regs = self.regs;
         if nonempty == 0 {
