@@ -505,12 +505,12 @@ impl DepthUnit {
             let ready = clk.issue(now, stat as u16);
             pt.next_issue = clk.next_issue;
             self.tested += 1;
-            let fifo = &mut fifos[l];
-            let p = fifo.front();
+            // Taken out at once: the pop's copy keeps only the fields read, and the FIFO's
+            // head is looked up once more, not twice.
+            let p = fifos[l].pop();
             let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
             let pass = z < depth[idx];
             if cx.want_transfers || cx.debug.is_some() {
-                let p = *p;
                 Self::observe(cx, &p, l, pass);
             }
             if pass {
@@ -520,7 +520,6 @@ impl DepthUnit {
                 writer_cycle[idx] = now;
                 self.writes += 1;
             }
-            fifo.pop();
             self.inflight.push(ready, seq, pi);
             pt.busy += 1;
             self.unsettled |= 1 << pi;
