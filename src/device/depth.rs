@@ -288,6 +288,10 @@ pub struct DepthUnit {
     ports: Vec<Port>,
     /// Fragments a port holds in flight at most (its pipeline registers).
     regs: u32,
+    /// Every port's latency (cycles from issue to the framebuffer write's retirement).
+    lat: u32,
+    /// Every port's issue interval.
+    ii: u32,
     /// Every port's fragments in flight, in issue order. All ports share one latency, so
     /// issue order is ready order: retirement looks at the front only, and an idle unit
     /// costs one compare.
@@ -348,8 +352,6 @@ impl Flights {
 /// One write port of the depth unit.
 #[derive(Debug, Clone)]
 struct Port {
-    /// Clock index.
-    clock: usize,
     /// Statistics slot.
     stat: usize,
     /// Its copy of the state last set (u8::MAX: none yet), so that re-setting the same state
@@ -357,7 +359,9 @@ struct Port {
     held: u8,
     /// Fragments in flight in this port.
     busy: u32,
-    /// Its clock's `next_issue` (only this unit issues on it), read without a lookup.
+    /// First cycle at which it accepts again. The port keeps its timing itself: its clock
+    /// (`clocks[i]` as `new` got it) is issued on by no other unit and read by none, so the
+    /// cycle's issue updates the port alone.
     next_issue: u64,
 }
 
@@ -367,8 +371,7 @@ impl DepthUnit {
         let ports: Vec<Port> = clocks
             .iter()
             .zip(&stats)
-            .map(|(&clock, &stat)| Port {
-                clock,
+            .map(|(_, &stat)| Port {
                 stat,
                 held: u8::MAX,
                 busy: 0,
@@ -382,6 +385,8 @@ impl DepthUnit {
         DepthUnit {
             ports,
             regs: regs as u32,
+            lat,
+            ii,
             inflight: Flights {
                 buf: vec![Flight::default(); cap],
                 head: 0,
@@ -405,7 +410,7 @@ impl DepthUnit {
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
-        clocks: &mut [Clock],
+        _clocks: &mut [Clock],
         fifos: &mut [Fifo<Pix>],
         fb: &mut Framebuffer,
     ) {
@@ -501,9 +506,8 @@ impl DepthUnit {
             // The walk is spent: this port and the rest find nothing.
             let Some(l) = pick else { break };
             self.rr = if l + 1 == n { 0 } else { l + 1 };
-            let clk = &mut clocks[pt.clock];
-            let ready = clk.issue(now, stat as u16);
-            pt.next_issue = clk.next_issue;
+            let ready = now + self.lat as u64;
+            pt.next_issue = now + self.ii as u64;
             self.tested += 1;
             // Taken out at once: the pop's copy keeps only the fields read, and the FIFO's
             // head is looked up once more, not twice.
