@@ -13,7 +13,10 @@
 //!
 //! Unit `depth_test`: `write_ports` ports, each with the file's latency and interval; ports
 //! `pix_in[lane]` (pixel FIFOs) and the framebuffer. Each lane's FIFO has one read port, so a
-//! lane feeds at most one write port per cycle; lanes are served round-robin.
+//! lane feeds at most one write port per cycle; lanes are served round-robin. A port is never
+//! output-full: its sink, the framebuffer, takes every write, and writes retire before the
+//! cycle's issue, so a port holds at most ⌈latency / interval⌉ writes — fewer than its
+//! pipeline registers (`Pipe::regs`) — and its in-flight count is not kept.
 
 use super::fifo::{Fifo, Pipe};
 use super::{Clock, Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
@@ -286,8 +289,6 @@ const MAX_LANES: usize = 32;
 pub struct DepthUnit {
     /// The write ports (one record each: one bounds check per port and cycle).
     ports: Vec<Port>,
-    /// Fragments a port holds in flight at most (its pipeline registers).
-    regs: u32,
     /// Every port's latency (cycles from issue to the framebuffer write's retirement).
     lat: u32,
     /// Every port's issue interval.
@@ -317,8 +318,6 @@ struct Flight {
     ready: u64,
     /// Its triangle (all a retiring write needs, so the pipeline holds no pixel token).
     seq: u32,
-    /// The port it occupies.
-    port: u32,
 }
 
 /// The ring of in-flight writes (its length is a power of two, so an index is a mask).
@@ -334,16 +333,16 @@ struct Flights {
 impl Flights {
     /// Enters a write (the newest: all ports share one latency, so also the last to leave).
     #[inline]
-    fn push(&mut self, ready: u64, seq: u32, port: usize) {
+    fn push(&mut self, ready: u64, seq: u32) {
         let mask = self.buf.len() - 1;
         debug_assert!(
             self.len == 0 || self.buf[(self.head + self.len - 1) & mask].ready <= ready,
             "write ports share one latency"
         );
+        debug_assert!(self.len < self.buf.len(), "the ring holds every port's registers");
         self.buf[(self.head + self.len) & mask] = Flight {
             ready,
             seq,
-            port: port as u32,
         };
         self.len += 1;
     }
@@ -357,8 +356,6 @@ struct Port {
     /// Its copy of the state last set (u8::MAX: none yet), so that re-setting the same state
     /// costs one compare.
     held: u8,
-    /// Fragments in flight in this port.
-    busy: u32,
     /// First cycle at which it accepts again. The port keeps its timing itself: its clock
     /// (`clocks[i]` as `new` got it) is issued on by no other unit and read by none, so the
     /// cycle's issue updates the port alone.
@@ -374,7 +371,6 @@ impl DepthUnit {
             .map(|(_, &stat)| Port {
                 stat,
                 held: u8::MAX,
-                busy: 0,
                 next_issue: 0,
             })
             .collect();
@@ -384,7 +380,6 @@ impl DepthUnit {
         let cap = (ports.len() * regs).max(1).next_power_of_two();
         DepthUnit {
             ports,
-            regs: regs as u32,
             lat,
             ii,
             inflight: Flights {
@@ -431,10 +426,8 @@ impl DepthUnit {
         for l in 0..n {
             nonempty |= (!fifos[l].is_empty() as u32) << l;
         }
-        let regs = self.regs;
         if nonempty == 0 {
-            // No head fragment anywhere: each port is busy in its interval, or output-full,
-            // or idle (the same outcome as the loop below, without the lane search). A
+            // No head fragment anywhere: each port is busy in its interval or idle (the same outcome as the loop below, without the lane search). A
             // settled port would stay idle, so only the others are looked at.
             let mut u = self.unsettled;
             while u != 0 {
@@ -444,8 +437,6 @@ impl DepthUnit {
                 let st = if now < pt.next_issue {
                     cx.wake(pt.next_issue);
                     ST_BUSY
-                } else if pt.busy == regs {
-                    super::ST_OUT_FULL
                 } else {
                     self.unsettled &= !(1 << pi);
                     ST_IDLE
@@ -479,11 +470,6 @@ impl DepthUnit {
             if now < pt.next_issue {
                 cx.wake(pt.next_issue);
                 cx.put(&mut pt.held, stat, ST_BUSY);
-                pi += 1;
-                continue;
-            }
-            if pt.busy == regs {
-                cx.put(&mut pt.held, stat, super::ST_OUT_FULL);
                 pi += 1;
                 continue;
             }
@@ -524,8 +510,7 @@ impl DepthUnit {
                 writer_cycle[idx] = now;
                 self.writes += 1;
             }
-            self.inflight.push(ready, seq, pi);
-            pt.busy += 1;
+            self.inflight.push(ready, seq);
             self.unsettled |= 1 << pi;
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
@@ -548,8 +533,6 @@ impl DepthUnit {
             let st = if now < pt.next_issue {
                 cx.wake(pt.next_issue);
                 ST_BUSY
-            } else if pt.busy == regs {
-                super::ST_OUT_FULL
             } else {
                 self.order_waits += waiting as u64;
                 fail
@@ -580,7 +563,6 @@ impl DepthUnit {
             }
             q.head = (q.head + 1) & mask;
             q.len -= 1;
-            self.ports[e.port as usize].busy -= 1;
             if e.seq != seq && k != 0 {
                 cx.sb.slot_mut(seq).frags -= k;
                 k = 0;
