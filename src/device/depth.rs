@@ -548,7 +548,7 @@ impl DepthUnit {
 
     /// Retires the writes whose time has come (they leave in issue order) and wakes the
     /// unit for the next one.
-    #[inline]
+    #[inline(always)]
     fn retire_writes(&mut self, cx: &mut Ctx) {
         let now = cx.now;
         let q = &mut self.inflight;
