@@ -420,11 +420,11 @@ impl DepthUnit {
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
-        // An index loop: its trip count is `n` itself (an iterator over the slice derives it
-        // from the pointers with a division by the FIFO's size, every cycle).
-        #[allow(clippy::needless_range_loop)]
-        for l in 0..n {
-            nonempty |= (!fifos[l].is_empty() as u32) << l;
+        // An index loop from the last lane, shifting the mask up one lane a step: its trip
+        // count is `n` itself (an iterator over the slice derives it from the pointers with a
+        // division by the FIFO's size) and no step needs a variable shift.
+        for l in (0..n).rev() {
+            nonempty = nonempty << 1 | !fifos[l].is_empty() as u32;
         }
         if nonempty == 0 {
             // No head fragment anywhere: each port is busy in its interval or idle (the same outcome as the loop below, without the lane search). A
