@@ -464,6 +464,8 @@ impl DepthUnit {
         let (writer_lane, writer_cycle) = (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
         let np = self.ports.len();
         let mut pi = 0;
+        // The last lane served (`n`: none yet this cycle).
+        let mut last = n;
         while pi < np {
             let pt = &mut self.ports[pi];
             let stat = pt.stat;
@@ -491,7 +493,7 @@ impl DepthUnit {
             }
             // The walk is spent: this port and the rest find nothing.
             let Some(l) = pick else { break };
-            self.rr = if l + 1 == n { 0 } else { l + 1 };
+            last = l;
             let ready = now + self.lat as u64;
             pt.next_issue = now + self.ii as u64;
             self.tested += 1;
@@ -511,11 +513,16 @@ impl DepthUnit {
                 self.writes += 1;
             }
             self.inflight.push(ready, seq);
-            self.unsettled |= 1 << pi;
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
             pi += 1;
         }
+        if last != n {
+            self.rr = if last + 1 == n { 0 } else { last + 1 };
+        }
+        // Ports `..pi` issued now or are in their interval (since an issue, which left them
+        // unsettled): none is idle-and-free.
+        self.unsettled |= ((1u64 << pi) - 1) as u32;
         if pi == np {
             return;
         }
