@@ -22,6 +22,9 @@ use super::fifo::{Fifo, Pipe};
 use super::{Clock, Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
 use crate::shade::setup::TriSetup;
 
+/// Scoreboard entries at most (its masks are u64).
+const SB_MAX: usize = 64;
+
 /// One in-flight triangle.
 #[derive(Debug, Clone, Copy)]
 pub struct SbSlot {
@@ -50,15 +53,15 @@ pub struct Scoreboard {
     slots: Vec<SbSlot>,
     /// Each entry's pixel box again, packed (`x_lo, x_hi, y_lo, y_hi`; clipped to the
     /// viewport, so i32): the order search scans these and touches an entry only on a hit.
-    boxes: Vec<[i32; 4]>,
+    boxes: [[i32; 4]; SB_MAX],
     /// Each entry's three edge functions at pixel centres, `a·px + b·py + c ≥ 0` inside (the
     /// top-left rule folded into `c`), so the order search's coverage test is three dot
     /// products.
-    edges: Vec<[[i64; 3]; 3]>,
+    edges: [[[i64; 3]; 3]; SB_MAX],
     /// Per entry: the entries (bit = ring index) that were in use when it was allocated (all
     /// older) and whose boxes intersect its box. Only these can ever block its fragments, so
     /// the order search visits them alone (set once per triangle at `alloc`).
-    overlap: Vec<u64>,
+    overlap: [u64; SB_MAX],
     /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
     mask: usize,
     /// Oldest unretired sequence number.
@@ -80,14 +83,14 @@ impl Scoreboard {
             dispatched: false,
         };
         assert!(
-            cap.is_power_of_two() && cap <= 64,
+            cap.is_power_of_two() && cap <= SB_MAX,
             "scoreboard capacity must be a power of two of at most 64 (a u64 mask)"
         );
         Scoreboard {
             slots: vec![s; cap],
-            boxes: vec![[1, 0, 1, 0]; cap],
-            edges: vec![[[0; 3]; 3]; cap],
-            overlap: vec![0; cap],
+            boxes: [[1, 0, 1, 0]; SB_MAX],
+            edges: [[[0; 3]; 3]; SB_MAX],
+            overlap: [0; SB_MAX],
             mask: cap - 1,
             head: 0,
             tail: 0,
@@ -177,7 +180,9 @@ impl Scoreboard {
         }
         // The candidates as offsets from `s0` (bit k: triangle s0 + k), oldest first, limited
         // to `s0..seq` (at most 63 entries: `seq` holds one of at most 64).
-        let m = self.mask;
+        // The tables hold `SB_MAX` entries and `mask < SB_MAX`: masking once more by
+        // `SB_MAX - 1` changes no index and lets the compiler drop the bounds checks.
+        let m = self.mask & (SB_MAX - 1);
         let ov = self.overlap[seq as usize & m];
         let sh = s0 as usize & m;
         let rot = if m == 63 {
@@ -339,11 +344,11 @@ impl Flights {
             self.len == 0 || self.buf[(self.head + self.len - 1) & mask].ready <= ready,
             "write ports share one latency"
         );
-        debug_assert!(self.len < self.buf.len(), "the ring holds every port's registers");
-        self.buf[(self.head + self.len) & mask] = Flight {
-            ready,
-            seq,
-        };
+        debug_assert!(
+            self.len < self.buf.len(),
+            "the ring holds every port's registers"
+        );
+        self.buf[(self.head + self.len) & mask] = Flight { ready, seq };
         self.len += 1;
     }
 }
