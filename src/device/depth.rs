@@ -50,7 +50,7 @@ impl SbSlot {
 /// The scoreboard: a ring of in-flight triangles in sequence order.
 #[derive(Debug, Clone)]
 pub struct Scoreboard {
-    slots: Vec<SbSlot>,
+    slots: [SbSlot; SB_MAX],
     /// Each entry's pixel box again, packed (`x_lo, x_hi, y_lo, y_hi`; clipped to the
     /// viewport, so i32): the order search scans these and touches an entry only on a hit.
     boxes: [[i32; 4]; SB_MAX],
@@ -62,7 +62,7 @@ pub struct Scoreboard {
     /// older) and whose boxes intersect its box. Only these can ever block its fragments, so
     /// the order search visits them alone (set once per triangle at `alloc`).
     overlap: [u64; SB_MAX],
-    /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
+    /// The capacity less one (a power of two, so an index is a mask; below `SB_MAX`).
     mask: usize,
     /// Oldest unretired sequence number.
     pub head: u32,
@@ -87,7 +87,7 @@ impl Scoreboard {
             "scoreboard capacity must be a power of two of at most 64 (a u64 mask)"
         );
         Scoreboard {
-            slots: vec![s; cap],
+            slots: [s; SB_MAX],
             boxes: [[1, 0, 1, 0]; SB_MAX],
             edges: [[[0; 3]; 3]; SB_MAX],
             overlap: [0; SB_MAX],
@@ -101,19 +101,19 @@ impl Scoreboard {
     /// Entry of `seq`.
     #[inline]
     pub fn slot(&self, seq: u32) -> &SbSlot {
-        &self.slots[seq as usize & self.mask]
+        &self.slots[seq as usize & self.mask & (SB_MAX - 1)]
     }
 
     /// Entry of `seq`, mutable.
     #[inline]
     pub fn slot_mut(&mut self, seq: u32) -> &mut SbSlot {
-        &mut self.slots[seq as usize & self.mask]
+        &mut self.slots[seq as usize & self.mask & (SB_MAX - 1)]
     }
 
     /// True when an entry is free.
     #[inline]
     pub fn can_alloc(&self) -> bool {
-        ((self.tail - self.head) as usize) < self.slots.len()
+        ((self.tail - self.head) as usize) <= self.mask
     }
 
     /// Entries in use.
