@@ -13,11 +13,17 @@
 //!
 //! Unit `depth_test`: `write_ports` ports, each with the file's latency and interval; ports
 //! `pix_in[lane]` (pixel FIFOs) and the framebuffer. Each lane's FIFO has one read port, so a
-//! lane feeds at most one write port per cycle; lanes are served round-robin.
+//! lane feeds at most one write port per cycle; lanes are served round-robin. A port is never
+//! output-full: its sink, the framebuffer, takes every write, and writes retire before the
+//! cycle's issue, so a port holds at most ⌈latency / interval⌉ writes — fewer than its
+//! pipeline registers (`Pipe::regs`) — and its in-flight count is not kept.
 
 use super::fifo::{Fifo, Pipe};
 use super::{Clock, Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
 use crate::shade::setup::TriSetup;
+
+/// Scoreboard entries at most (its masks are u64).
+const SB_MAX: usize = 64;
 
 /// One in-flight triangle.
 #[derive(Debug, Clone, Copy)]
@@ -44,19 +50,19 @@ impl SbSlot {
 /// The scoreboard: a ring of in-flight triangles in sequence order.
 #[derive(Debug, Clone)]
 pub struct Scoreboard {
-    slots: Vec<SbSlot>,
+    slots: [SbSlot; SB_MAX],
     /// Each entry's pixel box again, packed (`x_lo, x_hi, y_lo, y_hi`; clipped to the
     /// viewport, so i32): the order search scans these and touches an entry only on a hit.
-    boxes: Vec<[i32; 4]>,
+    boxes: [[i32; 4]; SB_MAX],
     /// Each entry's three edge functions at pixel centres, `a·px + b·py + c ≥ 0` inside (the
     /// top-left rule folded into `c`), so the order search's coverage test is three dot
     /// products.
-    edges: Vec<[[i64; 3]; 3]>,
+    edges: [[[i64; 3]; 3]; SB_MAX],
     /// Per entry: the entries (bit = ring index) that were in use when it was allocated (all
     /// older) and whose boxes intersect its box. Only these can ever block its fragments, so
     /// the order search visits them alone (set once per triangle at `alloc`).
-    overlap: Vec<u64>,
-    /// `slots.len() - 1` (the capacity is a power of two, so an index is a mask).
+    overlap: [u64; SB_MAX],
+    /// The capacity less one (a power of two, so an index is a mask; below `SB_MAX`).
     mask: usize,
     /// Oldest unretired sequence number.
     pub head: u32,
@@ -77,14 +83,14 @@ impl Scoreboard {
             dispatched: false,
         };
         assert!(
-            cap.is_power_of_two() && cap <= 64,
+            cap.is_power_of_two() && cap <= SB_MAX,
             "scoreboard capacity must be a power of two of at most 64 (a u64 mask)"
         );
         Scoreboard {
-            slots: vec![s; cap],
-            boxes: vec![[1, 0, 1, 0]; cap],
-            edges: vec![[[0; 3]; 3]; cap],
-            overlap: vec![0; cap],
+            slots: [s; SB_MAX],
+            boxes: [[1, 0, 1, 0]; SB_MAX],
+            edges: [[[0; 3]; 3]; SB_MAX],
+            overlap: [0; SB_MAX],
             mask: cap - 1,
             head: 0,
             tail: 0,
@@ -95,19 +101,19 @@ impl Scoreboard {
     /// Entry of `seq`.
     #[inline]
     pub fn slot(&self, seq: u32) -> &SbSlot {
-        &self.slots[seq as usize & self.mask]
+        &self.slots[seq as usize & self.mask & (SB_MAX - 1)]
     }
 
     /// Entry of `seq`, mutable.
     #[inline]
     pub fn slot_mut(&mut self, seq: u32) -> &mut SbSlot {
-        &mut self.slots[seq as usize & self.mask]
+        &mut self.slots[seq as usize & self.mask & (SB_MAX - 1)]
     }
 
     /// True when an entry is free.
     #[inline]
     pub fn can_alloc(&self) -> bool {
-        ((self.tail - self.head) as usize) < self.slots.len()
+        ((self.tail - self.head) as usize) <= self.mask
     }
 
     /// Entries in use.
@@ -174,7 +180,9 @@ impl Scoreboard {
         }
         // The candidates as offsets from `s0` (bit k: triangle s0 + k), oldest first, limited
         // to `s0..seq` (at most 63 entries: `seq` holds one of at most 64).
-        let m = self.mask;
+        // The tables hold `SB_MAX` entries and `mask < SB_MAX`: masking once more by
+        // `SB_MAX - 1` changes no index and lets the compiler drop the bounds checks.
+        let m = self.mask & (SB_MAX - 1);
         let ov = self.overlap[seq as usize & m];
         let sh = s0 as usize & m;
         let rot = if m == 63 {
@@ -286,8 +294,10 @@ const MAX_LANES: usize = 32;
 pub struct DepthUnit {
     /// The write ports (one record each: one bounds check per port and cycle).
     ports: Vec<Port>,
-    /// Fragments a port holds in flight at most (its pipeline registers).
-    regs: u32,
+    /// Every port's latency (cycles from issue to the framebuffer write's retirement).
+    lat: u32,
+    /// Every port's issue interval.
+    ii: u32,
     /// Every port's fragments in flight, in issue order. All ports share one latency, so
     /// issue order is ready order: retirement looks at the front only, and an idle unit
     /// costs one compare.
@@ -313,8 +323,6 @@ struct Flight {
     ready: u64,
     /// Its triangle (all a retiring write needs, so the pipeline holds no pixel token).
     seq: u32,
-    /// The port it occupies.
-    port: u32,
 }
 
 /// The ring of in-flight writes (its length is a power of two, so an index is a mask).
@@ -330,17 +338,17 @@ struct Flights {
 impl Flights {
     /// Enters a write (the newest: all ports share one latency, so also the last to leave).
     #[inline]
-    fn push(&mut self, ready: u64, seq: u32, port: usize) {
+    fn push(&mut self, ready: u64, seq: u32) {
         let mask = self.buf.len() - 1;
         debug_assert!(
             self.len == 0 || self.buf[(self.head + self.len - 1) & mask].ready <= ready,
             "write ports share one latency"
         );
-        self.buf[(self.head + self.len) & mask] = Flight {
-            ready,
-            seq,
-            port: port as u32,
-        };
+        debug_assert!(
+            self.len < self.buf.len(),
+            "the ring holds every port's registers"
+        );
+        self.buf[(self.head + self.len) & mask] = Flight { ready, seq };
         self.len += 1;
     }
 }
@@ -348,16 +356,14 @@ impl Flights {
 /// One write port of the depth unit.
 #[derive(Debug, Clone)]
 struct Port {
-    /// Clock index.
-    clock: usize,
     /// Statistics slot.
     stat: usize,
     /// Its copy of the state last set (u8::MAX: none yet), so that re-setting the same state
     /// costs one compare.
     held: u8,
-    /// Fragments in flight in this port.
-    busy: u32,
-    /// Its clock's `next_issue` (only this unit issues on it), read without a lookup.
+    /// First cycle at which it accepts again. The port keeps its timing itself: its clock
+    /// (`clocks[i]` as `new` got it) is issued on by no other unit and read by none, so the
+    /// cycle's issue updates the port alone.
     next_issue: u64,
 }
 
@@ -367,11 +373,9 @@ impl DepthUnit {
         let ports: Vec<Port> = clocks
             .iter()
             .zip(&stats)
-            .map(|(&clock, &stat)| Port {
-                clock,
+            .map(|(_, &stat)| Port {
                 stat,
                 held: u8::MAX,
-                busy: 0,
                 next_issue: 0,
             })
             .collect();
@@ -381,7 +385,8 @@ impl DepthUnit {
         let cap = (ports.len() * regs).max(1).next_power_of_two();
         DepthUnit {
             ports,
-            regs: regs as u32,
+            lat,
+            ii,
             inflight: Flights {
                 buf: vec![Flight::default(); cap],
                 head: 0,
@@ -405,7 +410,7 @@ impl DepthUnit {
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
-        clocks: &mut [Clock],
+        _clocks: &mut [Clock],
         fifos: &mut [Fifo<Pix>],
         fb: &mut Framebuffer,
     ) {
@@ -420,13 +425,14 @@ impl DepthUnit {
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
-        for (l, f) in fifos.iter().enumerate() {
-            nonempty |= (!f.is_empty() as u32) << l;
+        // An index loop from the last lane, shifting the mask up one lane a step: its trip
+        // count is `n` itself (an iterator over the slice derives it from the pointers with a
+        // division by the FIFO's size) and no step needs a variable shift.
+        for l in (0..n).rev() {
+            nonempty = nonempty << 1 | !fifos[l].is_empty() as u32;
         }
-        let regs = self.regs;
         if nonempty == 0 {
-            // No head fragment anywhere: each port is busy in its interval, or output-full,
-            // or idle (the same outcome as the loop below, without the lane search). A
+            // No head fragment anywhere: each port is busy in its interval or idle (the same outcome as the loop below, without the lane search). A
             // settled port would stay idle, so only the others are looked at.
             let mut u = self.unsettled;
             while u != 0 {
@@ -436,8 +442,6 @@ impl DepthUnit {
                 let st = if now < pt.next_issue {
                     cx.wake(pt.next_issue);
                     ST_BUSY
-                } else if pt.busy == regs {
-                    super::ST_OUT_FULL
                 } else {
                     self.unsettled &= !(1 << pi);
                     ST_IDLE
@@ -465,17 +469,14 @@ impl DepthUnit {
         let (writer_lane, writer_cycle) = (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
         let np = self.ports.len();
         let mut pi = 0;
+        // The last lane served (`n`: none yet this cycle).
+        let mut last = n;
         while pi < np {
             let pt = &mut self.ports[pi];
             let stat = pt.stat;
             if now < pt.next_issue {
                 cx.wake(pt.next_issue);
                 cx.put(&mut pt.held, stat, ST_BUSY);
-                pi += 1;
-                continue;
-            }
-            if pt.busy == regs {
-                cx.put(&mut pt.held, stat, super::ST_OUT_FULL);
                 pi += 1;
                 continue;
             }
@@ -497,17 +498,16 @@ impl DepthUnit {
             }
             // The walk is spent: this port and the rest find nothing.
             let Some(l) = pick else { break };
-            self.rr = if l + 1 == n { 0 } else { l + 1 };
-            let clk = &mut clocks[pt.clock];
-            let ready = clk.issue(now, stat as u16);
-            pt.next_issue = clk.next_issue;
+            last = l;
+            let ready = now + self.lat as u64;
+            pt.next_issue = now + self.ii as u64;
             self.tested += 1;
-            let fifo = &mut fifos[l];
-            let p = fifo.front();
+            // Taken out at once: the pop's copy keeps only the fields read, and the FIFO's
+            // head is looked up once more, not twice.
+            let p = fifos[l].pop();
             let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
             let pass = z < depth[idx];
             if cx.want_transfers || cx.debug.is_some() {
-                let p = *p;
                 Self::observe(cx, &p, l, pass);
             }
             if pass {
@@ -517,14 +517,17 @@ impl DepthUnit {
                 writer_cycle[idx] = now;
                 self.writes += 1;
             }
-            fifo.pop();
-            self.inflight.push(ready, seq, pi);
-            pt.busy += 1;
-            self.unsettled |= 1 << pi;
+            self.inflight.push(ready, seq);
             cx.fire(stat);
             cx.put(&mut pt.held, stat, ST_BUSY);
             pi += 1;
         }
+        if last != n {
+            self.rr = if last + 1 == n { 0 } else { last + 1 };
+        }
+        // Ports `..pi` issued now or are in their interval (since an issue, which left them
+        // unsettled): none is idle-and-free.
+        self.unsettled |= ((1u64 << pi) - 1) as u32;
         if pi == np {
             return;
         }
@@ -542,8 +545,6 @@ impl DepthUnit {
             let st = if now < pt.next_issue {
                 cx.wake(pt.next_issue);
                 ST_BUSY
-            } else if pt.busy == regs {
-                super::ST_OUT_FULL
             } else {
                 self.order_waits += waiting as u64;
                 fail
@@ -559,7 +560,7 @@ impl DepthUnit {
 
     /// Retires the writes whose time has come (they leave in issue order) and wakes the
     /// unit for the next one.
-    #[inline]
+    #[inline(always)]
     fn retire_writes(&mut self, cx: &mut Ctx) {
         let now = cx.now;
         let q = &mut self.inflight;
@@ -574,7 +575,6 @@ impl DepthUnit {
             }
             q.head = (q.head + 1) & mask;
             q.len -= 1;
-            self.ports[e.port as usize].busy -= 1;
             if e.seq != seq && k != 0 {
                 cx.sb.slot_mut(seq).frags -= k;
                 k = 0;
