@@ -929,7 +929,9 @@ impl<'s> Device<'s> {
                 // after the lanes): count that cycle's level here, where the lane is in cache.
                 let o = &mut obs[l];
                 let il = lane.fifo.len() as u32;
-                o.item_sum += il as u64 * prev_repeat;
+                // (Without fast-forward every step is one cycle; before the first the FIFO
+                // is empty.)
+                o.item_sum += if FF { il as u64 * prev_repeat } else { il as u64 };
                 o.item_max = o.item_max.max(il);
                 let walker = &mut lane.walker;
                 napped!(
