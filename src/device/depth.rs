@@ -19,7 +19,7 @@
 //! pipeline registers (`Pipe::regs`) — and its in-flight count is not kept.
 
 use super::fifo::{Fifo, Pipe};
-use super::{Clock, Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
+use super::{Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
 use crate::shade::setup::TriSetup;
 
 /// Scoreboard entries at most (its masks are u64).
@@ -361,19 +361,17 @@ struct Port {
     /// Its copy of the state last set (u8::MAX: none yet), so that re-setting the same state
     /// costs one compare.
     held: u8,
-    /// First cycle at which it accepts again. The port keeps its timing itself: its clock
-    /// (`clocks[i]` as `new` got it) is issued on by no other unit and read by none, so the
-    /// cycle's issue updates the port alone.
+    /// First cycle at which it accepts again. The port keeps its timing itself (no other unit
+    /// issues on a write port or reads its timing, so it has no shared `Clock`).
     next_issue: u64,
 }
 
 impl DepthUnit {
-    /// `ports` ports with their clocks and statistics slots.
-    pub fn new(clocks: Vec<usize>, stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
-        let ports: Vec<Port> = clocks
+    /// One port per statistics slot in `stats`.
+    pub fn new(stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
+        let ports: Vec<Port> = stats
             .iter()
-            .zip(&stats)
-            .map(|(_, &stat)| Port {
+            .map(|&stat| Port {
                 stat,
                 held: u8::MAX,
                 next_issue: 0,
@@ -410,7 +408,6 @@ impl DepthUnit {
     pub fn tick(
         &mut self,
         cx: &mut Ctx,
-        _clocks: &mut [Clock],
         fifos: &mut [Fifo<Pix>],
         fb: &mut Framebuffer,
     ) {

@@ -692,13 +692,11 @@ impl<'s> Device<'s> {
             });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
-        let mut pc = Vec::new();
         let mut ps = Vec::new();
         for p in 0..t.write_ports {
-            pc.push(clock(u.depth_test));
             ps.push(stat(format!("depth.port{p}")));
         }
-        let depth = DepthUnit::new(pc, ps, u.depth_test.latency, u.depth_test.interval);
+        let depth = DepthUnit::new(ps, u.depth_test.latency, u.depth_test.interval);
         let blank = setup::blank_setup();
         let n = screen.width as usize * screen.height as usize;
         Device {
@@ -829,8 +827,7 @@ impl<'s> Device<'s> {
             // Downstream first, so a slot freed this cycle is refilled next cycle.
             let head0 = cx.sb.head;
             // (The FIFOs it read need no wake-up: their writers tick every cycle.)
-            self.depth
-                .tick(&mut cx, &mut self.clocks, &mut self.pix_fifos, &mut self.fb);
+            self.depth.tick(&mut cx, &mut self.pix_fifos, &mut self.fb);
             // A retired triangle frees a scoreboard entry that dispatch may be waiting for.
             if cx.sb.head != head0 {
                 front[0] = 0;
