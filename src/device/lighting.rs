@@ -11,10 +11,20 @@
 use super::fifo::Pipe;
 use super::math::Math;
 use super::{
-    Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
-    ST_RESOURCE,
+    Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, MAX_UNITS, ST_BUSY, ST_IDLE,
+    ST_OUT_FULL, ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
+
+/// Records a handshake on stage `i`'s input: [`Ctx::fire`] without its once-per-cycle test,
+/// since a stage ticks once per cycle, takes at most one pixel and owns its statistics slot.
+#[inline(always)]
+fn handshake(cx: &mut Ctx, i: usize) {
+    let u = &mut cx.units[i & (MAX_UNITS - 1)];
+    u.fire_at = cx.now + 1;
+    u.fires += 1;
+    cx.moved = true;
+}
 
 /// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).
 pub fn tap_pix(cx: &mut Ctx, tap: Tap, p: &Pix, lane: u16) {
@@ -153,96 +163,68 @@ impl PixStage {
         m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
-        // Fast path, the same outcome as the full tick's: nothing ready at the input.
         let now = cx.now;
-        let waiting = match input.head() {
-            None => None,
-            Some(&(r, _)) if r > now => Some(r),
-            Some((_, h)) => {
-                if cx.want_transfers || self.pipe.is_full() || self.needs(h.flags) {
-                    return self.tick_full(cx, clocks, input, m, lane);
-                }
-                // A pixel passing through without the unit: the full tick's outcome, without
-                // its (large) frame.
-                let own_busy = now < self.busy_until;
+        // ST_IDLE / ST_BUSY by the stage's own interval (mirrored in `busy_until`).
+        let own_busy = now < self.busy_until;
+        let own = own_busy as u8 * ST_BUSY + !own_busy as u8 * ST_IDLE;
+        let flags = match input.head() {
+            Some(&(r, ref h)) if r <= now => h.flags,
+            head => {
                 if own_busy {
                     cx.wake(self.busy_until);
                 }
-                self.pipe.push_from(now, input);
-                cx.fire(self.stat);
-                cx.put(
-                    &mut self.st,
-                    self.stat,
-                    if own_busy { ST_BUSY } else { ST_IDLE },
-                );
+                if let Some(&(r, _)) = head {
+                    cx.wake(r);
+                }
+                cx.put(&mut self.st, self.stat, own);
                 return Ok(());
             }
         };
-        let own_busy = now < self.busy_until;
-        if own_busy {
-            cx.wake(self.busy_until);
+        if self.pipe.is_full() {
+            if own_busy {
+                cx.wake(self.busy_until);
+            }
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            return Ok(());
         }
-        if let Some(r) = waiting {
-            cx.wake(r);
+        // Every path below takes the pixel (a handshake, so the cycle moved): a wake-up noted
+        // now would be read neither by this unit's nap nor by a fast-forward jump.
+        if !self.needs(flags) {
+            // A pixel passing through without the unit: moved slot to slot.
+            if cx.want_transfers {
+                if let Some((_, h)) = input.head() {
+                    self.tap_taken(cx, h, lane);
+                }
+            }
+            self.pipe.push_from(now, input);
+            handshake(cx, self.stat);
+            cx.put(&mut self.st, self.stat, own);
+            return Ok(());
         }
-        cx.put(
-            &mut self.st,
-            self.stat,
-            if own_busy { ST_BUSY } else { ST_IDLE },
-        );
-        Ok(())
+        self.issue(cx, clocks, input, m, lane, flags)
     }
 
+    /// The head (ready, needing the unit, room at the output) enters the unit if its clock
+    /// is free.
     #[inline(always)]
-    fn tick_full(
+    fn issue(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
         m: &mut Math,
         lane: u16,
+        flags: u8,
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         let me = self.stat as u16;
-        let own_busy = now < self.busy_until;
-        if own_busy {
-            cx.wake(self.busy_until);
-        }
-        let Some(head) = input.ready(now) else {
-            if let Some(t) = input.pending(now) {
-                cx.wake(t);
-            }
-            cx.put(
-                &mut self.st,
-                self.stat,
-                if own_busy { ST_BUSY } else { ST_IDLE },
-            );
-            return Ok(());
-        };
-        if self.pipe.is_full() {
-            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            return Ok(());
-        }
-        // Only the flags are read before the token moves: one copy per stage, not three.
-        let flags = head.flags;
-        if !self.needs(flags) {
-            let p = input.pop();
-            if cx.want_transfers {
-                self.tap_taken(cx, &p, lane);
-            }
-            self.pipe.push(now, p);
-            cx.fire(self.stat);
-            cx.put(
-                &mut self.st,
-                self.stat,
-                if own_busy { ST_BUSY } else { ST_IDLE },
-            );
-            return Ok(());
-        }
         let lerp = flags & self.lerp_mask != 0;
         let ci = if lerp { self.lerp_clock } else { self.clock };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
+            if now < self.busy_until {
+                cx.wake(self.busy_until);
+            }
             cx.wake(clk.next_issue);
             cx.put(
                 &mut self.st,
@@ -259,25 +241,37 @@ impl PixStage {
         if !lerp {
             self.busy_until = clk.next_issue;
         }
-        let mut p = input.pop();
         self.ops += 1;
+        // (The tick checked that the head is there.)
+        let Some((_, head)) = input.head() else {
+            return Ok(());
+        };
         if cx.want_transfers {
-            self.tap_taken(cx, &p, lane);
+            self.tap_taken(cx, head, lane);
             let tap = match self.kind {
                 Kind::Norm => Tap::NormIn,
                 Kind::Light => Tap::LightIn,
                 Kind::Pow => Tap::PowIn,
             };
-            tap_pix(cx, tap, &p, lane);
+            tap_pix(cx, tap, head, lane);
         }
+        // The result is computed from the head in place, then the pixel moves slot to slot
+        // and only the changed fields are written (no copy of the whole pixel through the
+        // stack).
         match self.kind {
             Kind::Norm => {
-                if p.flags & F_EXACT != 0 {
-                    p.n = m.normalize(p.n, cx.memos)?;
+                if flags & F_EXACT != 0 {
+                    let n = m.normalize(head.n, cx.memos)?;
+                    self.pipe.push_from(ready, input);
+                    self.pipe.back_mut().n = n;
+                } else {
+                    self.pipe.push_from(ready, input);
                 }
             }
             Kind::Light => {
-                let (c, skipped) = m.color(p.n, cx.fr, cx.memos)?;
+                let (c, skipped) = m.color(head.n, cx.fr, cx.memos)?;
+                self.pipe.push_from(ready, input);
+                let p = self.pipe.back_mut();
                 p.color = c;
                 if !skipped {
                     p.flags |= F_POW;
@@ -285,8 +279,21 @@ impl PixStage {
                     cx.spec_skipped += 1;
                 }
             }
-            Kind::Pow => {}
+            Kind::Pow => self.pipe.push_from(ready, input),
         }
+        if cx.debug.is_some() {
+            self.debug_event(cx, lane);
+        }
+        handshake(cx, self.stat);
+        cx.put(&mut self.st, self.stat, ST_BUSY);
+        Ok(())
+    }
+
+    /// The followed pixel's event, if the pixel just issued is it.
+    #[cold]
+    #[inline(never)]
+    fn debug_event(&mut self, cx: &mut Ctx, lane: u16) {
+        let p = *self.pipe.back_mut();
         if cx.debug_hit(p.x, p.y) {
             let name = match self.kind {
                 Kind::Norm => "normalizer",
@@ -301,9 +308,5 @@ impl PixStage {
                 "unit normal | colour",
             );
         }
-        self.pipe.push(ready, p);
-        cx.fire(self.stat);
-        cx.put(&mut self.st, self.stat, ST_BUSY);
-        Ok(())
     }
 }
