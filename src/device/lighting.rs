@@ -97,12 +97,28 @@ pub struct PixStage {
     /// exactly while `now < busy_until` (the clock's `!free && owner == me`, without
     /// reading the clock).
     busy_until: u64,
-    /// The pixel flags that make this stage use its unit (fixed by `kind`; kept as a mask so
-    /// the per-pixel test is one AND).
-    need_mask: u8,
-    /// The pixel flags that send this stage's operation to `lerp_clock` instead (Norm:
+}
+
+impl Kind {
+    /// The pixel flags that make the stage use its unit.
+    #[inline(always)]
+    const fn need_mask(self) -> u8 {
+        match self {
+            Kind::Norm => F_EXACT | F_LERP,
+            Kind::Light => F_LIGHT,
+            Kind::Pow => F_POW,
+        }
+    }
+
+    /// The pixel flags that send the stage's operation to its `lerp_clock` instead (Norm:
     /// the z-recurrence lerp; none for the others).
-    lerp_mask: u8,
+    #[inline(always)]
+    const fn lerp_mask(self) -> u8 {
+        match self {
+            Kind::Norm => F_LERP,
+            Kind::Light | Kind::Pow => 0,
+        }
+    }
 }
 
 impl PixStage {
@@ -124,21 +140,7 @@ impl PixStage {
             pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
             ops: 0,
             busy_until: 0,
-            need_mask: match kind {
-                Kind::Norm => F_EXACT | F_LERP,
-                Kind::Light => F_LIGHT,
-                Kind::Pow => F_POW,
-            },
-            lerp_mask: match kind {
-                Kind::Norm => F_LERP,
-                Kind::Light | Kind::Pow => 0,
-            },
         }
-    }
-
-    #[inline]
-    fn needs(&self, flags: u8) -> bool {
-        flags & self.need_mask != 0
     }
 
     /// Records the upstream unit's output word for the pixel this stage takes.
@@ -154,15 +156,19 @@ impl PixStage {
     }
 
     /// One cycle: take the head of `input` if it is ready and this stage can accept it.
+    /// `kind` is this stage's [`PixStage::kind`], given by the call site as a constant so
+    /// that each inlined tick holds only its own stage's datapath and flag tests.
     #[inline(always)]
     pub fn tick(
         &mut self,
+        kind: Kind,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
         m: &mut Math,
         lane: u16,
     ) -> Result<(), OverflowError> {
+        debug_assert_eq!(kind, self.kind);
         let now = cx.now;
         // ST_IDLE / ST_BUSY by the stage's own interval (mirrored in `busy_until`).
         let own_busy = now < self.busy_until;
@@ -189,7 +195,7 @@ impl PixStage {
         }
         // Every path below takes the pixel (a handshake, so the cycle moved): a wake-up noted
         // now would be read neither by this unit's nap nor by a fast-forward jump.
-        if !self.needs(flags) {
+        if flags & kind.need_mask() == 0 {
             // A pixel passing through without the unit: moved slot to slot.
             if cx.want_transfers {
                 if let Some((_, h)) = input.head() {
@@ -201,14 +207,16 @@ impl PixStage {
             cx.put(&mut self.st, self.stat, own);
             return Ok(());
         }
-        self.issue(cx, clocks, input, m, lane, flags)
+        self.issue(kind, cx, clocks, input, m, lane, flags)
     }
 
     /// The head (ready, needing the unit, room at the output) enters the unit if its clock
     /// is free.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn issue(
         &mut self,
+        kind: Kind,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<Pix>,
@@ -218,7 +226,7 @@ impl PixStage {
     ) -> Result<(), OverflowError> {
         let now = cx.now;
         let me = self.stat as u16;
-        let lerp = flags & self.lerp_mask != 0;
+        let lerp = flags & kind.lerp_mask() != 0;
         let ci = if lerp { self.lerp_clock } else { self.clock };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
@@ -248,7 +256,7 @@ impl PixStage {
         };
         if cx.want_transfers {
             self.tap_taken(cx, head, lane);
-            let tap = match self.kind {
+            let tap = match kind {
                 Kind::Norm => Tap::NormIn,
                 Kind::Light => Tap::LightIn,
                 Kind::Pow => Tap::PowIn,
@@ -258,7 +266,7 @@ impl PixStage {
         // The result is computed from the head in place, then the pixel moves slot to slot
         // and only the changed fields are written (no copy of the whole pixel through the
         // stack).
-        match self.kind {
+        match kind {
             Kind::Norm => {
                 if flags & F_EXACT != 0 {
                     let n = m.normalize(head.n, cx.memos)?;

@@ -870,11 +870,11 @@ impl<'s> Device<'s> {
                 }
                 let [s0, s1, s2] = &mut lane.stages;
                 napped!(FF, cx, nap, 1, s1.pipe.len(), s2.pipe.len(), up s1.pipe.is_full(), down |_o| 0, |_i, _o| {}, {
-                    s2.tick(&mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
+                    s2.tick(Kind::Pow, &mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
                 });
                 napped!(FF, cx, nap, 2, s0.pipe.len(), s1.pipe.len(), up s0.pipe.is_full(), down |o| head_wake(&s1.pipe, o), |_i, _o| {}, {
-                    s1.tick(&mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
+                    s1.tick(Kind::Light, &mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
                         .map_err(ov)?;
                 });
                 let interp = &mut lane.interp;
@@ -890,6 +890,7 @@ impl<'s> Device<'s> {
                     |_i, _o| {},
                     {
                         s0.tick(
+                            Kind::Norm,
                             &mut cx,
                             &mut self.clocks,
                             &mut interp.pipe,
