@@ -277,7 +277,7 @@ impl PixStage {
                 }
             }
             Kind::Light => {
-                let (c, skipped) = m.color(head.n, cx.fr, cx.memos)?;
+                let (c, skipped) = m.color(&head.n, cx.fr, cx.memos)?;
                 self.pipe.push_from(ready, input);
                 let p = self.pipe.back_mut();
                 p.color = c;

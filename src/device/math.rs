@@ -466,14 +466,16 @@ impl Math {
         self.dp.normalize_exact(n)
     }
 
-    /// [`Datapath::pixel_color`].
+    /// [`Datapath::pixel_color`] of normal `n` (by reference: the lighting stage passes the
+    /// pixel's own, in place).
     #[inline]
     pub fn color(
         &mut self,
-        n: [i64; 3],
+        n: &[i64; 3],
         fr: &Frame,
         mm: &mut Memos,
     ) -> Result<([u8; 3], bool), OverflowError> {
+        let n = *n;
         let fast = match (&self.kernel, &mut mm.phong) {
             (Some(k), Some(m)) if k.lin_safe() => {
                 let t = &mut self.tally;
@@ -977,7 +979,7 @@ mod tests {
                     "{name} {n:?}"
                 );
                 assert_eq!(
-                    m.color(n, &fr, &mut mm),
+                    m.color(&n, &fr, &mut mm),
                     checked.pixel_color(n, &fr),
                     "{name} {n:?}"
                 );
