@@ -576,10 +576,14 @@ impl Math {
     #[inline]
     pub fn node(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
         if let Some(m) = &self.node_op {
+            // Written out: `[0, 1, 2].map` with this closure is an out-of-line `try_map`.
             let mut ok = true;
             let mut e = 0u64;
-            let out = [0, 1, 2]
-                .map(|c| m.apply(l[c].wrapping_add(r[c]).wrapping_mul(w), &mut ok, &mut e));
+            let out = [
+                m.apply(l[0].wrapping_add(r[0]).wrapping_mul(w), &mut ok, &mut e),
+                m.apply(l[1].wrapping_add(r[1]).wrapping_mul(w), &mut ok, &mut e),
+                m.apply(l[2].wrapping_add(r[2]).wrapping_mul(w), &mut ok, &mut e),
+            ];
             if ok {
                 self.znode.ops += 3;
                 self.znode.inexact += e;
