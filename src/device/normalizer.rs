@@ -97,11 +97,20 @@ pub struct ZnormSeq {
     /// Span slots.
     pub slots: Slots,
     cur: Option<SpanTok>,
+    /// The planned phases, none empty (an empty phase would only move `dep_ready` to
+    /// `done_at`, which the next non-empty phase does anyway).
     phases: [Phase; MAX_LEVELS + 3],
     nphases: usize,
+    /// The next phase to load into `ph`.
     phase: usize,
+    /// The current phase with its operations left (none left: between phases or done).
+    ph: Phase,
     dep_ready: u64,
     done_at: u64,
+    /// While a span is held: before this cycle a tick only waits (`dep_ready` with an
+    /// operation of the current phase left, `done_at` with none and no phase to load, 0
+    /// when the next phase is to be loaded).
+    wait: u64,
     /// Clocks of the normaliser, level and node units.
     pub clocks: [usize; 3],
     /// Statistics slot.
@@ -126,8 +135,10 @@ impl ZnormSeq {
             phases: [Phase::default(); MAX_LEVELS + 3],
             nphases: 0,
             phase: 0,
+            ph: Phase::default(),
             dep_ready: 0,
             done_at: 0,
+            wait: 0,
             clocks,
             stat,
             st: 0,
@@ -158,23 +169,11 @@ impl ZnormSeq {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
-        } else {
+        } else if cx.now < self.wait {
             // Waiting for a previous result (or the last one) with the next step known.
-            let now = cx.now;
-            let wait = if self.phase < self.nphases {
-                if self.phases[self.phase].count != 0 {
-                    self.dep_ready
-                } else {
-                    0
-                }
-            } else {
-                self.done_at
-            };
-            if now < wait {
-                cx.wake(wait);
-                cx.put(&mut self.st, self.stat, ST_BUSY);
-                return Ok(());
-            }
+            cx.wake(self.wait);
+            cx.put(&mut self.st, self.stat, ST_BUSY);
+            return Ok(());
         }
         self.tick_full(cx, clocks, input, m, lane)
     }
@@ -233,23 +232,27 @@ impl ZnormSeq {
                 cx.tap(super::Tap::ZspanIn, lane, &v);
             }
             self.cur = Some(t);
-            self.phase = 0;
+            // Phase 0 (the end normalisations) is never empty.
+            self.ph = self.phases[0];
+            self.phase = 1;
             self.dep_ready = now;
             self.done_at = now;
         }
         // Sequence the micro-operations.
-        while self.phase < self.nphases && self.phases[self.phase].count == 0 {
+        if self.ph.count == 0 && self.phase < self.nphases {
+            self.ph = self.phases[self.phase];
             self.phase += 1;
             self.dep_ready = self.done_at;
             cx.progress();
         }
-        if self.phase < self.nphases {
+        if self.ph.count != 0 {
+            self.wait = self.dep_ready;
             if now < self.dep_ready {
                 cx.wake(self.dep_ready);
                 cx.put(&mut self.st, self.stat, ST_BUSY);
                 return Ok(());
             }
-            let ph = &mut self.phases[self.phase];
+            let ph = &mut self.ph;
             let clk = &mut clocks[ph.clock];
             let me = self.stat as u16;
             if !clk.free(now) {
@@ -272,10 +275,18 @@ impl ZnormSeq {
             if ph.chain {
                 self.dep_ready = r;
             }
+            self.wait = if ph.count != 0 {
+                self.dep_ready
+            } else if self.phase < self.nphases {
+                0
+            } else {
+                self.done_at
+            };
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
             return Ok(());
         }
+        self.wait = self.done_at;
         if now < self.done_at {
             cx.wake(self.done_at);
             cx.put(&mut self.st, self.stat, ST_BUSY);
@@ -305,7 +316,7 @@ impl ZnormSeq {
         let len = (t.pxr - t.pxl) as u32;
         // The span ends' normals as the interpolator rounds them (a clamp here is not a
         // counted saturation: the interpolator counts its own).
-        let nc = m.nconv;
+        let nc = &m.nconv;
         let mut nl = [0i64; 3];
         let mut nr = [0i64; 3];
         if m.tri_in_range(cx.memos, t.seq, s, cx.sb.slot(t.seq).bbox) {
@@ -347,13 +358,16 @@ impl ZnormSeq {
             Some(Fallback::DepthLimit) => 1 + znorm::max_levels(len),
             None => 1 + levels,
         };
-        self.phases[1] = Phase {
-            clock: cl,
-            unit: 1,
-            count: level_ops,
-            chain: true,
-        };
-        self.nphases = 2;
+        self.nphases = 1;
+        if level_ops != 0 {
+            self.phases[1] = Phase {
+                clock: cl,
+                unit: 1,
+                count: level_ops,
+                chain: true,
+            };
+            self.nphases = 2;
+        }
         if fallback.is_some() {
             return Ok(());
         }
@@ -379,13 +393,15 @@ impl ZnormSeq {
                 count += 1;
                 pos += 2 * step;
             }
-            self.phases[self.nphases] = Phase {
-                clock: cnode,
-                unit: 2,
-                count,
-                chain: false,
-            };
-            self.nphases += 1;
+            if count != 0 {
+                self.phases[self.nphases] = Phase {
+                    clock: cnode,
+                    unit: 2,
+                    count,
+                    chain: false,
+                };
+                self.nphases += 1;
+            }
         }
         Ok(())
     }
