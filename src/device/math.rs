@@ -162,12 +162,10 @@ struct ZChain {
     /// No deeper level can be added (MAX_LEVELS, or a step declined: plans needing it take
     /// the computing path).
     dead: bool,
-    /// Rounding events of the i-th square root's argument conversion (bit i; bit 0: z_1).
-    conv: u16,
-    /// Rounding events of the i-th square root (bit i).
-    sqrt: u16,
-    /// Rounding events of level k's reciprocal (bit k − 1).
-    recip: u16,
+    /// Rounding events of a plan of l levels, for l in 0..=known (the square roots'
+    /// argument conversions of z_1..=z_(l+1) in bits 0..8, the roots in bits 8..16, the
+    /// reciprocals of levels 1..=l from bit 16): counted once per level, not per plan.
+    events: [u32; MAX_LEVELS + 1],
     /// z_(known+1), where the next level starts.
     z: i64,
     /// `recips[k]` = 1/z_k for k in 1..=known, 0 elsewhere.
@@ -249,9 +247,11 @@ impl ZChain {
             stop: NO_STOP,
             known: 0,
             dead: false,
-            conv: ai as u16,
-            sqrt: zi as u16,
-            recip: 0,
+            events: {
+                let mut e = [0; MAX_LEVELS + 1];
+                e[0] = ai as u32 | (zi as u32) << 8;
+                e
+            },
             z,
             recips: [0; MAX_LEVELS + 1],
         })
@@ -283,9 +283,8 @@ impl ZChain {
             self.known += 1;
             let k = self.known as usize;
             self.recips[k] = r;
-            self.recip |= (ri as u16) << (k - 1);
-            self.conv |= (ai as u16) << k;
-            self.sqrt |= (zi as u16) << k;
+            self.events[k] =
+                self.events[k - 1] + ai as u32 + ((zi as u32) << 8) + ((ri as u32) << 16);
             self.z = z;
         }
     }
@@ -662,20 +661,20 @@ impl Math {
                         let fc = &mut self.fc;
                         fc.dot.ops += 1;
                         fc.dot.inexact += dot_ie as u64;
-                        let roots = (1u32 << (l + 1)) - 1;
-                        let recips = (1u32 << l) - 1;
-                        fc.convert.inexact += (ch.conv as u32 & roots).count_ones() as u64;
+                        // l ≤ known: the stopping level or a depth the chain reached.
+                        let ev = ch.events[l as usize];
+                        fc.convert.inexact += (ev & 0xff) as u64;
                         fc.roots += l as u64 + 1;
                         self.zsqrt.ops += l as u64 + 1;
-                        self.zsqrt.inexact += (ch.sqrt as u32 & roots).count_ones() as u64;
+                        self.zsqrt.inexact += ((ev >> 8) & 0xff) as u64;
                         self.zrecip.ops += l as u64;
-                        self.zrecip.inexact += (ch.recip as u32 & recips).count_ones() as u64;
+                        self.zrecip.inexact += (ev >> 16) as u64;
                         out.levels = if fallback.is_none() { l } else { 0 };
                         out.fallback = fallback;
-                        // Levels beyond l are zero in a plan.
+                        // Levels beyond l are zero in a plan (the chain's are beyond known).
                         out.recips = ch.recips;
-                        if let Some(tail) = out.recips.get_mut(l as usize + 1..) {
-                            tail.fill(0);
+                        for r in &mut out.recips[l as usize + 1..=ch.known as usize] {
+                            *r = 0;
                         }
                         return Ok(());
                     }

@@ -204,13 +204,14 @@ impl ZnormSeq {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
-            let mut t = input.pop();
             cx.fire(self.stat);
             if !needs {
-                self.out.push(now, t);
+                // Slot to slot: the token is not copied through the stack.
+                self.out.push_from(now, input);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
+            let mut t = input.pop();
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
             self.plan_span(cx, &t, m)?;
