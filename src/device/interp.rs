@@ -224,9 +224,7 @@ impl Interp {
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return Ok(());
         }
-        let start = t.start;
         let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
-        input.pop();
         cx.fire(self.stat);
         // The span's fragments are counted in flight at once: the scoreboard reads `frags`
         // only together with `items == 0`, which this item reaches at its last pixel.
@@ -257,14 +255,16 @@ impl Interp {
             Some(pl) => [d, pl[0].gx, pl[1].gx, pl[2].gx],
             None => [d; 4],
         };
+        // The start values straight from the token in place, which leaves the input after.
         if fast {
             // Proven: |start| < 2^62 (the span's first pixel is in the box).
-            self.v64 = start.map(|v| v as i64);
+            self.v64 = t.start.map(|v| v as i64);
             self.g64 = g;
         } else {
-            self.vals = start;
+            self.vals = t.start;
             self.gx = g.map(|v| v as i128);
         }
+        input.pop();
         self.x = xl;
         self.cur = Cur {
             seq,

@@ -97,24 +97,36 @@ impl Conv {
     /// extremes over the box are at corners, and the rounding is monotone, so no pixel of the
     /// box clamps (counts a saturation) and [`Conv::round_bare`] is its conversion.
     fn plane_in_range(&self, p: &Plane, a: (i64, i64), b: (i64, i64, i64, i64)) -> bool {
-        // i128 throughout: i64 products and sums of three cannot wrap.
-        let w = |v: i64| v as i128;
-        let (dx0, dx1) = (w(b.0) - w(a.0), w(b.1) - w(a.0));
-        let (dy0, dy1) = (w(b.2) - w(a.1), w(b.3) - w(a.1));
+        // Checked i64: a step that would overflow leaves the triangle unproven (its spans
+        // take the clamping path, which gives the same pixels and counts).
+        let (Some(dx0), Some(dx1), Some(dy0), Some(dy1)) = (
+            b.0.checked_sub(a.0),
+            b.1.checked_sub(a.0),
+            b.2.checked_sub(a.1),
+            b.3.checked_sub(a.1),
+        ) else {
+            return false;
+        };
+        if !(self.bare && dx0 <= dx1 && dy0 <= dy1) {
+            return false;
+        }
         // With dx0 ≤ dx1, g·d is smallest at dx0 for g ≥ 0 and at dx1 otherwise.
         let (xl, xh) = if p.gx >= 0 { (dx0, dx1) } else { (dx1, dx0) };
         let (yl, yh) = if p.gy >= 0 { (dy0, dy1) } else { (dy1, dy0) };
-        let vlo = w(p.a0) + w(p.gx) * xl + w(p.gy) * yl;
-        let vhi = w(p.a0) + w(p.gx) * xh + w(p.gy) * yh;
+        let at = |x: i64, y: i64| {
+            p.gx.checked_mul(x)?
+                .checked_add(p.gy.checked_mul(y)?)?
+                .checked_add(p.a0)
+        };
         // Every value over the box lies in [vlo, vhi].
-        let lim = 1i128 << 62;
-        self.bare
-            && dx0 <= dx1
-            && dy0 <= dy1
-            && vlo > -lim
+        let (Some(vlo), Some(vhi)) = (at(xl, yl), at(xh, yh)) else {
+            return false;
+        };
+        let lim = 1i64 << 62;
+        vlo > -lim
             && vhi < lim
-            && self.round_bare(vlo as i64) >= self.lo
-            && self.round_bare(vhi as i64) <= self.hi
+            && self.round_bare(vlo) >= self.lo
+            && self.round_bare(vhi) <= self.hi
     }
 
     /// The converted value; `sat` counts a clamp.
