@@ -506,7 +506,7 @@ impl Math {
     }
 
     /// [`crate::shade::znorm::lerp`].
-    #[inline]
+    #[inline(always)]
     pub fn lerp(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
         let done = match self.lerp_mode {
             Some(Rounding::HalfEven) => self.lerp_const::<HalfEven>(nl, nr, u),
