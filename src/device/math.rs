@@ -97,24 +97,36 @@ impl Conv {
     /// extremes over the box are at corners, and the rounding is monotone, so no pixel of the
     /// box clamps (counts a saturation) and [`Conv::round_bare`] is its conversion.
     fn plane_in_range(&self, p: &Plane, a: (i64, i64), b: (i64, i64, i64, i64)) -> bool {
-        // i128 throughout: i64 products and sums of three cannot wrap.
-        let w = |v: i64| v as i128;
-        let (dx0, dx1) = (w(b.0) - w(a.0), w(b.1) - w(a.0));
-        let (dy0, dy1) = (w(b.2) - w(a.1), w(b.3) - w(a.1));
+        // Checked i64: a step that would overflow leaves the triangle unproven (its spans
+        // take the clamping path, which gives the same pixels and counts).
+        let (Some(dx0), Some(dx1), Some(dy0), Some(dy1)) = (
+            b.0.checked_sub(a.0),
+            b.1.checked_sub(a.0),
+            b.2.checked_sub(a.1),
+            b.3.checked_sub(a.1),
+        ) else {
+            return false;
+        };
+        if !(self.bare && dx0 <= dx1 && dy0 <= dy1) {
+            return false;
+        }
         // With dx0 ≤ dx1, g·d is smallest at dx0 for g ≥ 0 and at dx1 otherwise.
         let (xl, xh) = if p.gx >= 0 { (dx0, dx1) } else { (dx1, dx0) };
         let (yl, yh) = if p.gy >= 0 { (dy0, dy1) } else { (dy1, dy0) };
-        let vlo = w(p.a0) + w(p.gx) * xl + w(p.gy) * yl;
-        let vhi = w(p.a0) + w(p.gx) * xh + w(p.gy) * yh;
+        let at = |x: i64, y: i64| {
+            p.gx.checked_mul(x)?
+                .checked_add(p.gy.checked_mul(y)?)?
+                .checked_add(p.a0)
+        };
         // Every value over the box lies in [vlo, vhi].
-        let lim = 1i128 << 62;
-        self.bare
-            && dx0 <= dx1
-            && dy0 <= dy1
-            && vlo > -lim
+        let (Some(vlo), Some(vhi)) = (at(xl, yl), at(xh, yh)) else {
+            return false;
+        };
+        let lim = 1i64 << 62;
+        vlo > -lim
             && vhi < lim
-            && self.round_bare(vlo as i64) >= self.lo
-            && self.round_bare(vhi as i64) <= self.hi
+            && self.round_bare(vlo) >= self.lo
+            && self.round_bare(vhi) <= self.hi
     }
 
     /// The converted value; `sat` counts a clamp.
@@ -162,12 +174,10 @@ struct ZChain {
     /// No deeper level can be added (MAX_LEVELS, or a step declined: plans needing it take
     /// the computing path).
     dead: bool,
-    /// Rounding events of the i-th square root's argument conversion (bit i; bit 0: z_1).
-    conv: u16,
-    /// Rounding events of the i-th square root (bit i).
-    sqrt: u16,
-    /// Rounding events of level k's reciprocal (bit k − 1).
-    recip: u16,
+    /// Rounding events of a plan of l levels, for l in 0..=known (the square roots'
+    /// argument conversions of z_1..=z_(l+1) in bits 0..8, the roots in bits 8..16, the
+    /// reciprocals of levels 1..=l from bit 16): counted once per level, not per plan.
+    events: [u32; MAX_LEVELS + 1],
     /// z_(known+1), where the next level starts.
     z: i64,
     /// `recips[k]` = 1/z_k for k in 1..=known, 0 elsewhere.
@@ -249,9 +259,11 @@ impl ZChain {
             stop: NO_STOP,
             known: 0,
             dead: false,
-            conv: ai as u16,
-            sqrt: zi as u16,
-            recip: 0,
+            events: {
+                let mut e = [0; MAX_LEVELS + 1];
+                e[0] = ai as u32 | (zi as u32) << 8;
+                e
+            },
             z,
             recips: [0; MAX_LEVELS + 1],
         })
@@ -283,9 +295,8 @@ impl ZChain {
             self.known += 1;
             let k = self.known as usize;
             self.recips[k] = r;
-            self.recip |= (ri as u16) << (k - 1);
-            self.conv |= (ai as u16) << k;
-            self.sqrt |= (zi as u16) << k;
+            self.events[k] =
+                self.events[k - 1] + ai as u32 + ((zi as u32) << 8) + ((ri as u32) << 16);
             self.z = z;
         }
     }
@@ -497,7 +508,7 @@ impl Math {
     }
 
     /// [`crate::shade::znorm::lerp`].
-    #[inline]
+    #[inline(always)]
     pub fn lerp(&mut self, nl: [i64; 3], nr: [i64; 3], u: i64) -> Result<[i64; 3], OverflowError> {
         let done = match self.lerp_mode {
             Some(Rounding::HalfEven) => self.lerp_const::<HalfEven>(nl, nr, u),
@@ -578,10 +589,14 @@ impl Math {
     #[inline]
     pub fn node(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
         if let Some(m) = &self.node_op {
+            // Written out: `[0, 1, 2].map` with this closure is an out-of-line `try_map`.
             let mut ok = true;
             let mut e = 0u64;
-            let out = [0, 1, 2]
-                .map(|c| m.apply(l[c].wrapping_add(r[c]).wrapping_mul(w), &mut ok, &mut e));
+            let out = [
+                m.apply(l[0].wrapping_add(r[0]).wrapping_mul(w), &mut ok, &mut e),
+                m.apply(l[1].wrapping_add(r[1]).wrapping_mul(w), &mut ok, &mut e),
+                m.apply(l[2].wrapping_add(r[2]).wrapping_mul(w), &mut ok, &mut e),
+            ];
             if ok {
                 self.znode.ops += 3;
                 self.znode.inexact += e;
@@ -660,20 +675,20 @@ impl Math {
                         let fc = &mut self.fc;
                         fc.dot.ops += 1;
                         fc.dot.inexact += dot_ie as u64;
-                        let roots = (1u32 << (l + 1)) - 1;
-                        let recips = (1u32 << l) - 1;
-                        fc.convert.inexact += (ch.conv as u32 & roots).count_ones() as u64;
+                        // l ≤ known: the stopping level or a depth the chain reached.
+                        let ev = ch.events[l as usize];
+                        fc.convert.inexact += (ev & 0xff) as u64;
                         fc.roots += l as u64 + 1;
                         self.zsqrt.ops += l as u64 + 1;
-                        self.zsqrt.inexact += (ch.sqrt as u32 & roots).count_ones() as u64;
+                        self.zsqrt.inexact += ((ev >> 8) & 0xff) as u64;
                         self.zrecip.ops += l as u64;
-                        self.zrecip.inexact += (ch.recip as u32 & recips).count_ones() as u64;
+                        self.zrecip.inexact += (ev >> 16) as u64;
                         out.levels = if fallback.is_none() { l } else { 0 };
                         out.fallback = fallback;
-                        // Levels beyond l are zero in a plan.
+                        // Levels beyond l are zero in a plan (the chain's are beyond known).
                         out.recips = ch.recips;
-                        if let Some(tail) = out.recips.get_mut(l as usize + 1..) {
-                            tail.fill(0);
+                        for r in &mut out.recips[l as usize + 1..=ch.known as usize] {
+                            *r = 0;
                         }
                         return Ok(());
                     }
