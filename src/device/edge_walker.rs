@@ -16,6 +16,10 @@ use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL,
 use crate::shade::{Class, Normalize};
 
 /// One edge's exact per-row bound.
+///
+/// The row step is branch-free (the carries of a lane's successive items, and of the lanes
+/// sharing the walker's code, follow no pattern a predictor could learn): the remainder's
+/// carry is a sign.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct EdgeDda {
     /// 0: lower bound on x, 1: upper bound on x, 2: horizontal (row in or out).
@@ -26,10 +30,10 @@ pub struct EdgeDda {
     r: i64,
     /// Divisor (> 0).
     k: i64,
-    /// Per-row step of `q`.
-    sq: i64,
-    /// Per-row step of `r`.
-    sr: i64,
+    /// Per-row step of `q` plus one (the carry's `+1`, taken back when there is none).
+    sq1: i64,
+    /// Per-row step of `r` less `k` (in [−k, 0)).
+    srk: i64,
 }
 
 impl EdgeDda {
@@ -42,55 +46,92 @@ impl EdgeDda {
         let one = 1i64 << bits;
         let half = one >> 1;
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
+        let top_left = (dy < 0) | ((dy == 0) & (dx > 0));
+        let bias = top_left as i64 - 1;
         let cy = py * one + half;
         let c = dx * (cy - a.1) - dy * (half - a.0) + bias;
-        if dy == 0 {
-            EdgeDda {
-                kind: 2,
-                q: c,
-                r: 0,
-                k: 1,
-                sq: dx * one,
-                sr: 0,
-            }
+        let (kind, q, r, k, sq, sr) = if dy == 0 {
+            (2, c, 0, 1, dx * one, 0)
         } else if dy < 0 {
             // k = −dy·2^bits > 0: lower bound ceil(−c / k).
             let k = -dy * one;
             let (q, r) = floor_div_rem(-c + k - 1, k);
             let (sq, sr) = floor_div_rem(-dx, -dy);
-            EdgeDda {
-                kind: 0,
-                q,
-                r,
-                k,
-                sq,
-                sr: sr * one,
-            }
+            (0, q, r, k, sq, sr * one)
         } else {
             let kk = dy * one;
             let (q, r) = floor_div_rem(c, kk);
             let (sq, sr) = floor_div_rem(dx, dy);
-            EdgeDda {
-                kind: 1,
-                q,
-                r,
-                k: kk,
-                sq,
-                sr: sr * one,
-            }
+            (1, q, r, kk, sq, sr * one)
+        };
+        EdgeDda {
+            kind,
+            q,
+            r,
+            k,
+            sq1: sq + 1,
+            srk: sr - k,
         }
     }
 
-    /// Advances one row.
+    /// [`EdgeDda::new`] for an edge known to have `dy < 0` (a lower bound, top-left).
+    #[inline(always)]
+    fn lower(a: (i64, i64), b: (i64, i64), bits: u32, py: i64) -> EdgeDda {
+        let one = 1i64 << bits;
+        let half = one >> 1;
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let c = dx * (py * one + half - a.1) - dy * (half - a.0);
+        let k = -dy * one;
+        let (q, r) = floor_div_rem(-c + k - 1, k);
+        let (sq, sr) = floor_div_rem(-dx, -dy);
+        EdgeDda {
+            kind: 0,
+            q,
+            r,
+            k,
+            sq1: sq + 1,
+            srk: sr * one - k,
+        }
+    }
+
+    /// [`EdgeDda::new`] for an edge known to have `dy > 0` (an upper bound, not top-left).
+    #[inline(always)]
+    fn upper(a: (i64, i64), b: (i64, i64), bits: u32, py: i64) -> EdgeDda {
+        let one = 1i64 << bits;
+        let half = one >> 1;
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let c = dx * (py * one + half - a.1) - dy * (half - a.0) - 1;
+        let k = dy * one;
+        let (q, r) = floor_div_rem(c, k);
+        let (sq, sr) = floor_div_rem(dx, dy);
+        EdgeDda {
+            kind: 1,
+            q,
+            r,
+            k,
+            sq1: sq + 1,
+            srk: sr * one - k,
+        }
+    }
+
+    /// A lower bound that never admits a pixel (`q` stays `i64::MAX`).
+    const NONE: EdgeDda = EdgeDda {
+        kind: 0,
+        q: i64::MAX,
+        r: 0,
+        k: 1,
+        sq1: 1,
+        srk: -1,
+    };
+
+    /// Advances one row: `q += sq`, `r += sr`, and a carry from `r` into `q` at `r ≥ k`.
     #[inline]
     fn step(&mut self) {
-        self.q += self.sq;
-        self.r += self.sr;
-        if self.r >= self.k {
-            self.r -= self.k;
-            self.q += 1;
-        }
+        let t = self.r + self.srk;
+        // t < 0: no carry (r + sr < k); the sign mask takes back the carry and adds k back.
+        let m = t >> 63;
+        self.r = t + (self.k & m);
+        self.q += self.sq1 + m;
     }
 }
 
@@ -98,11 +139,8 @@ impl EdgeDda {
 #[inline(always)]
 fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
     let (q, r) = (n / d, n % d);
-    if r < 0 {
-        (q - 1, r + d)
-    } else {
-        (q, r)
-    }
+    let m = r >> 63;
+    (q + m, r + (d & m))
 }
 
 /// Pixel bounding box of a triangle clipped to the viewport: (x_lo, x_hi, y_lo, y_hi),
@@ -129,7 +167,19 @@ pub fn pixel_bounds(v: &[(i64, i64); 3], bits: u32, w: u32, h: u32) -> (i64, i64
 /// The three edges of a triangle walked row by row.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct TriWalk {
+    /// A lower bound, an upper bound, and the third edge (of any kind), so that only the
+    /// third one's kind is looked at per row, as masks.
     e: [EdgeDda; 3],
+    /// −1 when the third edge is a lower bound, else 0.
+    lo_m: i64,
+    /// `i64::MIN` unless the third edge is a lower bound.
+    lo_fill: i64,
+    /// −1 when the third edge is an upper bound, else 0.
+    hi_m: i64,
+    /// `i64::MAX` unless the third edge is an upper bound.
+    hi_fill: i64,
+    /// −1 when the third edge is horizontal (row in while its `q ≥ 0`), else 0.
+    hz_m: i64,
     /// Current row.
     pub y: i64,
     /// Last row (inclusive).
@@ -142,13 +192,42 @@ impl TriWalk {
     /// Starts at row `y` (inside the triangle's clipped row range `bounds`).
     #[inline(always)]
     pub fn start(v: &[(i64, i64); 3], bits: u32, bounds: (i64, i64, i64, i64), y: i64) -> TriWalk {
-        let e = [
-            EdgeDda::new(v[0], v[1], bits, y),
-            EdgeDda::new(v[1], v[2], bits, y),
-            EdgeDda::new(v[2], v[0], bits, y),
+        // Edge i runs from v[i] to v[NEXT[i]]. The edges' dy sum to zero: either all three
+        // are horizontal (zero area: their dx sum to zero too, so on no row do all three
+        // tests pass), or there is a lower (dy < 0) and an upper (dy > 0) bound among them,
+        // set up without looking at their kinds.
+        const NEXT: [usize; 3] = [1, 2, 0];
+        let (dy0, dy1) = (v[1].1 - v[0].1, v[2].1 - v[1].1);
+        let e = if dy0 == 0 && dy1 == 0 {
+            [
+                EdgeDda::NONE,
+                EdgeDda::new(v[1], v[2], bits, y),
+                EdgeDda::new(v[2], v[0], bits, y),
+            ]
+        } else {
+            let ia = (dy0 >= 0) as usize + ((dy0 >= 0) & (dy1 >= 0)) as usize;
+            let ib = (dy0 <= 0) as usize + ((dy0 <= 0) & (dy1 <= 0)) as usize;
+            let ic = 3 - ia - ib;
+            [
+                EdgeDda::lower(v[ia], v[NEXT[ia]], bits, y),
+                EdgeDda::upper(v[ib], v[NEXT[ib]], bits, y),
+                EdgeDda::new(v[ic], v[NEXT[ic]], bits, y),
+            ]
+        };
+        // Masks of the third edge's kind: lo, lo fill, hi, hi fill, horizontal.
+        const M: [[i64; 5]; 3] = [
+            [-1, 0, 0, i64::MAX, 0],
+            [0, i64::MIN, -1, 0, 0],
+            [0, i64::MIN, 0, i64::MAX, -1],
         ];
+        let m = M[e[2].kind as usize % 3];
         TriWalk {
             e,
+            lo_m: m[0],
+            lo_fill: m[1],
+            hi_m: m[2],
+            hi_fill: m[3],
+            hz_m: m[4],
             y,
             y_end: bounds.3,
             x_lo: bounds.0,
@@ -159,19 +238,17 @@ impl TriWalk {
     /// The current row's covered pixels `lo..=hi` (empty when lo > hi).
     #[inline]
     pub fn span(&self) -> (i64, i64) {
-        let (mut lo, mut hi) = (self.x_lo, self.x_hi);
-        for e in &self.e {
-            match e.kind {
-                0 => lo = lo.max(e.q),
-                1 => hi = hi.min(e.q),
-                _ => {
-                    if e.q < 0 {
-                        return (1, 0);
-                    }
-                }
-            }
-        }
-        (lo, hi)
+        let c = self.e[2].q;
+        let lo = self
+            .x_lo
+            .max(self.e[0].q)
+            .max((c & self.lo_m) | self.lo_fill);
+        let hi = self
+            .x_hi
+            .min(self.e[1].q)
+            .min((c & self.hi_m) | self.hi_fill);
+        // A horizontal third edge with c < 0 leaves the row out: lo = i64::MAX > hi.
+        (lo.max(i64::MIN ^ ((c & self.hz_m) >> 63)), hi)
     }
 
     /// Advances to the next row.
