@@ -122,7 +122,9 @@ impl Scoreboard {
         self.tail - self.head
     }
 
-    /// Takes an entry for a new triangle; returns its sequence number.
+    /// Takes an entry for a new triangle; returns its sequence number. Inlined into its one
+    /// call site, so `setup` goes to its entry without a copy on the stack.
+    #[inline]
     pub fn alloc(&mut self, setup: TriSetup, bbox: (i64, i64, i64, i64)) -> u32 {
         let seq = self.tail;
         let c = |v: i64| v.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
