@@ -138,6 +138,9 @@ impl EdgeDda {
 /// `(floor(n / d), n mod d)` for `d > 0`: one division.
 #[inline(always)]
 fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
+    // `d > 0` already: the clamp (no change) lets the compiler drop the checks for a zero
+    // divisor and for `i64::MIN / −1`.
+    let d = d.max(1);
     let (q, r) = (n / d, n % d);
     let m = r >> 63;
     (q + m, r + (d & m))
