@@ -407,12 +407,7 @@ impl DepthUnit {
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
     #[inline(always)]
-    pub fn tick(
-        &mut self,
-        cx: &mut Ctx,
-        fifos: &mut [Fifo<Pix>],
-        fb: &mut Framebuffer,
-    ) {
+    pub fn tick(&mut self, cx: &mut Ctx, fifos: &mut [Fifo<Pix>], fb: &mut Framebuffer) {
         let now = cx.now;
         // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
         if self.inflight.len != 0 {

@@ -929,7 +929,11 @@ impl<'s> Device<'s> {
                 let il = lane.fifo.len() as u32;
                 // (Without fast-forward every step is one cycle; before the first the FIFO
                 // is empty.)
-                o.item_sum += if FF { il as u64 * prev_repeat } else { il as u64 };
+                o.item_sum += if FF {
+                    il as u64 * prev_repeat
+                } else {
+                    il as u64
+                };
                 o.item_max = o.item_max.max(il);
                 let walker = &mut lane.walker;
                 napped!(
