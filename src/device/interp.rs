@@ -14,7 +14,7 @@
 
 use super::fifo::Pipe;
 use super::math::Math;
-use super::normalizer::Slots;
+use super::normalizer::{Slots, SpanSlot};
 use super::{
     Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
 };
@@ -375,35 +375,14 @@ impl Interp {
             }
             Mode::PhongZnorm => {
                 let sl = &slots.s[c.slot as usize];
-                let (n, flags) = match sl.plan.fallback {
-                    Some(Fallback::EndsOnly) => (if x == c.pxl { sl.na } else { sl.nb }, F_LIGHT),
-                    Some(_) => {
-                        if x == c.pxl {
-                            (sl.na, F_LIGHT)
-                        } else if x == c.pxr {
-                            (sl.nb, F_LIGHT)
-                        } else {
-                            let cv = &m.nconv;
-                            let n = [
-                                cv.round_bare(v[1]),
-                                cv.round_bare(v[2]),
-                                cv.round_bare(v[3]),
-                            ];
-                            (n, F_LIGHT | F_EXACT)
-                        }
-                    }
-                    None => {
-                        let len = (c.pxr - c.pxl) as u32;
-                        let (j, rem, u) =
-                            znorm::param((x - c.pxl) as u32, len, sl.plan.levels, c.ub);
-                        let j = j as usize;
-                        if rem == 0 {
-                            (sl.nodes[j], F_LIGHT)
-                        } else {
-                            (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
-                        }
-                    }
-                };
+                let (n, flags) = znorm_normal(sl, c, x, m, |m| {
+                    let cv = &m.nconv;
+                    [
+                        cv.round_bare(v[1]),
+                        cv.round_bare(v[2]),
+                        cv.round_bare(v[3]),
+                    ]
+                })?;
                 ([0; 3], n, flags)
             }
         };
@@ -459,29 +438,7 @@ impl Interp {
                     cv.apply(v[3], sat),
                 ];
                 let sl = &slots.s[c.slot as usize];
-                let (n, flags) = match sl.plan.fallback {
-                    Some(Fallback::EndsOnly) => (if x == c.pxl { sl.na } else { sl.nb }, F_LIGHT),
-                    Some(_) => {
-                        if x == c.pxl {
-                            (sl.na, F_LIGHT)
-                        } else if x == c.pxr {
-                            (sl.nb, F_LIGHT)
-                        } else {
-                            (n, F_LIGHT | F_EXACT)
-                        }
-                    }
-                    None => {
-                        let len = (c.pxr - c.pxl) as u32;
-                        let (j, rem, u) =
-                            znorm::param((x - c.pxl) as u32, len, sl.plan.levels, c.ub);
-                        let j = j as usize;
-                        if rem == 0 {
-                            (sl.nodes[j], F_LIGHT)
-                        } else {
-                            (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
-                        }
-                    }
-                };
+                let (n, flags) = znorm_normal(sl, c, x, m, |_| n)?;
                 ([0; 3], n, flags)
             }
         };
@@ -495,4 +452,39 @@ impl Interp {
             flags,
         })
     }
+}
+
+/// The normal and flags of pixel `x` of z-recurrence span `c` from its slot `sl`: an end
+/// normal, a node, a node-to-node lerp, or (in a fallback's interior) the interpolated normal
+/// `exact` gives (called only there, so a proven span rounds it only where it is used).
+#[inline(always)]
+fn znorm_normal(
+    sl: &SpanSlot,
+    c: &Cur,
+    x: i32,
+    m: &mut Math,
+    exact: impl FnOnce(&Math) -> [i64; 3],
+) -> Result<([i64; 3], u8), OverflowError> {
+    Ok(match sl.plan.fallback {
+        Some(Fallback::EndsOnly) => (if x == c.pxl { sl.na } else { sl.nb }, F_LIGHT),
+        Some(_) => {
+            if x == c.pxl {
+                (sl.na, F_LIGHT)
+            } else if x == c.pxr {
+                (sl.nb, F_LIGHT)
+            } else {
+                (exact(m), F_LIGHT | F_EXACT)
+            }
+        }
+        None => {
+            let len = (c.pxr - c.pxl) as u32;
+            let (j, rem, u) = znorm::param((x - c.pxl) as u32, len, sl.plan.levels, c.ub);
+            let j = j as usize;
+            if rem == 0 {
+                (sl.nodes[j], F_LIGHT)
+            } else {
+                (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
+            }
+        }
+    })
 }
