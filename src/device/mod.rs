@@ -289,8 +289,8 @@ impl Clock {
     }
 }
 
-/// Statistics slots the cycle loop's unit table holds (3 front units, 6 per lane for 16 lanes,
-/// 32 write ports at most, and room to spare).
+/// Statistics slots the cycle loop's unit table holds (3 front units, 6 per lane for 16 lanes and
+/// 16 write ports, the device file's limits, are 115).
 pub const MAX_UNITS: usize = 256;
 
 /// One unit's held state and statistics, kept on state change.
