@@ -139,7 +139,10 @@ pub struct SpanTok {
 /// for units outside the chain that read the same ports. `$ff` is the loop's const
 /// fast-forward flag: only then does a napping unit report its wake-up.
 macro_rules! napped {
-    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
+    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {
+        napped!($ff, $cx, $nap, $i, $inp, $out, up $upb, down |$o0| $dw, hold 0, |$din, $dout| $then, $tick)
+    };
+    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, hold $hold:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
         if $cx.now < $nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
@@ -157,7 +160,7 @@ macro_rules! napped {
             $tick
             let ($din, $dout) = ($inp != in0, $out != out0);
             if $cx.moved || $din || $dout {
-                $nap[i] = 0;
+                $nap[i] = $hold;
                 if $din && upb {
                     $nap[i + 1] = 0;
                 }
@@ -946,6 +949,8 @@ impl<'s> Device<'s> {
                     up walker.out.is_full(),
                     // The interpolator also reads the span slots the sequencer fills.
                     down |_o| 0,
+                    // After an issue the sequencer knows when it next looks again.
+                    hold if cx.every { 0 } else { seq.hold_until() },
                     |_i, _o| {},
                     {
                         seq.tick(&mut cx, &mut self.clocks, &mut walker.out, &mut lane.dp, lu)

@@ -153,6 +153,18 @@ impl ZnormSeq {
         self.cur.is_some()
     }
 
+    /// The cycle before which a tick would only repeat this one's outcome, whatever its ports
+    /// do: while a span is held and `wait` lies ahead, a tick only waits (its input and output
+    /// are not read until then). 0 when the next tick may act.
+    #[inline(always)]
+    pub fn hold_until(&self) -> u64 {
+        if self.cur.is_some() {
+            self.wait
+        } else {
+            0
+        }
+    }
+
     /// One cycle.
     #[inline(always)]
     pub fn tick(
