@@ -298,8 +298,19 @@ proptest! {
         let (s, sm) = scene(name, 48 + (seed % 3) as u32 * 16);
         let c = shadesim_methods()[m];
         let r = reference::render(&s, &sm, &d.functional, &c).unwrap();
-        let out = device::run(&s, &sm, &d, &c, &mut RunOptions::default()).unwrap();
+        let mut sums = LevelSums::default();
+        let out = device::run(&s, &sm, &d, &c, &mut RunOptions { probes: vec![&mut sums], ..Default::default() }).unwrap();
         prop_assert!(out.image == r.image, "{} {}", name, c.label());
+        // The FIFOs' on-change occupancy and the lanes' activity equal what a probe sees each cycle.
+        let cy = out.stats.cycles as f64;
+        prop_assert_eq!(out.stats.fifos.len(), sums.names.len());
+        for (i, n) in sums.names.iter().enumerate() {
+            let f = &out.stats.fifos[n];
+            prop_assert!(f.mean == sums.occ[i] as f64 / cy && f.max == sums.max[i], "{} {}: FIFO {} occupancy {:?} against the per-cycle levels {} {}", name, c.label(), i, f, sums.occ[i], sums.max[i]);
+        }
+        for (k, l) in out.stats.lanes.iter().enumerate() {
+            prop_assert_eq!(l.active_cycles, sums.active[k], "{} {}: lane {} activity", name, c.label(), k);
+        }
         // Naps and fast-forward skip work, never change it: every unit ticking every cycle
         // gives the same cycles, per-unit accounting and write cycles.
         let plain = device::run(&s, &sm, &d, &c, &mut RunOptions {
@@ -323,6 +334,35 @@ proptest! {
         prop_assert!(plain.writer_cycle == napped.writer_cycle, "{} {}: write cycles (no fast-forward)", name, c.label());
         prop_assert!(plain.stats.fifos == napped.stats.fifos, "{} {}: FIFO occupancy (no fast-forward)", name, c.label());
         prop_assert!(plain.stats.lanes == napped.stats.lanes, "{} {}: lane activity (no fast-forward)", name, c.label());
+    }
+}
+
+/// Sums what a probe sees each cycle: FIFO levels and lane activity weighted by the cycles
+/// each view stands for (the oracle for the loop's own on-change accounting).
+#[derive(Default)]
+struct LevelSums {
+    names: Vec<String>,
+    occ: Vec<u64>,
+    max: Vec<u32>,
+    active: Vec<u64>,
+}
+
+impl Probe for LevelSums {
+    fn start(&mut self, _units: &[String], fifos: &[String], _lanes: usize) {
+        self.names = fifos.to_vec();
+    }
+
+    fn cycle(&mut self, v: &device::CycleView) {
+        self.occ.resize(v.fifo_levels.len(), 0);
+        self.max.resize(v.fifo_levels.len(), 0);
+        self.active.resize(v.lane_active.len(), 0);
+        for (i, &l) in v.fifo_levels.iter().enumerate() {
+            self.occ[i] += l as u64 * v.repeat;
+            self.max[i] = self.max[i].max(l);
+        }
+        for (a, &x) in self.active.iter_mut().zip(v.lane_active) {
+            *a += x as u64 * v.repeat;
+        }
     }
 }
 

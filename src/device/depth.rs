@@ -498,7 +498,7 @@ impl DepthUnit {
             self.tested += 1;
             // Taken out at once: the pop's copy keeps only the fields read, and the FIFO's
             // head is looked up once more, not twice.
-            let p = fifos[l].pop();
+            let p = fifos[l].pop(now);
             let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
             let pass = z < depth[idx];
             if cx.want_transfers || cx.debug.is_some() {

@@ -208,7 +208,7 @@ impl Dispatcher {
             let l = if t >= n { t - n } else { t };
             let f = lanes.fifo(l);
             if !f.is_full() {
-                f.push(self.items[self.next]);
+                f.push(cx.now, self.items[self.next]);
                 self.next += 1;
                 self.sent += 1;
                 sent = true;

@@ -381,7 +381,7 @@ impl EdgeWalker {
         let now = cx.now;
         if !self.busy {
             self.start(cx, input.front());
-            input.pop();
+            input.pop(now);
             self.items += 1;
             if self.out.is_full() {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);

@@ -1,11 +1,23 @@
 //! Bounded FIFOs and in-order pipelines, preallocated so that a cycle step never allocates.
 
 /// A bounded first-in first-out queue of `Copy` tokens (a hardware FIFO of `cap` entries).
+///
+/// It keeps its own occupancy statistics, on change only: a push or pop at cycle `now` first
+/// adds the level held since the last change for each cycle in between. The level so counted
+/// is the one at the end of each cycle, which holds because every FIFO's reader ticks before
+/// its writer within a cycle (downstream first): a push is a cycle's last change, so the
+/// level after a push is that cycle's final level and the maximum is taken there.
 #[derive(Debug, Clone)]
 pub struct Fifo<T: Copy + Default> {
     buf: Vec<T>,
     head: usize,
     len: usize,
+    /// Σ over cycles before `since` of the end-of-cycle level.
+    occ: u64,
+    /// The cycle from which `len` has been the end-of-cycle level.
+    since: u64,
+    /// Highest end-of-cycle level.
+    max: u32,
 }
 
 impl<T: Copy + Default> Fifo<T> {
@@ -15,7 +27,23 @@ impl<T: Copy + Default> Fifo<T> {
             buf: vec![T::default(); cap.max(1)],
             head: 0,
             len: 0,
+            occ: 0,
+            since: 0,
+            max: 0,
         }
+    }
+
+    /// Counts the level held since the last change up to cycle `now` (exclusive).
+    #[inline(always)]
+    fn account(&mut self, now: u64) {
+        self.occ += self.len as u64 * (now - self.since);
+        self.since = now;
+    }
+
+    /// Occupancy up to cycle `end` (exclusive): the sum over cycles of the end-of-cycle level,
+    /// and its maximum.
+    pub fn occupancy(&self, end: u64) -> (u64, u32) {
+        (self.occ + self.len as u64 * (end - self.since), self.max)
     }
 
     /// Capacity in entries.
@@ -42,16 +70,18 @@ impl<T: Copy + Default> Fifo<T> {
         self.len == self.buf.len()
     }
 
-    /// Appends `t`; the caller checked `!is_full()`.
+    /// Appends `t` at cycle `now`; the caller checked `!is_full()`.
     #[inline]
-    pub fn push(&mut self, t: T) {
+    pub fn push(&mut self, now: u64, t: T) {
         debug_assert!(!self.is_full());
+        self.account(now);
         let mut i = self.head + self.len;
         if i >= self.buf.len() {
             i -= self.buf.len();
         }
         self.buf[i] = t;
         self.len += 1;
+        self.max = self.max.max(self.len as u32);
     }
 
     /// The oldest entry; the caller checked `!is_empty()`.
@@ -68,10 +98,11 @@ impl<T: Copy + Default> Fifo<T> {
         &mut self.buf[self.head]
     }
 
-    /// Removes and returns the oldest entry; the caller checked `!is_empty()`.
+    /// Removes and returns the oldest entry at cycle `now`; the caller checked `!is_empty()`.
     #[inline]
-    pub fn pop(&mut self) -> T {
+    pub fn pop(&mut self, now: u64) -> T {
         debug_assert!(!self.is_empty());
+        self.account(now);
         let t = self.buf[self.head];
         self.head += 1;
         if self.head == self.buf.len() {
@@ -236,16 +267,32 @@ mod tests {
     fn fifo_wraps_and_keeps_order() {
         let mut f: Fifo<u32> = Fifo::new(3);
         for round in 0..5u32 {
-            f.push(round * 10);
-            f.push(round * 10 + 1);
-            assert_eq!(f.pop(), round * 10);
-            assert_eq!(f.pop(), round * 10 + 1);
+            f.push(round as u64, round * 10);
+            f.push(round as u64, round * 10 + 1);
+            assert_eq!(f.pop(round as u64), round * 10);
+            assert_eq!(f.pop(round as u64), round * 10 + 1);
         }
-        f.push(1);
-        f.push(2);
-        f.push(3);
+        f.push(5, 1);
+        f.push(5, 2);
+        f.push(5, 3);
         assert!(f.is_full());
         assert_eq!(*f.get(2), 3);
+    }
+
+    #[test]
+    fn fifo_occupancy_counts_end_of_cycle_levels() {
+        // Levels at the end of cycles 0..10: 0 0 1 1 1 2 1 1 0 0 (a pop then a push at 6).
+        let mut f: Fifo<u8> = Fifo::new(4);
+        f.push(2, 1);
+        f.push(5, 2);
+        f.pop(6);
+        f.pop(6);
+        f.push(6, 3);
+        f.pop(8);
+        assert_eq!(f.occupancy(10), (1 + 1 + 1 + 2 + 1 + 1, 2));
+        // A FIFO still holding entries counts them to the end.
+        f.push(9, 4);
+        assert_eq!(f.occupancy(12), (7 + 3, 2));
     }
 
     #[test]

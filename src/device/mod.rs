@@ -195,36 +195,11 @@ fn head_wake<T: Copy + Default>(p: &fifo::Pipe<T>, before: usize) -> u64 {
     }
 }
 
-/// Records FIFO levels `lens` for one observed step of `repeat` cycles: the level seen,
-/// the occupancy sum and the maximum.
-#[inline]
-fn observe(
-    lv: &mut [u32],
-    sum: &mut [u64],
-    max: &mut [u32],
-    lens: impl IntoIterator<Item = usize>,
-    repeat: u64,
-) {
-    for (((v, s), m), l) in lv.iter_mut().zip(sum).zip(max).zip(lens) {
-        let l = l as u32;
-        *v = l;
-        *s += l as u64 * repeat;
-        if l > *m {
-            *m = l;
-        }
-    }
-}
-
-/// One lane's end-of-cycle observation (activity and pixel-FIFO level) and their sums.
+/// One lane's end-of-cycle activity and its sum (the FIFOs count their own occupancy).
 #[derive(Debug, Clone, Copy, Default)]
 struct LaneObs {
     active: bool,
-    pix: u32,
     active_sum: u64,
-    pix_sum: u64,
-    pix_max: u32,
-    item_sum: u64,
-    item_max: u32,
 }
 
 /// A pixel in flight.
@@ -768,8 +743,6 @@ impl<'s> Device<'s> {
         let mut levels = vec![0u32; fifo_names.len()];
         let mut lane_active = vec![false; nl];
         let mut obs = vec![LaneObs::default(); nl];
-        // Cycles the last observed step stood for (none before the first).
-        let mut prev_repeat = 0u64;
         let mut st = stats::StatsProbe::new(&self.names, &fifo_names);
         st.lane_active = vec![0; nl];
         for p in opts.probes.iter_mut() {
@@ -855,7 +828,7 @@ impl<'s> Device<'s> {
                             if cx.want_transfers && p.flags & F_POW != 0 {
                                 lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                             }
-                            pf.push(p);
+                            pf.push(now, p);
                             cx.progress();
                             if was_full {
                                 // The pow stage's output has room again.
@@ -926,18 +899,6 @@ impl<'s> Device<'s> {
                             .map_err(ov)?;
                     }
                 );
-                // The item FIFO is as the previous cycle left it (dispatch, its writer, ticks
-                // after the lanes): count that cycle's level here, where the lane is in cache.
-                let o = &mut obs[l];
-                let il = lane.fifo.len() as u32;
-                // (Without fast-forward every step is one cycle; before the first the FIFO
-                // is empty.)
-                o.item_sum += if FF {
-                    il as u64 * prev_repeat
-                } else {
-                    il as u64
-                };
-                o.item_max = o.item_max.max(il);
                 let walker = &mut lane.walker;
                 napped!(
                     FF,
@@ -976,14 +937,11 @@ impl<'s> Device<'s> {
                         walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
                     }
                 );
-                // Nothing else touches this lane's units or its pixel FIFO this cycle, so its
-                // activity and pixel-FIFO level are final here, where they are in cache.
+                // Nothing else touches this lane's units this cycle, so its activity is final
+                // here, where the lane is in cache.
                 let o = &mut obs[l];
                 o.active = lane.active();
                 o.active_sum += o.active as u64;
-                o.pix = pf.len() as u32;
-                o.pix_sum += o.pix as u64;
-                o.pix_max = o.pix_max.max(o.pix);
             }
             napped!(
                 FF,
@@ -1046,7 +1004,7 @@ impl<'s> Device<'s> {
                 }
             );
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
-                self.tri_fifo.push(self.next_tri as u32);
+                self.tri_fifo.push(now, self.next_tri as u32);
                 self.next_tri += 1;
                 cx.progress();
                 front[2] = 0;
@@ -1062,31 +1020,19 @@ impl<'s> Device<'s> {
             } else {
                 wake_at - now
             };
-            {
-                // The triangle FIFO's level; the lanes' item and pixel FIFOs are counted in the
-                // lane loop.
-                let (ls, ss, ms) = (&mut levels[..], &mut st.occ_sum[..], &mut st.occ_max[..]);
-                observe(
-                    &mut ls[..1],
-                    &mut ss[..1],
-                    &mut ms[..1],
-                    [self.tri_fifo.len()],
-                    repeat,
-                );
-                if FF && repeat > 1 {
-                    for o in obs.iter_mut() {
-                        o.active_sum += o.active as u64 * (repeat - 1);
-                        o.pix_sum += o.pix as u64 * (repeat - 1);
-                    }
+            // (The FIFOs count their own occupancy, on change.)
+            if FF && repeat > 1 {
+                for o in obs.iter_mut() {
+                    o.active_sum += o.active as u64 * (repeat - 1);
                 }
             }
-            prev_repeat = repeat;
             st.cycles += repeat;
             st.skipped += repeat - 1;
             if probing {
+                levels[0] = self.tri_fifo.len() as u32;
                 for (k, o) in obs.iter().enumerate() {
                     levels[1 + k] = self.lanes[k].fifo.len() as u32;
-                    levels[1 + nl + k] = o.pix;
+                    levels[1 + nl + k] = self.pix_fifos[k].len() as u32;
                     lane_active[k] = o.active;
                 }
                 let stamp = now + 1;
@@ -1136,12 +1082,11 @@ impl<'s> Device<'s> {
             }
         }
         let host = t0.elapsed().as_secs_f64();
+        (st.occ_sum[0], st.occ_max[0]) = self.tri_fifo.occupancy(now);
         for (k, o) in obs.iter().enumerate() {
             st.lane_active[k] = o.active_sum;
-            st.occ_sum[1 + k] = o.item_sum;
-            st.occ_max[1 + k] = o.item_max;
-            st.occ_sum[1 + nl + k] = o.pix_sum;
-            st.occ_max[1 + nl + k] = o.pix_max;
+            (st.occ_sum[1 + k], st.occ_max[1 + k]) = self.lanes[k].fifo.occupancy(now);
+            (st.occ_sum[1 + nl + k], st.occ_max[1 + nl + k]) = self.pix_fifos[k].occupancy(now);
         }
         for lane in &mut self.lanes {
             lane.dp.flush();

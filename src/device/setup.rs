@@ -119,7 +119,7 @@ impl VertexLight {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return;
         }
-        let t = input.pop();
+        let t = input.pop(cx.now);
         let ops: u32 = match cx.cfg.method {
             Method::Gouraud | Method::Adaptive => 3,
             Method::Flat => 1,
