@@ -454,9 +454,26 @@ impl Math {
             && attrs.0.iter().all(|p| attrs.1.plane_in_range(p, a, b))
     }
 
-    /// [`Datapath::normalize_exact`].
+    /// [`Datapath::normalize_exact`]. Out of line, with only the default device's kernel
+    /// (memo, half-even constant rounding) in its body: the other kernels are
+    /// [`Math::normalize_other`], so the hot path is a few contiguous cache lines.
     #[inline]
     pub fn normalize(&mut self, n: [i64; 3], mm: &mut Memos) -> Result<[i64; 3], OverflowError> {
+        let fast = match (&self.kernel, &mut mm.phong) {
+            (Some(k), Some(m)) if self.uniform == Some(Rounding::HalfEven) => {
+                k.normalize_memo::<ConstRound<HalfEven>>(n, m, &mut self.tally)
+            }
+            _ => return self.normalize_other(n, mm),
+        };
+        match fast {
+            Some(u) => Ok(u),
+            None => self.normalize_checked(n),
+        }
+    }
+
+    /// [`Math::normalize`] for every kernel but the default device's.
+    #[inline(never)]
+    fn normalize_other(&mut self, n: [i64; 3], mm: &mut Memos) -> Result<[i64; 3], OverflowError> {
         let fast = match (&self.kernel, &mut mm.phong) {
             (Some(k), Some(m)) => {
                 let t = &mut self.tally;
@@ -478,7 +495,9 @@ impl Math {
     }
 
     /// [`Datapath::pixel_color`] of normal `n` (by reference: the lighting stage passes the
-    /// pixel's own, in place).
+    /// pixel's own, in place). Out of line, with only the default device's kernel (linear
+    /// part proven, memo, half-even constant rounding) in its body: the other kernels are
+    /// [`Math::color_other`], so the hot path is a few contiguous cache lines.
     #[inline]
     pub fn color(
         &mut self,
@@ -487,6 +506,26 @@ impl Math {
         mm: &mut Memos,
     ) -> Result<([u8; 3], bool), OverflowError> {
         let n = *n;
+        let fast = match (&self.kernel, &mut mm.phong) {
+            (Some(k), Some(m)) if self.uniform == Some(Rounding::HalfEven) && k.lin_safe() => {
+                k.color_dev::<ConstRound<HalfEven>>(n, m, &mut self.tally)
+            }
+            _ => return self.color_other(n, fr, mm),
+        };
+        match fast {
+            Some(r) => Ok(r),
+            None => self.color_checked(n, fr),
+        }
+    }
+
+    /// [`Math::color`] for every kernel but the default device's.
+    #[inline(never)]
+    fn color_other(
+        &mut self,
+        n: [i64; 3],
+        fr: &Frame,
+        mm: &mut Memos,
+    ) -> Result<([u8; 3], bool), OverflowError> {
         let fast = match (&self.kernel, &mut mm.phong) {
             (Some(k), Some(m)) if k.lin_safe() => {
                 let t = &mut self.tally;
