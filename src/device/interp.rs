@@ -22,7 +22,24 @@ use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback};
 use crate::shade::{Class, Normalize};
 
+/// Records a pixel leaving the interpolator when it is one the debug filter selects.
+#[cold]
+#[inline(never)]
+fn debug_pixel(cx: &mut Ctx, lane: u16, p: &Pix) {
+    if cx.debug_hit(p.x, p.y) {
+        cx.event(
+            "interpolator",
+            lane,
+            p,
+            [p.z as i64, p.n[0], p.n[1], p.n[2]],
+            "depth, normal (raw)",
+        );
+    }
+}
+
 /// Records a span entering the interpolator, with the gradients it steps by.
+#[cold]
+#[inline(never)]
 fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
     let s = &cx.sb.slot(t.seq).setup;
     let planes = match s.class {
@@ -174,39 +191,36 @@ impl Interp {
             cx.put(&mut self.st, self.stat, st);
             return Ok(());
         }
-        if self.active {
-            // Streaming a span: the common case, without the span-start path.
-            if self.pipe.is_full() {
-                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+        if !self.active {
+            if input.is_empty() {
+                cx.put(&mut self.st, self.stat, ST_IDLE);
                 return Ok(());
             }
-            return self.emit(cx, clocks, slots, m, lane);
+            if !self.start(cx, input, m, lane) {
+                return Ok(());
+            }
         }
-        if input.is_empty() {
-            cx.put(&mut self.st, self.stat, ST_IDLE);
+        // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
+        // path for both, so the span start out of line holds none of it.
+        if self.pipe.is_full() {
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             return Ok(());
         }
-        self.start(cx, clocks, input, slots, m, lane)
+        self.emit(cx, clocks, slots, m, lane)
     }
 
-    /// Takes a span from `input` (if one is ready) and emits its first pixel.
+    /// Takes a span from `input` (if one is ready): true when it now holds one (whose first
+    /// pixel the caller emits in the same cycle), false when the tick is done (nothing
+    /// ready, or an empty span consumed).
     #[inline(never)]
-    fn start(
-        &mut self,
-        cx: &mut Ctx,
-        clocks: &mut [Clock],
-        input: &mut Pipe<SpanTok>,
-        slots: &mut Slots,
-        m: &mut Math,
-        lane: u16,
-    ) -> Result<(), OverflowError> {
+    fn start(&mut self, cx: &mut Ctx, input: &mut Pipe<SpanTok>, m: &Math, lane: u16) -> bool {
         let now = cx.now;
         let Some(t) = input.ready(now) else {
             if let Some(w) = input.pending(now) {
                 cx.wake(w);
             }
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            return Ok(());
+            return false;
         };
         // The token is read in place (not copied whole).
         let (seq, y, xl, xr, last) = (t.seq, t.y, t.xl, t.xr, t.last);
@@ -222,7 +236,7 @@ impl Interp {
                 cx.sb.slot_mut(seq).items -= 1;
             }
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            return Ok(());
+            return false;
         }
         let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
         cx.fire(self.stat);
@@ -279,11 +293,7 @@ impl Interp {
             fast,
         };
         self.active = true;
-        if self.pipe.is_full() {
-            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            return Ok(());
-        }
-        self.emit(cx, clocks, slots, m, lane)
+        true
     }
 
     /// Issues the current pixel (the port is free and the pipeline has room).
@@ -302,14 +312,8 @@ impl Interp {
         } else {
             self.pixel(slots, m)?
         };
-        if cx.debug.is_some() && cx.debug_hit(p.x, p.y) {
-            cx.event(
-                "interpolator",
-                lane,
-                &p,
-                [p.z as i64, p.n[0], p.n[1], p.n[2]],
-                "depth, normal (raw)",
-            );
+        if cx.debug.is_some() {
+            debug_pixel(cx, lane, &p);
         }
         self.pipe.push(ready, p);
         self.pixels += 1;
