@@ -308,7 +308,8 @@ struct Current {
     pacc: [i128; 3],
     pxref: i64,
     gx: [i64; 4],
-    gy: [i64; 4],
+    /// Per-row steps, widened once per item (a row adds them with no sign extension).
+    gy: [i128; 4],
 }
 
 /// Edge-walker unit of one lane.
@@ -424,7 +425,7 @@ impl EdgeWalker {
         let depth = &s.depth;
         c.acc[0] = depth.eval(a, b.0, b.2);
         c.gx[0] = depth.gx;
-        c.gy[0] = depth.gy;
+        c.gy[0] = depth.gy as i128;
         let attrs = match s.class {
             Class::Flat => None,
             Class::Gouraud => Some(&s.color),
@@ -435,7 +436,7 @@ impl EdgeWalker {
                 for (i, p) in pl.iter().enumerate() {
                     c.acc[i + 1] = p.eval(a, b.0, b.2);
                     c.gx[i + 1] = p.gx;
-                    c.gy[i + 1] = p.gy;
+                    c.gy[i + 1] = p.gy as i128;
                 }
             }
             None => {
@@ -521,12 +522,12 @@ impl EdgeWalker {
         }
         c.walk.next_row();
         for i in 0..4 {
-            c.acc[i] += c.gy[i] as i128;
+            c.acc[i] += c.gy[i];
         }
         if c.has_p {
             c.pwalk.next_row();
             for i in 0..3 {
-                c.pacc[i] += c.gy[i + 1] as i128;
+                c.pacc[i] += c.gy[i + 1];
             }
         }
     }
