@@ -26,6 +26,30 @@ fn handshake(cx: &mut Ctx, i: usize) {
     cx.moved = true;
 }
 
+/// A tick without a take: the stage naps until `w`, its earliest timer (after `now`, or
+/// never), which a fast-forward jump also reads.
+#[inline(always)]
+fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut [u64; 8], i: usize, w: u64) {
+    nap[i] = if cx.every { 0 } else { w };
+    if FF {
+        cx.wake(w);
+    }
+}
+
+/// A take by the stage in slot `i` that moved a pixel due at `ready` into its output: it
+/// ticks again next cycle, the upstream stage reads only whether its output is full and the
+/// downstream stage only its input's head (the pow stage's reader, slot 0, never naps).
+#[inline(always)]
+fn took(nap: &mut [u64; 8], i: usize, up_full: bool, out_empty: bool, ready: u64) {
+    nap[i] = 0;
+    if up_full {
+        nap[i + 1] = 0;
+    }
+    if i > 1 && out_empty && ready < nap[i - 1] {
+        nap[i - 1] = ready;
+    }
+}
+
 /// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).
 pub fn tap_pix(cx: &mut Ctx, tap: Tap, p: &Pix, lane: u16) {
     let (s, x, y) = (p.seq as i128, p.x as i128, p.y as i128);
@@ -155,11 +179,19 @@ impl PixStage {
         }
     }
 
-    /// One cycle: take the head of `input` if it is ready and this stage can accept it.
-    /// `kind` is this stage's [`PixStage::kind`], given by the call site as a constant so
-    /// that each inlined tick holds only its own stage's datapath and flag tests.
+    /// One cycle of the stage in slot `i` of its lane's nap table `nap` (the `napped!` rule
+    /// of src/device/mod.rs, applied with what only the stage knows): unless its nap holds,
+    /// take the head of `input` if it is ready and this stage can accept it. The stage's port
+    /// levels change only by a take, which is also its only move, so a take clears its own
+    /// nap, wakes the upstream stage (slot `i + 1`) only from a full input and brings the
+    /// downstream stage's nap (slot `i − 1`; none for the pow stage in slot 1, whose reader
+    /// never naps) forward to the new head's leaving cycle only if its output was empty; a
+    /// tick without a take naps until its earliest timer. `kind` is this stage's
+    /// [`PixStage::kind`], given by the call site as a constant so that each inlined tick
+    /// holds only its own stage's datapath and flag tests; `FF` is the loop's fast-forward.
     #[inline(always)]
-    pub fn tick(
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick<const FF: bool>(
         &mut self,
         kind: Kind,
         cx: &mut Ctx,
@@ -167,34 +199,43 @@ impl PixStage {
         input: &mut Pipe<Pix>,
         m: &mut Math,
         lane: u16,
+        nap: &mut [u64; 8],
+        i: usize,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(kind, self.kind);
         let now = cx.now;
+        if now < nap[i] {
+            // Only a fast-forward jump reads the earliest wake-up.
+            if FF {
+                cx.wake(nap[i]);
+            }
+            return Ok(());
+        }
         // ST_IDLE / ST_BUSY by the stage's own interval (mirrored in `busy_until`).
         let own_busy = now < self.busy_until;
         let own = own_busy as u8 * ST_BUSY + !own_busy as u8 * ST_IDLE;
+        // Every timer noted lies after `now`: the interval's end, a head's leaving cycle, a
+        // busy clock's next issue.
+        let own_wake = if own_busy { self.busy_until } else { u64::MAX };
         let flags = match input.head() {
             Some(&(r, ref h)) if r <= now => h.flags,
             head => {
-                if own_busy {
-                    cx.wake(self.busy_until);
-                }
-                if let Some(&(r, _)) = head {
-                    cx.wake(r);
-                }
+                let w = match head {
+                    Some(&(r, _)) => r.min(own_wake),
+                    None => own_wake,
+                };
                 cx.put(&mut self.st, self.stat, own);
+                rest::<FF>(cx, nap, i, w);
                 return Ok(());
             }
         };
         if self.pipe.is_full() {
-            if own_busy {
-                cx.wake(self.busy_until);
-            }
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            rest::<FF>(cx, nap, i, own_wake);
             return Ok(());
         }
-        // Every path below takes the pixel (a handshake, so the cycle moved): a wake-up noted
-        // now would be read neither by this unit's nap nor by a fast-forward jump.
+        let up_full = input.is_full();
+        let out_empty = self.pipe.is_empty();
         if flags & kind.need_mask() == 0 {
             // A pixel passing through without the unit: moved slot to slot.
             if cx.want_transfers {
@@ -205,50 +246,49 @@ impl PixStage {
             self.pipe.push_from(now, input);
             handshake(cx, self.stat);
             cx.put(&mut self.st, self.stat, own);
+            took(nap, i, up_full, out_empty, now);
             return Ok(());
         }
-        self.issue(kind, cx, clocks, input, m, lane, flags)
-    }
-
-    /// The head (ready, needing the unit, room at the output) enters the unit if its clock
-    /// is free.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn issue(
-        &mut self,
-        kind: Kind,
-        cx: &mut Ctx,
-        clocks: &mut [Clock],
-        input: &mut Pipe<Pix>,
-        m: &mut Math,
-        lane: u16,
-        flags: u8,
-    ) -> Result<(), OverflowError> {
-        let now = cx.now;
+        // The head (ready, needing the unit, room at the output) enters the unit if its
+        // clock is free.
         let me = self.stat as u16;
         let lerp = flags & kind.lerp_mask() != 0;
         let ci = if lerp { self.lerp_clock } else { self.clock };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
-            if now < self.busy_until {
-                cx.wake(self.busy_until);
-            }
-            cx.wake(clk.next_issue);
-            cx.put(
-                &mut self.st,
-                self.stat,
-                if clk.owner == me {
-                    ST_BUSY
-                } else {
-                    ST_RESOURCE
-                },
-            );
+            let w = clk.next_issue.min(own_wake);
+            let s = if clk.owner == me {
+                ST_BUSY
+            } else {
+                ST_RESOURCE
+            };
+            cx.put(&mut self.st, self.stat, s);
+            rest::<FF>(cx, nap, i, w);
             return Ok(());
         }
         let ready = clk.issue(now, me);
         if !lerp {
             self.busy_until = clk.next_issue;
         }
+        self.issue(kind, cx, input, m, lane, flags, ready)?;
+        took(nap, i, up_full, out_empty, ready);
+        Ok(())
+    }
+
+    /// The head (ready, needing the unit, room at the output), issued on its clock at this
+    /// cycle with its result due at `ready`, is computed and moves into the pipeline.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn issue(
+        &mut self,
+        kind: Kind,
+        cx: &mut Ctx,
+        input: &mut Pipe<Pix>,
+        m: &mut Math,
+        lane: u16,
+        flags: u8,
+        ready: u64,
+    ) -> Result<(), OverflowError> {
         self.ops += 1;
         // (The tick checked that the head is there.)
         let Some((_, head)) = input.head() else {

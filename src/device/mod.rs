@@ -842,37 +842,41 @@ impl<'s> Device<'s> {
                     }
                 }
                 let [s0, s1, s2] = &mut lane.stages;
-                napped!(FF, cx, nap, 1, s1.pipe.len(), s2.pipe.len(), up s1.pipe.is_full(), down |_o| 0, |_i, _o| {}, {
-                    s2.tick(Kind::Pow, &mut cx, &mut self.clocks, &mut s1.pipe, &mut lane.dp, lu)
-                        .map_err(ov)?;
-                });
-                napped!(FF, cx, nap, 2, s0.pipe.len(), s1.pipe.len(), up s0.pipe.is_full(), down |o| head_wake(&s1.pipe, o), |_i, _o| {}, {
-                    s1.tick(Kind::Light, &mut cx, &mut self.clocks, &mut s0.pipe, &mut lane.dp, lu)
-                        .map_err(ov)?;
-                });
+                // The stages keep their naps themselves (`PixStage::tick`).
+                s2.tick::<FF>(
+                    Kind::Pow,
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut s1.pipe,
+                    &mut lane.dp,
+                    lu,
+                    nap,
+                    1,
+                )
+                .map_err(ov)?;
+                s1.tick::<FF>(
+                    Kind::Light,
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut s0.pipe,
+                    &mut lane.dp,
+                    lu,
+                    nap,
+                    2,
+                )
+                .map_err(ov)?;
                 let interp = &mut lane.interp;
-                napped!(
-                    FF,
-                    cx,
+                s0.tick::<FF>(
+                    Kind::Norm,
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut interp.pipe,
+                    &mut lane.dp,
+                    lu,
                     nap,
                     3,
-                    interp.pipe.len(),
-                    s0.pipe.len(),
-                    up interp.pipe.is_full(),
-                    down |o| head_wake(&s0.pipe, o),
-                    |_i, _o| {},
-                    {
-                        s0.tick(
-                            Kind::Norm,
-                            &mut cx,
-                            &mut self.clocks,
-                            &mut interp.pipe,
-                            &mut lane.dp,
-                            lu,
-                        )
-                        .map_err(ov)?;
-                    }
-                );
+                )
+                .map_err(ov)?;
                 // The interpolator's input side includes the span slots it frees.
                 let seq = &mut lane.seq;
                 napped!(
