@@ -19,9 +19,9 @@ use crate::fixed::OverflowError;
 /// Records a handshake on stage `i`'s input: [`Ctx::fire`] without its once-per-cycle test,
 /// since a stage ticks once per cycle, takes at most one pixel and owns its statistics slot.
 #[inline(always)]
-fn handshake(cx: &mut Ctx, i: usize) {
+fn handshake(cx: &mut Ctx, i: usize, now: u64) {
     let u = &mut cx.units[i & (MAX_UNITS - 1)];
-    u.fire_at = cx.now + 1;
+    u.fire_at = now + 1;
     u.fires += 1;
     cx.moved = true;
 }
@@ -189,6 +189,7 @@ impl PixStage {
     /// tick without a take naps until its earliest timer. `kind` is this stage's
     /// [`PixStage::kind`], given by the call site as a constant so that each inlined tick
     /// holds only its own stage's datapath and flag tests; `FF` is the loop's fast-forward.
+    /// `now` is the cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn tick<const FF: bool>(
@@ -201,9 +202,10 @@ impl PixStage {
         lane: u16,
         nap: &mut [u64; 8],
         i: usize,
+        now: u64,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(kind, self.kind);
-        let now = cx.now;
+        debug_assert_eq!(now, cx.now);
         if now < nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
             if FF {
@@ -244,7 +246,7 @@ impl PixStage {
                 }
             }
             self.pipe.push_from(now, input);
-            handshake(cx, self.stat);
+            handshake(cx, self.stat, now);
             cx.put(&mut self.st, self.stat, own);
             took(nap, i, up_full, out_empty, now);
             return Ok(());
@@ -270,7 +272,7 @@ impl PixStage {
         if !lerp {
             self.busy_until = clk.next_issue;
         }
-        self.issue(kind, cx, input, m, lane, flags, ready)?;
+        self.issue(kind, cx, input, m, lane, flags, now, ready)?;
         took(nap, i, up_full, out_empty, ready);
         Ok(())
     }
@@ -287,6 +289,7 @@ impl PixStage {
         m: &mut Math,
         lane: u16,
         flags: u8,
+        now: u64,
         ready: u64,
     ) -> Result<(), OverflowError> {
         self.ops += 1;
@@ -332,7 +335,7 @@ impl PixStage {
         if cx.debug.is_some() {
             self.debug_event(cx, lane);
         }
-        handshake(cx, self.stat);
+        handshake(cx, self.stat, now);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }

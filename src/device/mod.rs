@@ -852,6 +852,7 @@ impl<'s> Device<'s> {
                     lu,
                     nap,
                     1,
+                    now,
                 )
                 .map_err(ov)?;
                 s1.tick::<FF>(
@@ -863,6 +864,7 @@ impl<'s> Device<'s> {
                     lu,
                     nap,
                     2,
+                    now,
                 )
                 .map_err(ov)?;
                 let interp = &mut lane.interp;
@@ -875,6 +877,7 @@ impl<'s> Device<'s> {
                     lu,
                     nap,
                     3,
+                    now,
                 )
                 .map_err(ov)?;
                 // The interpolator's input side includes the span slots it frees.
