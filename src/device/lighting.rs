@@ -217,14 +217,14 @@ impl PixStage {
         let own_busy = now < self.busy_until;
         let own = own_busy as u8 * ST_BUSY + !own_busy as u8 * ST_IDLE;
         // Every timer noted lies after `now`: the interval's end, a head's leaving cycle, a
-        // busy clock's next issue (only the paths without a take compute one).
-        let own_wake = |b: u64| if own_busy { b } else { u64::MAX };
+        // busy clock's next issue.
+        let own_wake = if own_busy { self.busy_until } else { u64::MAX };
         let flags = match input.head() {
             Some(&(r, ref h)) if r <= now => h.flags,
             head => {
                 let w = match head {
-                    Some(&(r, _)) => r.min(own_wake(self.busy_until)),
-                    None => own_wake(self.busy_until),
+                    Some(&(r, _)) => r.min(own_wake),
+                    None => own_wake,
                 };
                 cx.put(&mut self.st, self.stat, own);
                 rest::<FF>(cx, nap, i, w);
@@ -233,7 +233,7 @@ impl PixStage {
         };
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            rest::<FF>(cx, nap, i, own_wake(self.busy_until));
+            rest::<FF>(cx, nap, i, own_wake);
             return Ok(());
         }
         let up_full = input.is_full();
@@ -258,7 +258,7 @@ impl PixStage {
         let ci = if lerp { self.lerp_clock } else { self.clock };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
-            let w = clk.next_issue.min(own_wake(self.busy_until));
+            let w = clk.next_issue.min(own_wake);
             let s = if clk.owner == me {
                 ST_BUSY
             } else {
