@@ -348,10 +348,65 @@ pub struct Memos {
     /// `u64::MAX` for an empty entry. The scoreboard holds at most 64 triangles in flight,
     /// so those never evict each other.
     tri: [(u64, bool); TRI_MEMO],
+    /// The sequencer's parent row spans by `(seq, y)` (direct-mapped, [`SPAN_MEMO`] entries;
+    /// present with the default device's normalisation kernel, [`Math::span_memo_applies`]).
+    span: Option<Box<[SpanMemo]>>,
 }
 
 /// Entries of [`Memos::tri`] (the scoreboard's largest capacity).
 const TRI_MEMO: usize = 64;
+
+/// Entries of [`Memos::span`]: lanes sharing a parent row plan it up to a few hundred spans
+/// apart (256 entries keep 3,485 of the default scene's 3,513 repeats).
+const SPAN_MEMO: usize = 256;
+
+/// What a plan adds to a lane's pending counts (the dot product, the square roots with their
+/// argument conversions, the reciprocals), kept so that a span memo hit replays them.
+#[derive(Debug, Clone, Copy, Default)]
+struct PlanCounts {
+    dot_ops: u32,
+    dot_ie: u32,
+    conv_ie: u32,
+    sq_ops: u32,
+    sq_ie: u32,
+    rc_ops: u32,
+    rc_ie: u32,
+}
+
+/// One parent row span's exact end normals and plan with every count they added.
+#[derive(Debug, Clone, Copy)]
+struct SpanMemo {
+    /// `seq << 32 | y`.
+    key: u64,
+    /// The parent's first and last pixel on the row (`(i32::MAX, i32::MIN)`: empty).
+    px: (i32, i32),
+    na: [i64; 3],
+    nb: [i64; 3],
+    plan: ZPlan,
+    /// The end normalisations' counts.
+    tally: KernelTally,
+    pc: PlanCounts,
+}
+
+/// The parent row span a sequencer plans: its key in [`Memos::span`].
+#[derive(Debug, Clone, Copy)]
+pub struct SpanKey {
+    /// Parent sequence number.
+    pub seq: u32,
+    /// Row.
+    pub y: u32,
+    /// Parent's first pixel on the row.
+    pub pxl: i32,
+    /// Parent's last pixel on the row.
+    pub pxr: i32,
+}
+
+impl SpanKey {
+    #[inline(always)]
+    fn index(&self) -> usize {
+        (self.seq.wrapping_mul(0x9E37_79B9) ^ self.y) as usize & (SPAN_MEMO - 1)
+    }
+}
 
 impl Memos {
     /// Empty tables for the lanes of `m`'s datapath on frame `fr`.
@@ -360,6 +415,22 @@ impl Memos {
             phong: m.kernel.as_ref().map(|k| k.memo_dev(&m.dp)),
             z: ZMemo::new(&m.dp, fr),
             tri: [(u64::MAX, false); TRI_MEMO],
+            span: m.span_memo_applies().then(|| {
+                let empty = SpanMemo {
+                    key: 0,
+                    px: (i32::MAX, i32::MIN),
+                    na: [0; 3],
+                    nb: [0; 3],
+                    plan: ZPlan {
+                        levels: 0,
+                        fallback: None,
+                        recips: [0; MAX_LEVELS + 1],
+                    },
+                    tally: KernelTally::default(),
+                    pc: PlanCounts::default(),
+                };
+                vec![empty; SPAN_MEMO].into_boxed_slice()
+            }),
         }
     }
 }
@@ -689,57 +760,97 @@ impl Math {
         out: &mut ZPlan,
         mm: &mut Memos,
     ) -> Result<(), OverflowError> {
-        if len > 1 {
-            if let Some((c, dot_ie)) = self.dp.dot.dot_try(na, nb) {
-                if c < fr.fallback_cos {
-                    self.fc.dot.ops += 1;
-                    self.fc.dot.inexact += dot_ie as u64;
-                    out.levels = 0;
-                    out.fallback = Some(Fallback::Antiparallel);
-                    out.recips = [0; MAX_LEVELS + 1];
-                    return Ok(());
-                }
-                let kmax = znorm::max_levels(len);
-                if let Some(i) = self.chain(fr, c, kmax, mm) {
-                    let zm = mm.z.as_ref().expect("a chain index comes from the memo");
-                    let ch = &zm.chains[i];
-                    let (l, fallback) = if ch.stop as u32 <= kmax {
-                        (ch.stop as u32, None)
-                    } else if ch.known as u32 >= kmax {
-                        (kmax, Some(Fallback::DepthLimit))
-                    } else {
-                        (u32::MAX, None)
-                    };
-                    if l != u32::MAX {
-                        let fc = &mut self.fc;
-                        fc.dot.ops += 1;
-                        fc.dot.inexact += dot_ie as u64;
-                        // l ≤ known: the stopping level or a depth the chain reached.
-                        let ev = ch.events[l as usize];
-                        fc.convert.inexact += (ev & 0xff) as u64;
-                        fc.roots += l as u64 + 1;
-                        self.zsqrt.ops += l as u64 + 1;
-                        self.zsqrt.inexact += ((ev >> 8) & 0xff) as u64;
-                        self.zrecip.ops += l as u64;
-                        self.zrecip.inexact += (ev >> 16) as u64;
-                        out.levels = if fallback.is_none() { l } else { 0 };
-                        out.fallback = fallback;
-                        // Levels beyond l are zero in a plan (the chain's are beyond known).
-                        out.recips = ch.recips;
-                        for r in &mut out.recips[l as usize + 1..=ch.known as usize] {
-                            *r = 0;
-                        }
-                        return Ok(());
-                    }
-                }
+        let mut pc = PlanCounts::default();
+        self.plan_counted(fr, na, nb, len, out, mm, &mut pc)?;
+        self.add_plan_counts(&pc);
+        Ok(())
+    }
+
+    /// [`Math::plan_into`] with the fast paths' counts in `pc` (not yet added): true, or false
+    /// when the checked plan ran (its counts are in the units already).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn plan_counted(
+        &mut self,
+        fr: &Frame,
+        na: [i64; 3],
+        nb: [i64; 3],
+        len: u32,
+        out: &mut ZPlan,
+        mm: &mut Memos,
+        pc: &mut PlanCounts,
+    ) -> Result<bool, OverflowError> {
+        if len <= 1 {
+            // The checked plan's first step: nothing is computed or counted.
+            out.levels = 0;
+            out.fallback = Some(Fallback::EndsOnly);
+            out.recips = [0; MAX_LEVELS + 1];
+            return Ok(true);
+        }
+        if let Some((c, dot_ie)) = self.dp.dot.dot_try(na, nb) {
+            if c < fr.fallback_cos {
+                pc.dot_ops = 1;
+                pc.dot_ie = dot_ie as u32;
+                out.levels = 0;
+                out.fallback = Some(Fallback::Antiparallel);
+                out.recips = [0; MAX_LEVELS + 1];
+                return Ok(true);
             }
-            if let Some(p) = self.plan_fast(fr, na, nb, len) {
-                *out = p;
-                return Ok(());
+            let kmax = znorm::max_levels(len);
+            if let Some(i) = self.chain(fr, c, kmax, mm) {
+                let zm = mm.z.as_ref().expect("a chain index comes from the memo");
+                let ch = &zm.chains[i];
+                let (l, fallback) = if ch.stop as u32 <= kmax {
+                    (ch.stop as u32, None)
+                } else if ch.known as u32 >= kmax {
+                    (kmax, Some(Fallback::DepthLimit))
+                } else {
+                    (u32::MAX, None)
+                };
+                if l != u32::MAX {
+                    // l ≤ known: the stopping level or a depth the chain reached.
+                    let ev = ch.events[l as usize];
+                    *pc = PlanCounts {
+                        dot_ops: 1,
+                        dot_ie: dot_ie as u32,
+                        conv_ie: ev & 0xff,
+                        sq_ops: l + 1,
+                        sq_ie: (ev >> 8) & 0xff,
+                        rc_ops: l,
+                        rc_ie: ev >> 16,
+                    };
+                    out.levels = if fallback.is_none() { l } else { 0 };
+                    out.fallback = fallback;
+                    // Levels beyond l are zero in a plan (the chain's are beyond known).
+                    out.recips = ch.recips;
+                    for r in &mut out.recips[l as usize + 1..=ch.known as usize] {
+                        *r = 0;
+                    }
+                    return Ok(true);
+                }
             }
         }
+        if let Some(p) = self.plan_fast(fr, na, nb, len, pc) {
+            *out = p;
+            return Ok(true);
+        }
         *out = znorm::plan(&mut self.dp, fr, na, nb, len)?;
-        Ok(())
+        Ok(false)
+    }
+
+    /// Adds a plan's counts to the pending fast counts (the units take them at
+    /// [`Math::flush`], as if the checked plan had counted them).
+    #[inline(always)]
+    fn add_plan_counts(&mut self, pc: &PlanCounts) {
+        let fc = &mut self.fc;
+        fc.dot.ops += pc.dot_ops as u64;
+        fc.dot.inexact += pc.dot_ie as u64;
+        fc.convert.inexact += pc.conv_ie as u64;
+        fc.roots += pc.sq_ops as u64;
+        self.zsqrt.ops += pc.sq_ops as u64;
+        self.zsqrt.inexact += pc.sq_ie as u64;
+        self.zrecip.ops += pc.rc_ops as u64;
+        self.zrecip.inexact += pc.rc_ie as u64;
     }
 
     /// The index of the frame's chain for cosine `c ≥ fr.fallback_cos`, advanced to
@@ -776,8 +887,15 @@ impl Math {
     }
 
     /// The checked plan's steps in the same order, each by its unit's `*_try`; counts are
-    /// gathered locally and committed only when every step succeeded.
-    fn plan_fast(&mut self, fr: &Frame, na: [i64; 3], nb: [i64; 3], len: u32) -> Option<ZPlan> {
+    /// gathered locally and written to `pc` only when every step succeeded.
+    fn plan_fast(
+        &self,
+        fr: &Frame,
+        na: [i64; 3],
+        nb: [i64; 3],
+        len: u32,
+        pc: &mut PlanCounts,
+    ) -> Option<ZPlan> {
         let dp = &self.dp;
         let (c, dot_inexact) = dp.dot.dot_try(na, nb)?;
         let mut p = ZPlan {
@@ -851,17 +969,125 @@ impl Math {
                 p.levels = k;
             }
         }
-        let dp = &mut self.dp;
-        dp.dot.add_fast_counts(&Counters {
-            ops: 1,
-            saturations: 0,
-            inexact: dot_inexact as u64,
-        });
-        dp.convert.inexact += conv_inexact;
-        dp.roots += sq.ops;
-        dp.zsqrt.add_fast_counts(&sq);
-        dp.zrecip.add_fast_counts(&rc);
+        *pc = PlanCounts {
+            dot_ops: 1,
+            dot_ie: dot_inexact as u32,
+            conv_ie: conv_inexact as u32,
+            sq_ops: sq.ops as u32,
+            sq_ie: sq.inexact as u32,
+            rc_ops: rc.ops as u32,
+            rc_ie: rc.inexact as u32,
+        };
         Some(p)
+    }
+
+    /// True when the sequencer's span memo applies: the default device's normalisation
+    /// kernel (memo, half-even constant rounding), whose counts a [`KernelTally`] holds.
+    fn span_memo_applies(&self) -> bool {
+        self.kernel.is_some() && self.uniform == Some(Rounding::HalfEven)
+    }
+
+    /// A parent row span planned before (by any lane): its exact end normals and plan
+    /// written into `na`, `nb`, `plan` and its counts added to this lane's, as if it had
+    /// computed them ([`Math::span_plan`] stored it). False (nothing written) otherwise.
+    #[inline]
+    pub fn span_hit(
+        &mut self,
+        mm: &Memos,
+        key: SpanKey,
+        na: &mut [i64; 3],
+        nb: &mut [i64; 3],
+        plan: &mut ZPlan,
+    ) -> bool {
+        let Some(tab) = &mm.span else {
+            return false;
+        };
+        let e = &tab[key.index()];
+        if e.key != (key.seq as u64) << 32 | key.y as u64 || e.px != (key.pxl, key.pxr) {
+            return false;
+        }
+        *na = e.na;
+        *nb = e.nb;
+        *plan = e.plan;
+        e.tally.commit(&mut self.fc);
+        self.add_plan_counts(&e.pc);
+        true
+    }
+
+    /// The sequencer's functional work for a parent row span: the exact unit normals of the
+    /// rounded ends `nl`, `nr` (one when `len` is 0) and the plan over `len`, with their
+    /// counts, exactly as [`Math::normalize`] twice and [`Math::plan_into`]; stored under
+    /// `key` in `mm` for the other lanes when every step took a fast path (an error or a
+    /// checked step is not stored, so each lane meets it as before).
+    #[allow(clippy::too_many_arguments)]
+    pub fn span_plan(
+        &mut self,
+        fr: &Frame,
+        mm: &mut Memos,
+        key: SpanKey,
+        nl: [i64; 3],
+        nr: [i64; 3],
+        len: u32,
+        na: &mut [i64; 3],
+        nb: &mut [i64; 3],
+        plan: &mut ZPlan,
+    ) -> Result<(), OverflowError> {
+        if mm.span.is_none() {
+            *na = self.normalize(nl, mm)?;
+            *nb = if len > 0 {
+                self.normalize(nr, mm)?
+            } else {
+                *na
+            };
+            return self.plan_into(fr, *na, *nb, len, plan, mm);
+        }
+        let mut tally = KernelTally::default();
+        let mut fast = true;
+        *na = self.normalize_tallied(nl, mm, &mut tally, &mut fast)?;
+        *nb = if len > 0 {
+            self.normalize_tallied(nr, mm, &mut tally, &mut fast)?
+        } else {
+            *na
+        };
+        tally.commit(&mut self.fc);
+        let mut pc = PlanCounts::default();
+        fast &= self.plan_counted(fr, *na, *nb, len, plan, mm, &mut pc)?;
+        self.add_plan_counts(&pc);
+        if fast {
+            if let Some(tab) = &mut mm.span {
+                tab[key.index()] = SpanMemo {
+                    key: (key.seq as u64) << 32 | key.y as u64,
+                    px: (key.pxl, key.pxr),
+                    na: *na,
+                    nb: *nb,
+                    plan: *plan,
+                    tally,
+                    pc,
+                };
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Math::normalize`] by the default device's kernel with its counts in `t`; where the
+    /// kernel declines, the checked normalisation (counting in the units) and `fast` cleared.
+    #[inline(always)]
+    fn normalize_tallied(
+        &mut self,
+        n: [i64; 3],
+        mm: &mut Memos,
+        t: &mut KernelTally,
+        fast: &mut bool,
+    ) -> Result<[i64; 3], OverflowError> {
+        if let (Some(k), Some(m)) = (&self.kernel, &mut mm.phong) {
+            if self.uniform == Some(Rounding::HalfEven) {
+                if let Some(u) = k.normalize_memo::<ConstRound<HalfEven>>(n, m, t) {
+                    return Ok(u);
+                }
+            }
+        }
+        *fast = false;
+        self.normalize_checked(n)
     }
 
     /// Adds the pending fast counts to the units (idempotent: the pending counts are zeroed).
@@ -1118,6 +1344,73 @@ mod tests {
         }
         m.flush();
         assert_same_counts(&m, &checked, "chains");
+    }
+
+    #[test]
+    fn span_memo_hits_replay_the_values_and_counts() {
+        // Two lanes sharing the memo plan the same spans: the second hits and ends with the
+        // values and counters of a lane computing everything itself (the checked kernels).
+        'variants: for (name, edit) in variants() {
+            let (dp, fr) = setup(edit);
+            let mut first = Math::new(dp.clone(), &fr);
+            let mut mm = Memos::new(&first, &fr);
+            let mut second = first.clone();
+            let mut checked = dp;
+            let mut rng = Rng(0x5eed_0005);
+            let ns = normals(&checked, &mut rng, 2000);
+            let mut hits = 0;
+            for (i, w) in ns.windows(2).enumerate() {
+                let len = [0u32, 1, 2, 5, 16, 100, 511][rng.range(0, 6) as usize];
+                let key = SpanKey {
+                    seq: i as u32,
+                    y: (i % 7) as u32,
+                    pxl: 3,
+                    pxr: 3 + len as i32,
+                };
+                let want = (|| {
+                    let a = checked.normalize_exact(w[0])?;
+                    let b = if len > 0 {
+                        checked.normalize_exact(w[1])?
+                    } else {
+                        a
+                    };
+                    Ok::<_, OverflowError>((a, b, znorm::plan(&mut checked, &fr, a, b, len)?))
+                })();
+                let mut got = Vec::new();
+                for m in [&mut first, &mut second] {
+                    let (mut a, mut b) = ([0; 3], [0; 3]);
+                    let mut p = ZPlan {
+                        levels: 9,
+                        fallback: None,
+                        recips: [7; MAX_LEVELS + 1],
+                    };
+                    let r = if m.span_hit(&mm, key, &mut a, &mut b, &mut p) {
+                        hits += 1;
+                        Ok(())
+                    } else {
+                        m.span_plan(&fr, &mut mm, key, w[0], w[1], len, &mut a, &mut b, &mut p)
+                    };
+                    got.push(r.map(|_| (a, b, p)));
+                }
+                assert_eq!(got[0], want, "{name} {i}");
+                assert_eq!(got[1], want, "{name} {i}");
+                if want.is_err() {
+                    // Both lanes fail as the checked kernels do; the counts are not compared.
+                    continue 'variants;
+                }
+            }
+            // Some random ends decline the fast kernels: those spans are not stored.
+            match name {
+                "default" => assert!(hits > 1000, "{name}: {hits} hits"),
+                "truncate" | "half_up" | "mixed" => assert_eq!(hits, 0, "{name}: no memo"),
+                _ => {}
+            }
+            assert_eq!(hits > 0, first.span_memo_applies(), "{name}");
+            first.flush();
+            second.flush();
+            assert_same_counts(&first, &checked, name);
+            assert_same_counts(&second, &checked, name);
+        }
     }
 
     #[test]

@@ -13,7 +13,7 @@
 //! through in one cycle.
 
 use super::fifo::Pipe;
-use super::math::Math;
+use super::math::{Math, SpanKey};
 use super::{Clock, Ctx, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
@@ -324,39 +324,53 @@ impl ZnormSeq {
     /// The functional work for span `t` and its micro-operation schedule.
     fn plan_span(&mut self, cx: &mut Ctx, t: &SpanTok, m: &mut Math) -> Result<(), OverflowError> {
         self.spans += 1;
-        let s = &cx.sb.slot(t.seq).setup;
         let ub = m.dp.func.formats.znorm_u.frac();
         let len = (t.pxr - t.pxl) as u32;
-        // The span ends' normals as the interpolator rounds them (a clamp here is not a
-        // counted saturation: the interpolator counts its own).
-        let nc = &m.nconv;
-        let mut nl = [0i64; 3];
-        let mut nr = [0i64; 3];
-        if m.tri_in_range(cx.memos, t.seq, s, cx.sb.slot(t.seq).bbox) {
-            // Both ends lie in the triangle's pixel box: in range, |v| < 2^62, no clamp.
-            for k in 0..3 {
-                let v = t.pstart[k] as i64;
-                nl[k] = nc.round_bare(v);
-                nr[k] = nc.round_bare(v.wrapping_add(s.normal[k].gx.wrapping_mul(len as i64)));
-            }
-        } else {
-            let mut no_count = 0;
-            for k in 0..3 {
-                nl[k] = nc.apply(t.pstart[k], &mut no_count);
-                nr[k] = nc.apply(
-                    t.pstart[k] + s.normal[k].gx as i128 * len as i128,
-                    &mut no_count,
-                );
-            }
-        }
         let slot = &mut self.slots.s[t.slot as usize];
-        slot.na = m.normalize(nl, cx.memos)?;
-        slot.nb = if len > 0 {
-            m.normalize(nr, cx.memos)?
-        } else {
-            slot.na
+        // Every lane shading part of this parent row plans the same span: the functional
+        // values (and the counts) of the first are reused; the schedule below is each lane's.
+        let key = SpanKey {
+            seq: t.seq,
+            y: t.y,
+            pxl: t.pxl,
+            pxr: t.pxr,
         };
-        m.plan_into(cx.fr, slot.na, slot.nb, len, &mut slot.plan, cx.memos)?;
+        if !m.span_hit(cx.memos, key, &mut slot.na, &mut slot.nb, &mut slot.plan) {
+            let s = &cx.sb.slot(t.seq).setup;
+            // The span ends' normals as the interpolator rounds them (a clamp here is not a
+            // counted saturation: the interpolator counts its own).
+            let nc = &m.nconv;
+            let mut nl = [0i64; 3];
+            let mut nr = [0i64; 3];
+            if m.tri_in_range(cx.memos, t.seq, s, cx.sb.slot(t.seq).bbox) {
+                // Both ends lie in the triangle's pixel box: in range, |v| < 2^62, no clamp.
+                for k in 0..3 {
+                    let v = t.pstart[k] as i64;
+                    nl[k] = nc.round_bare(v);
+                    nr[k] = nc.round_bare(v.wrapping_add(s.normal[k].gx.wrapping_mul(len as i64)));
+                }
+            } else {
+                let mut no_count = 0;
+                for k in 0..3 {
+                    nl[k] = nc.apply(t.pstart[k], &mut no_count);
+                    nr[k] = nc.apply(
+                        t.pstart[k] + s.normal[k].gx as i128 * len as i128,
+                        &mut no_count,
+                    );
+                }
+            }
+            m.span_plan(
+                cx.fr,
+                cx.memos,
+                key,
+                nl,
+                nr,
+                len,
+                &mut slot.na,
+                &mut slot.nb,
+                &mut slot.plan,
+            )?;
+        }
         let (levels, fallback) = (slot.plan.levels, slot.plan.fallback);
         let [cn, cl, cnode] = self.clocks;
         self.phases[0] = Phase {
