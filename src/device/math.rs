@@ -1008,7 +1008,9 @@ impl Math {
         }
         *na = e.na;
         *nb = e.nb;
-        *plan = e.plan;
+        plan.levels = e.plan.levels;
+        plan.fallback = e.plan.fallback;
+        plan.recips = e.plan.recips;
         e.tally.commit(&mut self.fc);
         self.add_plan_counts(&e.pc);
         true
@@ -1055,15 +1057,17 @@ impl Math {
         self.add_plan_counts(&pc);
         if fast {
             if let Some(tab) = &mut mm.span {
-                tab[key.index()] = SpanMemo {
-                    key: (key.seq as u64) << 32 | key.y as u64,
-                    px: (key.pxl, key.pxr),
-                    na: *na,
-                    nb: *nb,
-                    plan: *plan,
-                    tally,
-                    pc,
-                };
+                // Field by field: no entry is built on the stack and moved.
+                let e = &mut tab[key.index()];
+                e.key = (key.seq as u64) << 32 | key.y as u64;
+                e.px = (key.pxl, key.pxr);
+                e.na = *na;
+                e.nb = *nb;
+                e.plan.levels = plan.levels;
+                e.plan.fallback = plan.fallback;
+                e.plan.recips = plan.recips;
+                e.tally = tally;
+                e.pc = pc;
             }
         }
         Ok(())
