@@ -312,10 +312,11 @@ impl Interp {
         } else {
             self.pixel(slots, m)?
         };
-        if cx.debug.is_some() {
-            debug_pixel(cx, lane, &p);
-        }
         self.pipe.push(ready, p);
+        // Read back from the slot: a pixel that never escapes by reference is built in it.
+        if cx.debug.is_some() {
+            debug_pixel(cx, lane, self.pipe.back_mut());
+        }
         self.pixels += 1;
         let c = &self.cur;
         cx.fire(self.stat);
