@@ -488,7 +488,9 @@ fn znorm_normal(
             if rem == 0 {
                 (sl.nodes[j], F_LIGHT)
             } else {
-                (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
+                // One bounds check for the pair.
+                let pair = &sl.nodes[j..j + 2];
+                (m.lerp(pair[0], pair[1], u)?, F_LIGHT | F_LERP)
             }
         }
     })
