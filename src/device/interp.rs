@@ -312,10 +312,11 @@ impl Interp {
         } else {
             self.pixel(slots, m)?
         };
-        if cx.debug.is_some() {
-            debug_pixel(cx, lane, &p);
-        }
         self.pipe.push(ready, p);
+        // Read back from the slot: a pixel that never escapes by reference is built in it.
+        if cx.debug.is_some() {
+            debug_pixel(cx, lane, self.pipe.back_mut());
+        }
         self.pixels += 1;
         let c = &self.cur;
         cx.fire(self.stat);
@@ -487,7 +488,9 @@ fn znorm_normal(
             if rem == 0 {
                 (sl.nodes[j], F_LIGHT)
             } else {
-                (m.lerp(sl.nodes[j], sl.nodes[j + 1], u)?, F_LIGHT | F_LERP)
+                // One bounds check for the pair.
+                let pair = &sl.nodes[j..j + 2];
+                (m.lerp(pair[0], pair[1], u)?, F_LIGHT | F_LERP)
             }
         }
     })
