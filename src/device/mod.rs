@@ -907,24 +907,17 @@ impl<'s> Device<'s> {
                     }
                 );
                 let walker = &mut lane.walker;
-                napped!(
-                    FF,
-                    cx,
+                // The sequencer keeps its nap itself (`ZnormSeq::tick`).
+                seq.tick::<FF>(
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut walker.out,
+                    &mut lane.dp,
+                    lu,
                     nap,
-                    5,
-                    walker.out.len(),
-                    seq.out.len() | seq.slots.len() << 20,
-                    up walker.out.is_full(),
-                    // The interpolator also reads the span slots the sequencer fills.
-                    down |_o| 0,
-                    // After an issue the sequencer knows when it next looks again.
-                    hold if cx.every { 0 } else { seq.hold_until() },
-                    |_i, _o| {},
-                    {
-                        seq.tick(&mut cx, &mut self.clocks, &mut walker.out, &mut lane.dp, lu)
-                            .map_err(ov)?;
-                    }
-                );
+                    now,
+                )
+                .map_err(ov)?;
                 napped!(
                     FF,
                     cx,

@@ -91,6 +91,16 @@ struct Phase {
     chain: bool,
 }
 
+/// A tick that moved nothing and changed no port: the sequencer (slot 5) naps until `w`,
+/// its earliest timer (after `now`, or never), which a fast-forward jump also reads.
+#[inline(always)]
+fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut [u64; 8], w: u64) {
+    nap[5] = if cx.every { 0 } else { w };
+    if FF {
+        cx.wake(w);
+    }
+}
+
 /// The z-recurrence sequencer of one lane.
 #[derive(Debug, Clone)]
 pub struct ZnormSeq {
@@ -153,59 +163,72 @@ impl ZnormSeq {
         self.cur.is_some()
     }
 
-    /// The cycle before which a tick would only repeat this one's outcome, whatever its ports
-    /// do: while a span is held and `wait` lies ahead, a tick only waits (its input and output
-    /// are not read until then). 0 when the next tick may act.
+    /// One cycle of the sequencer in slot 5 of its lane's nap table `nap` (the `napped!` rule
+    /// of src/device/mod.rs, applied with what only the sequencer knows): unless its nap
+    /// holds, take a span from `input` (the walker's pipe) or step the held one. A take
+    /// changes both ports: it wakes the walker (slot 6), which reads only whether its output
+    /// is full, only from a full `input`, and clears the interpolator's nap (slot 4: it also
+    /// reads the span slots). A span's output changes the output port only: the interpolator
+    /// wakes. A tick that moved naps until `wait` while a span is held (a step's successor
+    /// reads neither port before then), else not at all; one that moved nothing naps until
+    /// its earliest timer (none: until a neighbour wakes it). `FF` is the loop's
+    /// fast-forward: only then is a timer reported to the jump. `now` is the cycle.
     #[inline(always)]
-    pub fn hold_until(&self) -> u64 {
-        if self.cur.is_some() {
-            self.wait
-        } else {
-            0
-        }
-    }
-
-    /// One cycle.
-    #[inline(always)]
-    pub fn tick(
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick<const FF: bool>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         m: &mut Math,
         lane: u16,
+        nap: &mut [u64; 8],
+        now: u64,
     ) -> Result<(), OverflowError> {
+        debug_assert_eq!(now, cx.now);
+        if now < nap[5] {
+            // Only a fast-forward jump reads the earliest wake-up.
+            if FF {
+                cx.wake(nap[5]);
+            }
+            return Ok(());
+        }
         // Fast path, the same outcome as the full tick's: no span held, none arriving.
         if self.cur.is_none() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
+                rest::<FF>(cx, nap, u64::MAX);
                 return Ok(());
             }
-        } else if cx.now < self.wait {
+        } else if now < self.wait {
             // Waiting for a previous result (or the last one) with the next step known.
-            cx.wake(self.wait);
             cx.put(&mut self.st, self.stat, ST_BUSY);
+            rest::<FF>(cx, nap, self.wait);
             return Ok(());
         }
-        self.tick_full(cx, clocks, input, m, lane)
+        self.tick_full::<FF>(cx, clocks, input, m, lane, nap, now)
     }
 
     #[inline(always)]
-    fn tick_full(
+    #[allow(clippy::too_many_arguments)]
+    fn tick_full<const FF: bool>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         m: &mut Math,
         lane: u16,
+        nap: &mut [u64; 8],
+        now: u64,
     ) -> Result<(), OverflowError> {
-        let now = cx.now;
+        // A take or a phase load this tick (a move, so a stall that follows naps not at all).
+        let mut fresh = false;
         if self.cur.is_none() {
             let Some(h) = input.ready(now) else {
-                if let Some(w) = input.pending(now) {
-                    cx.wake(w);
-                }
+                // (The fast path saw a head: it is still on its way.)
+                let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
+                rest::<FF>(cx, nap, w);
                 return Ok(());
             };
             // Only the fields that decide are read before the token moves.
@@ -214,13 +237,21 @@ impl ZnormSeq {
                 && cx.sb.slot(h.seq).setup.class == Class::Phong;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+                rest::<FF>(cx, nap, u64::MAX);
                 return Ok(());
             }
             cx.fire(self.stat);
+            // The take: the walker sees it only from a full pipe; the interpolator sees the
+            // output token or the slot taken.
+            if input.is_full() {
+                nap[6] = 0;
+            }
+            nap[4] = 0;
             if !needs {
                 // Slot to slot: the token is not copied through the stack.
                 self.out.push_from(now, input);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
+                nap[5] = 0;
                 return Ok(());
             }
             let mut t = input.pop();
@@ -250,6 +281,7 @@ impl ZnormSeq {
             self.phase = 1;
             self.dep_ready = now;
             self.done_at = now;
+            fresh = true;
         }
         // Sequence the micro-operations.
         if self.ph.count == 0 && self.phase < self.nphases {
@@ -257,19 +289,21 @@ impl ZnormSeq {
             self.phase += 1;
             self.dep_ready = self.done_at;
             cx.progress();
+            fresh = true;
         }
         if self.ph.count != 0 {
             self.wait = self.dep_ready;
             if now < self.dep_ready {
-                cx.wake(self.dep_ready);
+                // (Moved or not, the nap is the same: the wait.)
                 cx.put(&mut self.st, self.stat, ST_BUSY);
+                rest::<FF>(cx, nap, self.dep_ready);
                 return Ok(());
             }
             let ph = &mut self.ph;
             let clk = &mut clocks[ph.clock];
             let me = self.stat as u16;
             if !clk.free(now) {
-                cx.wake(clk.next_issue);
+                let w = clk.next_issue;
                 cx.put(
                     &mut self.st,
                     self.stat,
@@ -279,6 +313,15 @@ impl ZnormSeq {
                         ST_RESOURCE
                     },
                 );
+                if fresh {
+                    // A move: the wait (`dep_ready`, now) has passed.
+                    if FF {
+                        cx.wake(w);
+                    }
+                    nap[5] = 0;
+                } else {
+                    rest::<FF>(cx, nap, w);
+                }
                 return Ok(());
             }
             let r = clk.issue(now, me);
@@ -297,16 +340,20 @@ impl ZnormSeq {
             };
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
+            // Until `wait` the next ticks only wait: neither port is read.
+            nap[5] = if cx.every { 0 } else { self.wait };
             return Ok(());
         }
+        // (No phase was loaded or taken: phases are never empty.)
         self.wait = self.done_at;
         if now < self.done_at {
-            cx.wake(self.done_at);
             cx.put(&mut self.st, self.stat, ST_BUSY);
+            rest::<FF>(cx, nap, self.done_at);
             return Ok(());
         }
         if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            rest::<FF>(cx, nap, u64::MAX);
             return Ok(());
         }
         if let Some(t) = self.cur.take() {
@@ -316,8 +363,11 @@ impl ZnormSeq {
             }
             self.out.push(now, t);
             cx.progress();
+            // The interpolator sees the new token.
+            nap[4] = 0;
         }
         cx.put(&mut self.st, self.stat, ST_BUSY);
+        nap[5] = 0;
         Ok(())
     }
 
