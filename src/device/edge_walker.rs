@@ -352,34 +352,73 @@ impl EdgeWalker {
         self.busy
     }
 
-    /// One cycle: start an item from `input` or walk one row of the current one.
+    /// One cycle of the walker in slot 6 of its lane's nap table `nap` (the `napped!` rule of
+    /// src/device/mod.rs, applied with what only the walker knows): unless its nap holds,
+    /// start an item from `input` or walk one row of the current one. True when it took an
+    /// item (dispatch, which reads whether the FIFO is full, may send again). A tick that
+    /// takes or issues ticks again next cycle (slot 7, upstream, is spare: nothing to wake);
+    /// a row pushed into an empty output brings the sequencer's nap (slot 5, which reads only
+    /// its input's head) forward to the row's leaving cycle. A tick that does neither naps
+    /// until its earliest timer (none: until a neighbour wakes it). `FF` is the loop's
+    /// fast-forward: only then is a timer reported to the jump. `now` is the cycle.
     #[inline(always)]
-    pub fn tick(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
+    pub fn tick<const FF: bool>(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Fifo<WorkItem>,
+        nap: &mut [u64; 8],
+        now: u64,
+    ) -> bool {
+        debug_assert_eq!(now, cx.now);
+        if now < nap[6] {
+            // Only a fast-forward jump reads the earliest wake-up.
+            if FF {
+                cx.wake(nap[6]);
+            }
+            return false;
+        }
         // Fast paths, the same outcomes as the full tick's: interval running, or no item.
         let clk = &clocks[self.clock];
-        if !clk.free(cx.now) {
-            cx.wake(clk.next_issue);
+        if !clk.free(now) {
+            let w = clk.next_issue;
             let st = self.taken_state(clk, input);
             cx.put(&mut self.st, self.stat, st);
-            return;
+            nap[6] = if cx.every { 0 } else { w };
+            if FF {
+                cx.wake(w);
+            }
+            return false;
         }
         if !self.busy {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                return;
+                nap[6] = if cx.every { 0 } else { u64::MAX };
+                return false;
             }
         } else if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            return;
+            nap[6] = if cx.every { 0 } else { u64::MAX };
+            return false;
         }
-        self.tick_full(cx, clocks, input)
+        let took = !self.busy;
+        self.tick_full(cx, clocks, input, nap, now);
+        took
     }
 
     /// The rest of [`EdgeWalker::tick`], which has checked that the clock is free and that
-    /// there is work: an item held with room at the output, or one at the input.
+    /// there is work: an item held with room at the output, or one at the input; it takes or
+    /// issues, so it ticks again next cycle.
     #[inline(never)]
-    fn tick_full(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<WorkItem>) {
-        let now = cx.now;
+    fn tick_full(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Fifo<WorkItem>,
+        nap: &mut [u64; 8],
+        now: u64,
+    ) {
+        nap[6] = 0;
         if !self.busy {
             self.start(cx, input.front());
             input.pop(now);
@@ -392,7 +431,12 @@ impl EdgeWalker {
         let ready = clocks[self.clock].issue(now, self.stat as u16);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         cx.fire(self.stat);
+        let was_empty = self.out.is_empty();
         self.emit_row(cx, ready);
+        // The sequencer reads only its input's head: a new head wakes it when it leaves.
+        if was_empty && !self.out.is_empty() && ready < nap[5] {
+            nap[5] = ready;
+        }
     }
 
     /// The state while the unit's issue port is taken: `busy` in its own interval; with a

@@ -918,25 +918,11 @@ impl<'s> Device<'s> {
                     now,
                 )
                 .map_err(ov)?;
-                napped!(
-                    FF,
-                    cx,
-                    nap,
-                    6,
-                    lane.fifo.len(),
-                    walker.out.len(),
-                    up true,
-                    down |o| head_wake(&walker.out, o),
-                    |took, _o| {
-                        if took {
-                            // An item entry freed: dispatch may send again.
-                            front[0] = 0;
-                        }
-                    },
-                    {
-                        walker.tick(&mut cx, &mut self.clocks, &mut lane.fifo);
-                    }
-                );
+                // The walker keeps its nap itself (`EdgeWalker::tick`).
+                if walker.tick::<FF>(&mut cx, &mut self.clocks, &mut lane.fifo, nap, now) {
+                    // An item entry freed: dispatch may send again.
+                    front[0] = 0;
+                }
                 // Nothing else touches this lane's units this cycle, so its activity is final
                 // here, where the lane is in cache.
                 let o = &mut obs[l];
