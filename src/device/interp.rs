@@ -64,6 +64,16 @@ fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
     cx.tap(super::Tap::InterpIn, lane, &v);
 }
 
+/// A tick that moved nothing: the interpolator naps until `w`, its earliest timer (after
+/// `now`, or never), which a fast-forward jump also reads.
+#[inline(always)]
+fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut [u64; 8], i: usize, w: u64) {
+    nap[i] = if cx.every { 0 } else { w };
+    if FF {
+        cx.wake(w);
+    }
+}
+
 /// How the current span's pixels are formed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Mode {
@@ -149,19 +159,19 @@ impl Interp {
         self.active
     }
 
-    /// The state while the unit's issue port is taken: `busy` in its own interval; with a
-    /// shared unit taken by another lane, `idle` without a span to work on, else stalled on
-    /// the full output or on the resource.
+    /// The state while the unit's issue port is taken, with the earliest timer besides the
+    /// port's: `busy` in its own interval; with a shared unit taken by another lane, `idle`
+    /// without a span to work on, else stalled on the full output or on the resource.
     #[inline]
-    fn taken_state(&self, cx: &mut Ctx, clk: &Clock, input: &Pipe<SpanTok>) -> u8 {
-        let now = cx.now;
+    fn taken_state(&self, clk: &Clock, input: &Pipe<SpanTok>, now: u64) -> (u8, u64) {
+        let mut w = u64::MAX;
         if !self.active {
             // A span arriving while the port is taken changes `idle` to `stalled_resource`.
-            if let Some(w) = input.pending(now) {
-                cx.wake(w);
+            if let Some(r) = input.pending(now) {
+                w = r;
             }
         }
-        if clk.owner == self.stat as u16 {
+        let st = if clk.owner == self.stat as u16 {
             ST_BUSY
         } else if !self.active && input.ready(now).is_none() {
             ST_IDLE
@@ -169,12 +179,22 @@ impl Interp {
             ST_OUT_FULL
         } else {
             ST_RESOURCE
-        }
+        };
+        (st, w)
     }
 
-    /// One cycle.
+    /// One cycle of the interpolator in slot `i` of its lane's nap table `nap` (the `napped!`
+    /// rule of src/device/mod.rs, applied with what only the interpolator knows): unless its
+    /// nap holds, take a span from `input` if it holds none and emit the next pixel. Every
+    /// change of its port levels comes with a handshake, so a tick that moved clears its own
+    /// nap; a take from `input` (or a span slot freed) wakes the sequencer (slot `i + 1`,
+    /// which also reads the slots) and a pixel pushed into an empty output brings the
+    /// normaliser stage's nap (slot `i − 1`) forward to its leaving cycle; a tick that moved
+    /// nothing naps until its earliest timer. `FF` is the loop's fast-forward; `now` is the
+    /// cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
-    pub fn tick(
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick<const FF: bool>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -182,46 +202,79 @@ impl Interp {
         slots: &mut Slots,
         m: &mut Math,
         lane: u16,
+        nap: &mut [u64; 8],
+        i: usize,
+        now: u64,
     ) -> Result<(), OverflowError> {
-        let now = cx.now;
+        debug_assert_eq!(now, cx.now);
+        if now < nap[i] {
+            // Only a fast-forward jump reads the earliest wake-up.
+            if FF {
+                cx.wake(nap[i]);
+            }
+            return Ok(());
+        }
         let clk = &clocks[self.clock];
         if !clk.free(now) {
-            cx.wake(clk.next_issue);
-            let st = self.taken_state(cx, clk, input);
+            // Both timers lie after `now`.
+            let (st, w) = self.taken_state(clk, input, now);
+            let w = w.min(clk.next_issue);
             cx.put(&mut self.st, self.stat, st);
+            rest::<FF>(cx, nap, i, w);
             return Ok(());
         }
         if !self.active {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
+                rest::<FF>(cx, nap, i, u64::MAX);
                 return Ok(());
             }
-            if !self.start(cx, input, m, lane) {
+            if !self.start::<FF>(cx, input, m, lane, nap, i, now) {
                 return Ok(());
             }
+            // Taken (its nap and the sequencer's are cleared): stream its first pixel.
+            if self.pipe.is_full() {
+                cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+                return Ok(());
+            }
+        } else if self.pipe.is_full() {
+            // Only the normaliser stage's take from the full pipe changes this.
+            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            rest::<FF>(cx, nap, i, u64::MAX);
+            return Ok(());
         }
         // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
         // path for both, so the span start out of line holds none of it.
-        if self.pipe.is_full() {
-            cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            return Ok(());
-        }
-        self.emit(cx, clocks, slots, m, lane)
+        self.emit(cx, clocks, slots, m, lane, nap, i)
     }
 
-    /// Takes a span from `input` (if one is ready): true when it now holds one (whose first
-    /// pixel the caller emits in the same cycle), false when the tick is done (nothing
-    /// ready, or an empty span consumed).
+    /// Takes a span from the non-empty `input` (if its head is ready): true when it now
+    /// holds one (whose first pixel the caller emits in the same cycle), false when the tick
+    /// is done (nothing ready: a nap until the head leaves; or an empty span consumed). A
+    /// take clears its own nap (slot `i`) and the sequencer's.
     #[inline(never)]
-    fn start(&mut self, cx: &mut Ctx, input: &mut Pipe<SpanTok>, m: &Math, lane: u16) -> bool {
-        let now = cx.now;
-        let Some(t) = input.ready(now) else {
-            if let Some(w) = input.pending(now) {
-                cx.wake(w);
+    #[allow(clippy::too_many_arguments)]
+    fn start<const FF: bool>(
+        &mut self,
+        cx: &mut Ctx,
+        input: &mut Pipe<SpanTok>,
+        m: &Math,
+        lane: u16,
+        nap: &mut [u64; 8],
+        i: usize,
+        now: u64,
+    ) -> bool {
+        let t = match input.head() {
+            Some((r, t)) if *r <= now => t,
+            head => {
+                let w = head.map_or(u64::MAX, |h| h.0);
+                cx.put(&mut self.st, self.stat, ST_IDLE);
+                rest::<FF>(cx, nap, i, w);
+                return false;
             }
-            cx.put(&mut self.st, self.stat, ST_IDLE);
-            return false;
         };
+        nap[i] = 0;
+        nap[i + 1] = 0;
         // The token is read in place (not copied whole).
         let (seq, y, xl, xr, last) = (t.seq, t.y, t.xl, t.xr, t.last);
         if cx.want_transfers {
@@ -296,8 +349,12 @@ impl Interp {
         true
     }
 
-    /// Issues the current pixel (the port is free and the pipeline has room).
+    /// Issues the current pixel (the port is free and the pipeline has room): its nap (slot
+    /// `i`) is cleared, a push into the empty pipe brings the normaliser stage's (slot
+    /// `i − 1`, which reads only the head) forward to the pixel's leaving cycle, and a span
+    /// slot freed wakes the sequencer (slot `i + 1`).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn emit(
         &mut self,
         cx: &mut Ctx,
@@ -305,6 +362,8 @@ impl Interp {
         slots: &mut Slots,
         m: &mut Math,
         lane: u16,
+        nap: &mut [u64; 8],
+        i: usize,
     ) -> Result<(), OverflowError> {
         let ready = clocks[self.clock].issue(cx.now, self.stat as u16);
         let p = if self.cur.fast {
@@ -312,6 +371,10 @@ impl Interp {
         } else {
             self.pixel(slots, m)?
         };
+        nap[i] = 0;
+        if self.pipe.is_empty() && ready < nap[i - 1] {
+            nap[i - 1] = ready;
+        }
         self.pipe.push(ready, p);
         // Read back from the slot: a pixel that never escapes by reference is built in it.
         if cx.debug.is_some() {
@@ -336,6 +399,7 @@ impl Interp {
         if self.x > c.xr {
             if c.mode == Mode::PhongZnorm {
                 slots.free();
+                nap[i + 1] = 0;
             }
             if c.last {
                 cx.sb.slot_mut(c.seq).items -= 1;

@@ -880,32 +880,22 @@ impl<'s> Device<'s> {
                     now,
                 )
                 .map_err(ov)?;
-                // The interpolator's input side includes the span slots it frees.
+                // The interpolator keeps its nap itself (`Interp::tick`); its input side
+                // includes the span slots it frees.
                 let seq = &mut lane.seq;
-                napped!(
-                    FF,
-                    cx,
-                    nap,
-                    4,
-                    seq.out.len() | seq.slots.len() << 20,
-                    interp.pipe.len(),
-                    // The sequencer also reads the span slots the interpolator frees.
-                    up true,
-                    down |o| head_wake(&interp.pipe, o),
-                    |_i, _o| {},
-                    {
-                        interp
-                            .tick(
-                                &mut cx,
-                                &mut self.clocks,
-                                &mut seq.out,
-                                &mut seq.slots,
-                                &mut lane.dp,
-                                lu,
-                            )
-                            .map_err(ov)?;
-                    }
-                );
+                interp
+                    .tick::<FF>(
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut seq.out,
+                        &mut seq.slots,
+                        &mut lane.dp,
+                        lu,
+                        nap,
+                        4,
+                        now,
+                    )
+                    .map_err(ov)?;
                 let walker = &mut lane.walker;
                 napped!(
                     FF,
