@@ -186,8 +186,8 @@ impl Interp {
     /// One cycle of the interpolator in slot `i` of its lane's nap table `nap` (the `napped!`
     /// rule of src/device/mod.rs, applied with what only the interpolator knows): unless its
     /// nap holds, take a span from `input` if it holds none and emit the next pixel. Every
-    /// change of its port levels comes with a handshake, so a tick that moved clears its own
-    /// nap; a take from `input` (or a span slot freed) wakes the sequencer (slot `i + 1`,
+    /// change of its port levels comes with a handshake, so a tick that moved ticks again next
+    /// cycle (its nap, which let it tick, is already ≤ `now`); a take from `input` (or a span slot freed) wakes the sequencer (slot `i + 1`,
     /// which also reads the slots) and a pixel pushed into an empty output brings the
     /// normaliser stage's nap (slot `i − 1`) forward to its leaving cycle; a tick that moved
     /// nothing naps until its earliest timer. `FF` is the loop's fast-forward; `now` is the
@@ -207,6 +207,9 @@ impl Interp {
         now: u64,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(now, cx.now);
+        // A tick that moved leaves its own nap as it is: being awake, it is ≤ `now`, so the
+        // next cycle ticks again, as the macro's nap of 0 says (nobody reads it otherwise;
+        // neighbours only lower it).
         if now < nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
             if FF {
@@ -232,7 +235,7 @@ impl Interp {
             if !self.start::<FF>(cx, input, m, lane, nap, i, now) {
                 return Ok(());
             }
-            // Taken (its nap and the sequencer's are cleared): stream its first pixel.
+            // Taken (the sequencer woken): stream its first pixel.
             if self.pipe.is_full() {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
@@ -251,7 +254,7 @@ impl Interp {
     /// Takes a span from the non-empty `input` (if its head is ready): true when it now
     /// holds one (whose first pixel the caller emits in the same cycle), false when the tick
     /// is done (nothing ready: a nap until the head leaves; or an empty span consumed). A
-    /// take clears its own nap (slot `i`) and the sequencer's.
+    /// take wakes the sequencer (slot `i + 1`).
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn start<const FF: bool>(
@@ -273,7 +276,7 @@ impl Interp {
                 return false;
             }
         };
-        nap[i] = 0;
+        // (Its own nap needs no clearing after a move: see `tick`.)
         nap[i + 1] = 0;
         // The token is read in place (not copied whole).
         let (seq, y, xl, xr, last) = (t.seq, t.y, t.xl, t.xr, t.last);
@@ -349,8 +352,7 @@ impl Interp {
         true
     }
 
-    /// Issues the current pixel (the port is free and the pipeline has room): its nap (slot
-    /// `i`) is cleared, a push into the empty pipe brings the normaliser stage's (slot
+    /// Issues the current pixel (the port is free and the pipeline has room): a push into the empty pipe brings the normaliser stage's (slot
     /// `i − 1`, which reads only the head) forward to the pixel's leaving cycle, and a span
     /// slot freed wakes the sequencer (slot `i + 1`).
     #[inline(always)]
@@ -371,7 +373,6 @@ impl Interp {
         } else {
             self.pixel(slots, m)?
         };
-        nap[i] = 0;
         if self.pipe.is_empty() && ready < nap[i - 1] {
             nap[i - 1] = ready;
         }
