@@ -16,7 +16,8 @@ use super::fifo::Pipe;
 use super::math::Math;
 use super::normalizer::{Slots, SpanSlot};
 use super::{
-    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL,
+    ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback};
@@ -62,6 +63,18 @@ fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
         v[10 + k] = planes[k].gx as i128;
     }
     cx.tap(super::Tap::InterpIn, lane, &v);
+}
+
+/// Records the tick's handshake on the interpolator's input: [`Ctx::fire`] without its
+/// once-per-cycle test, since each path of a tick that moves hands shakes exactly once (a span
+/// taken and its first pixel issued in one cycle are one handshake) and the unit owns its
+/// statistics slot.
+#[inline(always)]
+fn handshake(cx: &mut Ctx, i: usize, now: u64) {
+    let u = &mut cx.units[i & (MAX_UNITS - 1)];
+    u.fire_at = now + 1;
+    u.fires += 1;
+    cx.moved = true;
 }
 
 /// A tick that moved nothing: the interpolator naps until `w`, its earliest timer (after
@@ -237,6 +250,7 @@ impl Interp {
             }
             // Taken (the sequencer woken): stream its first pixel.
             if self.pipe.is_full() {
+                handshake(cx, self.stat, now);
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
@@ -248,7 +262,7 @@ impl Interp {
         }
         // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
         // path for both, so the span start out of line holds none of it.
-        self.emit(cx, clocks, slots, m, lane, nap, i)
+        self.emit(cx, clocks, slots, m, lane, nap, i, now)
     }
 
     /// Takes a span from the non-empty `input` (if its head is ready): true when it now
@@ -286,7 +300,7 @@ impl Interp {
         }
         if xl > xr {
             input.pop();
-            cx.fire(self.stat);
+            handshake(cx, self.stat, now);
             // An item's empty last row: the item is done.
             if last {
                 cx.sb.slot_mut(seq).items -= 1;
@@ -295,7 +309,8 @@ impl Interp {
             return false;
         }
         let (pxl, pxr, slot) = (t.pxl, t.pxr, t.slot);
-        cx.fire(self.stat);
+        // (The take's handshake is the caller's: with its first pixel, or alone when the
+        // output is full.)
         // The span's fragments are counted in flight at once: the scoreboard reads `frags`
         // only together with `items == 0`, which this item reaches at its last pixel.
         let slot_rec = cx.sb.slot_mut(seq);
@@ -352,7 +367,8 @@ impl Interp {
         true
     }
 
-    /// Issues the current pixel (the port is free and the pipeline has room): a push into the empty pipe brings the normaliser stage's (slot
+    /// Issues the current pixel at `now` (the port is free and the pipeline has room), the
+    /// tick's one handshake (with the span's take, if it took one): a push into the empty pipe brings the normaliser stage's (slot
     /// `i − 1`, which reads only the head) forward to the pixel's leaving cycle, and a span
     /// slot freed wakes the sequencer (slot `i + 1`).
     #[inline(always)]
@@ -366,8 +382,9 @@ impl Interp {
         lane: u16,
         nap: &mut [u64; 8],
         i: usize,
+        now: u64,
     ) -> Result<(), OverflowError> {
-        let ready = clocks[self.clock].issue(cx.now, self.stat as u16);
+        let ready = clocks[self.clock].issue(now, self.stat as u16);
         let p = if self.cur.fast {
             self.pixel_fast(slots, m)?
         } else {
@@ -383,7 +400,7 @@ impl Interp {
         }
         self.pixels += 1;
         let c = &self.cur;
-        cx.fire(self.stat);
+        handshake(cx, self.stat, now);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
         if c.fast {
