@@ -200,10 +200,10 @@ impl Interp {
     /// rule of src/device/mod.rs, applied with what only the interpolator knows): unless its
     /// nap holds, take a span from `input` if it holds none and emit the next pixel. Every
     /// change of its port levels comes with a handshake, so a tick that moved ticks again next
-    /// cycle (its nap, which let it tick, is already ≤ `now`); a take from `input` (or a span slot freed) wakes the sequencer (slot `i + 1`,
-    /// which also reads the slots) and a pixel pushed into an empty output brings the
-    /// normaliser stage's nap (slot `i − 1`) forward to its leaving cycle; a tick that moved
-    /// nothing naps until its earliest timer. `FF` is the loop's fast-forward; `now` is the
+    /// cycle (its nap, which let it tick, is already ≤ `now`); a take from `input` (or a span
+    /// slot freed) wakes the sequencer (slot `i + 1`, which also reads the slots) and a pixel
+    /// pushed into an empty output brings the normaliser stage's nap (slot `i − 1`) forward to
+    /// its leaving cycle; a tick that moved nothing naps until its earliest timer. `FF` is the loop's fast-forward; `now` is the
     /// cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
