@@ -203,8 +203,8 @@ impl Interp {
     /// cycle (its nap, which let it tick, is already ≤ `now`); a take from `input` (or a span
     /// slot freed) wakes the sequencer (slot `i + 1`, which also reads the slots) and a pixel
     /// pushed into an empty output brings the normaliser stage's nap (slot `i − 1`) forward to
-    /// its leaving cycle; a tick that moved nothing naps until its earliest timer. `FF` is the loop's fast-forward; `now` is the
-    /// cycle (`cx.now`, held in a register by the loop).
+    /// its leaving cycle; a tick that moved nothing naps until its earliest timer. `FF` is the
+    /// loop's fast-forward; `now` is the cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn tick<const FF: bool>(
@@ -368,9 +368,9 @@ impl Interp {
     }
 
     /// Issues the current pixel at `now` (the port is free and the pipeline has room), the
-    /// tick's one handshake (with the span's take, if it took one): a push into the empty pipe brings the normaliser stage's (slot
-    /// `i − 1`, which reads only the head) forward to the pixel's leaving cycle, and a span
-    /// slot freed wakes the sequencer (slot `i + 1`).
+    /// tick's one handshake (with the span's take, if it took one): a push into the empty pipe
+    /// brings the normaliser stage's nap (slot `i − 1`, which reads only the head) forward to
+    /// the pixel's leaving cycle, and a span slot freed wakes the sequencer (slot `i + 1`).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn emit(
