@@ -139,10 +139,7 @@ pub struct SpanTok {
 /// for units outside the chain that read the same ports. `$ff` is the loop's const
 /// fast-forward flag: only then does a napping unit report its wake-up.
 macro_rules! napped {
-    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {
-        napped!($ff, $cx, $nap, $i, $inp, $out, up $upb, down |$o0| $dw, hold 0, |$din, $dout| $then, $tick)
-    };
-    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, hold $hold:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
+    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
         let i: usize = $i;
         if $cx.now < $nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
@@ -160,7 +157,7 @@ macro_rules! napped {
             $tick
             let ($din, $dout) = ($inp != in0, $out != out0);
             if $cx.moved || $din || $dout {
-                $nap[i] = $hold;
+                $nap[i] = 0;
                 if $din && upb {
                     $nap[i + 1] = 0;
                 }
@@ -181,18 +178,6 @@ macro_rules! napped {
             }
         }
     }};
-}
-
-/// When a consumer that reads only the head of pipe `p` must look again after its producer's
-/// tick changed `p` from `before` tokens: at the new head's leaving cycle if `p` was empty,
-/// else never (its head is the one it already saw).
-#[inline(always)]
-fn head_wake<T: Copy + Default>(p: &fifo::Pipe<T>, before: usize) -> u64 {
-    match p.head() {
-        Some(&(r, _)) if before == 0 => r,
-        Some(_) => u64::MAX,
-        None => 0,
-    }
 }
 
 /// One lane's end-of-cycle activity and its sum (the FIFOs count their own occupancy).
@@ -880,32 +865,22 @@ impl<'s> Device<'s> {
                     now,
                 )
                 .map_err(ov)?;
-                // The interpolator's input side includes the span slots it frees.
+                // The interpolator keeps its nap itself (`Interp::tick`); its input side
+                // includes the span slots it frees.
                 let seq = &mut lane.seq;
-                napped!(
-                    FF,
-                    cx,
-                    nap,
-                    4,
-                    seq.out.len() | seq.slots.len() << 20,
-                    interp.pipe.len(),
-                    // The sequencer also reads the span slots the interpolator frees.
-                    up true,
-                    down |o| head_wake(&interp.pipe, o),
-                    |_i, _o| {},
-                    {
-                        interp
-                            .tick(
-                                &mut cx,
-                                &mut self.clocks,
-                                &mut seq.out,
-                                &mut seq.slots,
-                                &mut lane.dp,
-                                lu,
-                            )
-                            .map_err(ov)?;
-                    }
-                );
+                interp
+                    .tick::<FF>(
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut seq.out,
+                        &mut seq.slots,
+                        &mut lane.dp,
+                        lu,
+                        nap,
+                        4,
+                        now,
+                    )
+                    .map_err(ov)?;
                 let walker = &mut lane.walker;
                 // The sequencer keeps its nap itself (`ZnormSeq::tick`).
                 seq.tick::<FF>(
