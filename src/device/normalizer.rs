@@ -254,11 +254,13 @@ impl ZnormSeq {
                 nap[5] = 0;
                 return Ok(());
             }
-            let mut t = input.pop();
+            // Popped straight into the held place (no copy through the stack).
+            let t = self.cur.insert(input.pop());
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
-            self.plan_span(cx, &t, m)?;
+            self.plan_span(cx, m)?;
             if cx.want_transfers {
+                let Some(t) = &self.cur else { unreachable!() };
                 let sl = &self.slots.s[t.slot as usize];
                 let (a, b) = (sl.na.map(|c| c as i128), sl.nb.map(|c| c as i128));
                 let v = [
@@ -275,7 +277,6 @@ impl ZnormSeq {
                 ];
                 cx.tap(super::Tap::ZspanIn, lane, &v);
             }
-            self.cur = Some(t);
             // Phase 0 (the end normalisations) is never empty.
             self.ph = self.phases[0];
             self.phase = 1;
@@ -371,8 +372,10 @@ impl ZnormSeq {
         Ok(())
     }
 
-    /// The functional work for span `t` and its micro-operation schedule.
-    fn plan_span(&mut self, cx: &mut Ctx, t: &SpanTok, m: &mut Math) -> Result<(), OverflowError> {
+    /// The functional work for the held span and its micro-operation schedule.
+    fn plan_span(&mut self, cx: &mut Ctx, m: &mut Math) -> Result<(), OverflowError> {
+        // Called only right after the take put the span in `cur`.
+        let Some(t) = &self.cur else { unreachable!() };
         self.spans += 1;
         let ub = m.dp.func.formats.znorm_u.frac();
         let len = (t.pxr - t.pxl) as u32;
