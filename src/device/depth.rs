@@ -291,11 +291,21 @@ pub struct Framebuffer {
 /// Lanes the arbiter can serve (its lane masks are u32).
 const MAX_LANES: usize = 32;
 
+/// Write ports at most (the port masks are u32).
+const MAX_PORTS: usize = 32;
+
 /// The depth-test and write-arbiter unit with its ports.
 #[derive(Debug, Clone)]
 pub struct DepthUnit {
-    /// The write ports (one record each: one bounds check per port and cycle).
-    ports: Vec<Port>,
+    /// The write ports (one record each, in a fixed table indexed by mask: no bounds check).
+    ports: [Port; MAX_PORTS],
+    /// Every port (bit `p`).
+    all: u32,
+    /// Ports (bit `p`) that may be inside their issue interval: issued less than an interval
+    /// ago (never set at interval 1, where a port that issued is free the next cycle).
+    in_interval: u32,
+    /// `all` if the interval exceeds one cycle, else 0 (what an issue adds to `in_interval`).
+    long_ii: u32,
     /// Every port's latency (cycles from issue to the framebuffer write's retirement).
     lat: u32,
     /// Every port's issue interval.
@@ -305,8 +315,9 @@ pub struct DepthUnit {
     /// costs one compare.
     inflight: Flights,
     rr: usize,
-    /// Ports (bit `p`) that may not be idle-and-free: a port outside it holds state idle, is
-    /// past its interval and has room, so a cycle that offers it nothing leaves it as it is.
+    /// Ports (bit `p`) whose state may not be idle: a port outside it and outside
+    /// `in_interval` holds state idle and is free, so a cycle that offers it nothing leaves
+    /// it as it is.
     unsettled: u32,
     /// Fragments tested.
     pub tested: u64,
@@ -356,7 +367,7 @@ impl Flights {
 }
 
 /// One write port of the depth unit.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 struct Port {
     /// Statistics slot.
     stat: usize,
@@ -371,20 +382,28 @@ struct Port {
 impl DepthUnit {
     /// One port per statistics slot in `stats`.
     pub fn new(stats: Vec<usize>, lat: u32, ii: u32) -> DepthUnit {
-        let ports: Vec<Port> = stats
-            .iter()
-            .map(|&stat| Port {
-                stat,
-                held: u8::MAX,
-                next_issue: 0,
-            })
-            .collect();
-        let ports_n = ports.len();
-        assert!(ports_n <= 32, "the depth unit's port masks are u32");
+        let ports_n = stats.len();
+        assert!(ports_n <= MAX_PORTS, "the depth unit's port masks are u32");
+        let mut ports = [Port {
+            stat: 0,
+            held: u8::MAX,
+            next_issue: 0,
+        }; MAX_PORTS];
+        for (pt, &stat) in ports.iter_mut().zip(&stats) {
+            pt.stat = stat;
+        }
         let regs = Pipe::<u32>::regs(lat, ii);
-        let cap = (ports.len() * regs).max(1).next_power_of_two();
+        let cap = (ports_n * regs).max(1).next_power_of_two();
+        let all = if ports_n >= 32 {
+            u32::MAX
+        } else {
+            (1u32 << ports_n) - 1
+        };
         DepthUnit {
             ports,
+            all,
+            in_interval: 0,
+            long_ii: if ii > 1 { all } else { 0 },
             lat,
             ii,
             inflight: Flights {
@@ -393,11 +412,7 @@ impl DepthUnit {
                 len: 0,
             },
             rr: 0,
-            unsettled: if ports_n >= 32 {
-                u32::MAX
-            } else {
-                (1u32 << ports_n) - 1
-            },
+            unsettled: all,
             tested: 0,
             writes: 0,
             order_waits: 0,
@@ -425,57 +440,43 @@ impl DepthUnit {
         for l in (0..n).rev() {
             nonempty = nonempty << 1 | !fifos[l].is_empty() as u32;
         }
-        if nonempty == 0 {
-            // No head fragment anywhere: each port is busy in its interval or idle (the same outcome as the loop below, without the lane search). A
-            // settled port would stay idle, so only the others are looked at.
-            let mut u = self.unsettled;
-            while u != 0 {
-                let pi = u.trailing_zeros() as usize;
-                u &= u - 1;
-                let pt = &mut self.ports[pi];
-                let st = if now < pt.next_issue {
-                    cx.wake(pt.next_issue);
-                    ST_BUSY
-                } else {
-                    self.unsettled &= !(1 << pi);
-                    ST_IDLE
-                };
-                cx.put(&mut pt.held, pt.stat, st);
-            }
-            return;
-        }
-        // Each free port takes the next lane of one round-robin walk from `rr` whose head
-        // fragment is not blocked: a port searching from the lane after the previous port's
-        // pick over the lanes not yet read or found blocked visits exactly the rest of that
-        // walk, so one walk serves all ports.
-        let rr = self.rr;
-        let mut walk = if rr == 0 {
-            nonempty
-        } else {
-            let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
-            ((nonempty >> rr) | (nonempty << (n - rr))) & full
-        };
-        let mut waiting = false;
-        // The four framebuffer planes cut to one length: one bounds check per write.
-        let len = fb.depth.len();
-        let width = fb.width as usize;
-        let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
-        let (writer_lane, writer_cycle) = (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
-        let np = self.ports.len();
-        let mut pi = 0;
-        // The last lane served (`n`: none yet this cycle).
-        let mut last = n;
-        while pi < np {
-            let pt = &mut self.ports[pi];
-            let stat = pt.stat;
+        // The ports past their interval. Only a port that issued within its interval can be
+        // inside it (none at interval 1): those are busy this cycle, or free again.
+        let mut free = self.all;
+        let mut u = self.in_interval;
+        while u != 0 {
+            let pi = u.trailing_zeros() as usize;
+            u &= u - 1;
+            let pt = &mut self.ports[pi & (MAX_PORTS - 1)];
             if now < pt.next_issue {
                 cx.wake(pt.next_issue);
-                cx.put(&mut pt.held, stat, ST_BUSY);
-                pi += 1;
-                continue;
+                cx.put(&mut pt.held, pt.stat, ST_BUSY);
+                free &= !(1 << pi);
+            } else {
+                self.in_interval &= !(1 << pi);
             }
-            let mut pick = None;
-            while walk != 0 {
+        }
+        let mut waiting = false;
+        if nonempty != 0 {
+            // The free ports, lowest first, take the lanes of one round-robin walk from `rr`
+            // whose head fragment is not blocked (the same lanes, in the same order, as each
+            // port searching from the lane after the previous port's pick).
+            let rr = self.rr;
+            let mut walk = if rr == 0 {
+                nonempty
+            } else {
+                let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
+                ((nonempty >> rr) | (nonempty << (n - rr))) & full
+            };
+            // The four framebuffer planes cut to one length: one bounds check per write.
+            let len = fb.depth.len();
+            let width = fb.width as usize;
+            let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
+            let (writer_lane, writer_cycle) =
+                (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
+            // The last lane served (`n`: none yet this cycle).
+            let mut last = n;
+            while walk != 0 && free != 0 {
                 let i = walk.trailing_zeros() as usize;
                 walk &= walk - 1;
                 let l = if rr + i >= n { rr + i - n } else { rr + i };
@@ -487,68 +488,58 @@ impl DepthUnit {
                     waiting = true;
                     continue;
                 }
-                pick = Some(l);
-                break;
+                let pi = free.trailing_zeros() as usize;
+                free &= free - 1;
+                last = l;
+                let pt = &mut self.ports[pi & (MAX_PORTS - 1)];
+                pt.next_issue = now + self.ii as u64;
+                // Issued: busy now, and inside its interval if that is longer than a cycle.
+                self.unsettled |= 1 << pi;
+                self.in_interval |= (1 << pi) & self.long_ii;
+                self.tested += 1;
+                // Taken out at once: the pop's copy keeps only the fields read, and the
+                // FIFO's head is looked up once more, not twice.
+                let p = fifos[l].pop(now);
+                let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
+                let pass = z < depth[idx];
+                if cx.want_transfers || cx.debug.is_some() {
+                    Self::observe(cx, &p, l, pass);
+                }
+                if pass {
+                    depth[idx] = z;
+                    color[idx] = p.color;
+                    writer_lane[idx] = l as u8;
+                    writer_cycle[idx] = now;
+                    self.writes += 1;
+                }
+                self.inflight.push(now + self.lat as u64, seq);
+                cx.fire(pt.stat);
+                cx.put(&mut pt.held, pt.stat, ST_BUSY);
             }
-            // The walk is spent: this port and the rest find nothing.
-            let Some(l) = pick else { break };
-            last = l;
-            let ready = now + self.lat as u64;
-            pt.next_issue = now + self.ii as u64;
-            self.tested += 1;
-            // Taken out at once: the pop's copy keeps only the fields read, and the FIFO's
-            // head is looked up once more, not twice.
-            let p = fifos[l].pop(now);
-            let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
-            let pass = z < depth[idx];
-            if cx.want_transfers || cx.debug.is_some() {
-                Self::observe(cx, &p, l, pass);
+            if last != n {
+                self.rr = if last + 1 == n { 0 } else { last + 1 };
             }
-            if pass {
-                depth[idx] = z;
-                color[idx] = p.color;
-                writer_lane[idx] = l as u8;
-                writer_cycle[idx] = now;
-                self.writes += 1;
-            }
-            self.inflight.push(ready, seq);
-            cx.fire(stat);
-            cx.put(&mut pt.held, stat, ST_BUSY);
-            pi += 1;
         }
-        if last != n {
-            self.rr = if last + 1 == n { 0 } else { last + 1 };
-        }
-        // Ports `..pi` issued now or are in their interval (since an issue, which left them
-        // unsettled): none is idle-and-free.
-        self.unsettled |= ((1u64 << pi) - 1) as u32;
-        if pi == np {
+        // The free ports left find no lane: order-stalled if a head fragment waits, else idle.
+        // Without a waiting fragment a settled port would stay idle, so only the others are
+        // looked at.
+        let mut rest = free & if waiting { u32::MAX } else { self.unsettled };
+        if rest == 0 {
             return;
         }
-        // Ports `pi..` find no lane: order-stalled if a head fragment waits, else idle. Without
-        // a waiting fragment a settled port would stay idle, so only the others are looked at.
-        let from: u32 = !((1u32 << pi) - 1);
-        let mut rest = from & if waiting { u32::MAX } else { self.unsettled };
-        let fail = if waiting { ST_ORDER } else { ST_IDLE };
+        let fail = if waiting {
+            self.order_waits += rest.count_ones() as u64;
+            self.unsettled |= rest;
+            ST_ORDER
+        } else {
+            self.unsettled &= !rest;
+            ST_IDLE
+        };
         while rest != 0 {
             let pi = rest.trailing_zeros() as usize;
             rest &= rest - 1;
-            let Some(pt) = self.ports.get_mut(pi) else {
-                break;
-            };
-            let st = if now < pt.next_issue {
-                cx.wake(pt.next_issue);
-                ST_BUSY
-            } else {
-                self.order_waits += waiting as u64;
-                fail
-            };
-            if st == ST_IDLE {
-                self.unsettled &= !(1 << pi);
-            } else {
-                self.unsettled |= 1 << pi;
-            }
-            cx.put(&mut pt.held, pt.stat, st);
+            let pt = &mut self.ports[pi & (MAX_PORTS - 1)];
+            cx.put(&mut pt.held, pt.stat, fail);
         }
     }
 
