@@ -12,6 +12,7 @@
 
 use super::edge_walker::pixel_bounds;
 use super::fifo::Pipe;
+use super::setup::{napping, rest};
 use super::{Ctx, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
 use crate::hw::timing::Dispatch as Policy;
 use crate::shade::setup::TriSetup;
@@ -165,37 +166,57 @@ impl Dispatcher {
         false
     }
 
-    /// One cycle.
-    pub fn tick(
+    /// One cycle of the unit in slot 0 of the front nap table `front` (the loop's nap rule,
+    /// docs/device.md "Naps"): unless its nap holds, take a set-up triangle from `input` when
+    /// none is being sent and a scoreboard entry is free, then send items to the lanes with
+    /// room. A take clears its own nap and setup's (slot 1: its pipe has room again); a send
+    /// clears its own and every lane's edge walker's (slot 6 of `walkers`, which read the item
+    /// FIFOs); a tick that moved nothing naps until the head's leaving cycle, or until a
+    /// neighbour wakes it (setup's push, a retirement, a walker's take). `FF` is the loop's
+    /// fast-forward.
+    #[inline(always)]
+    pub fn tick<const FF: bool>(
         &mut self,
         cx: &mut Ctx,
         input: &mut Pipe<super::setup::SetupTok>,
         lanes: &mut super::LaneFifos,
+        front: &mut [u64; 4],
+        walkers: &mut [[u64; 8]],
     ) {
+        if napping::<FF>(cx, front[0]) {
+            return;
+        }
         let now = cx.now;
+        let mut took = false;
         if !self.active() {
             let Some(s) = input.ready(now) else {
-                if let Some(w) = input.pending(now) {
-                    cx.wake(w);
-                }
+                let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
+                rest::<FF>(cx, &mut front[0], w);
                 return;
             };
             if !cx.sb.can_alloc() {
                 cx.put(&mut self.st, self.stat, ST_ORDER);
+                rest::<FF>(cx, &mut front[0], u64::MAX);
                 return;
             }
             cx.fire(self.stat);
             let empty = self.begin(cx, &s.0);
             input.pop();
+            front[0] = 0;
+            front[1] = 0;
             if empty {
                 return;
             }
+            took = true;
         }
         let n = lanes.len();
         if (0..n).all(|l| lanes.fifo(l).is_full()) {
             // Nothing can be sent this cycle (the loop below would send nothing).
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            if !took {
+                rest::<FF>(cx, &mut front[0], u64::MAX);
+            }
             return;
         }
         let mut sent = false;
@@ -221,8 +242,15 @@ impl Dispatcher {
         if sent {
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
+            front[0] = 0;
+            for w in walkers.iter_mut() {
+                w[6] = 0;
+            }
         } else {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            if !took {
+                rest::<FF>(cx, &mut front[0], u64::MAX);
+            }
         }
     }
 }

@@ -352,8 +352,8 @@ impl EdgeWalker {
         self.busy
     }
 
-    /// One cycle of the walker in slot 6 of its lane's nap table `nap` (the `napped!` rule of
-    /// src/device/mod.rs, applied with what only the walker knows): unless its nap holds,
+    /// One cycle of the walker in slot 6 of its lane's nap table `nap` (the nap rule of
+    /// docs/device.md "Naps", applied with what only the walker knows): unless its nap holds,
     /// start an item from `input` or walk one row of the current one. True when it took an
     /// item (dispatch, which reads whether the FIFO is full, may send again). A tick that
     /// takes or issues ticks again next cycle (slot 7, upstream, is spare: nothing to wake);

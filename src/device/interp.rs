@@ -196,8 +196,8 @@ impl Interp {
         (st, w)
     }
 
-    /// One cycle of the interpolator in slot `i` of its lane's nap table `nap` (the `napped!`
-    /// rule of src/device/mod.rs, applied with what only the interpolator knows): unless its
+    /// One cycle of the interpolator in slot `i` of its lane's nap table `nap` (the nap
+    /// rule of docs/device.md "Naps", applied with what only the interpolator knows): unless its
     /// nap holds, take a span from `input` if it holds none and emit the next pixel. Every
     /// change of its port levels comes with a handshake, so a tick that moved ticks again next
     /// cycle (its nap, which let it tick, is already ≤ `now`); a take from `input` (or a span

@@ -179,8 +179,8 @@ impl PixStage {
         }
     }
 
-    /// One cycle of the stage in slot `i` of its lane's nap table `nap` (the `napped!` rule
-    /// of src/device/mod.rs, applied with what only the stage knows): unless its nap holds,
+    /// One cycle of the stage in slot `i` of its lane's nap table `nap` (the nap rule
+    /// of docs/device.md "Naps", applied with what only the stage knows): unless its nap holds,
     /// take the head of `input` if it is ready and this stage can accept it. The stage's port
     /// levels change only by a take, which is also its only move, so a take clears its own
     /// nap, wakes the upstream stage (slot `i + 1`) only from a full input and brings the

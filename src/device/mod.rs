@@ -14,9 +14,10 @@
 //! time; with fast-forward on, a cycle in which nothing moved is followed by a jump to the
 //! next cycle at which a latency or interval expires (identical results, tested). Within a
 //! cycle, a unit whose last tick moved nothing naps until its own timer or a neighbour's port
-//! change (the `napped!` macro; `RunOptions::tick_every_unit` turns this off, tested equal). The values
-//! are computed with the shared fixed-point kernels of [`crate::shade`], by incremental walks;
-//! the device never calls the reference renderer. docs/device.md describes every unit.
+//! change (each unit keeps its nap in its `tick`; `RunOptions::tick_every_unit` turns this
+//! off, tested equal). The values are computed with the shared fixed-point kernels of
+//! [`crate::shade`], by incremental walks; the device never calls the reference renderer.
+//! docs/device.md describes every unit.
 
 pub mod depth;
 pub mod dispatch;
@@ -121,63 +122,6 @@ pub struct SpanTok {
     pub pstart: [i128; 3],
     /// Span slot of the z-recurrence.
     pub slot: u8,
-}
-
-/// Ticks unit `$i` of a chain unless its nap says the tick would repeat the last one.
-///
-/// `$nap[i]` is the cycle until which the unit's last outcome holds: after a tick that moved
-/// nothing and changed none of its port levels, its earliest timer (its state is held, so
-/// the accounting is unchanged); otherwise 0. `$inp` and `$out` are the levels of its input
-/// and output ports (read before and after the tick; a take without a handshake is a
-/// change). A change at the input clears the nap of the upstream unit `i + 1` (ticked later
-/// this cycle) when `up` (evaluated before the tick) says the upstream can see it — for a
-/// producer that reads only whether its output is full, only a pop from a full pipe; one at
-/// the output brings the downstream unit `i − 1`'s nap (ticked earlier: it sees the change
-/// next cycle) forward to `down` (given the output level before the tick) — for a consumer
-/// that reads only its input's head, the new head's leaving cycle, or never when the head
-/// was already there; then `$then` runs with `$din`, `$dout` telling which changed,
-/// for units outside the chain that read the same ports. `$ff` is the loop's const
-/// fast-forward flag: only then does a napping unit report its wake-up.
-macro_rules! napped {
-    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
-        let i: usize = $i;
-        if $cx.now < $nap[i] {
-            // Only a fast-forward jump reads the earliest wake-up.
-            if $ff {
-                $cx.wake($nap[i]);
-            }
-        } else {
-            let (in0, out0): (usize, usize) = ($inp, $out);
-            let upb: bool = $upb;
-            // Without fast-forward the cycle's earliest wake-up is never read, so only the
-            // unit's own is kept (for its nap).
-            let (m0, w0) = ($cx.moved, if $ff { $cx.wake_at } else { u64::MAX });
-            $cx.moved = false;
-            $cx.wake_at = u64::MAX;
-            $tick
-            let ($din, $dout) = ($inp != in0, $out != out0);
-            if $cx.moved || $din || $dout {
-                $nap[i] = 0;
-                if $din && upb {
-                    $nap[i + 1] = 0;
-                }
-                if $dout && i > 0 {
-                    let $o0: usize = out0;
-                    let t: u64 = $dw;
-                    if t < $nap[i - 1] {
-                        $nap[i - 1] = t;
-                    }
-                }
-                $then
-            } else {
-                $nap[i] = if $cx.every { 0 } else { $cx.wake_at };
-            }
-            $cx.moved |= m0;
-            if $ff && w0 < $cx.wake_at {
-                $cx.wake_at = w0;
-            }
-        }
-    }};
 }
 
 /// One lane's end-of-cycle activity and its sum (the FIFOs count their own occupancy).
@@ -904,66 +848,32 @@ impl<'s> Device<'s> {
                 o.active = lane.active();
                 o.active_sum += o.active as u64;
             }
-            napped!(
-                FF,
-                cx,
-                front,
-                0,
-                self.setup.pipe.len(),
-                self.lanes.iter().map(|l| l.fifo.len()).sum::<usize>(),
-                up true,
-                down |_o| 0,
-                |_i, sent| {
-                    if sent {
-                        for n in naps.iter_mut() {
-                            n[6] = 0;
-                        }
-                    }
-                },
-                {
-                    let mut lf = LaneFifos {
-                        lanes: &mut self.lanes,
-                    };
-                    self.dispatch.tick(&mut cx, &mut self.setup.pipe, &mut lf);
-                }
-            );
-            napped!(
-                FF,
-                cx,
-                front,
-                1,
-                self.vlight.pipe.len(),
-                self.setup.pipe.len(),
-                up true,
-                down |_o| 0,
-                |_i, _o| {},
-                {
-                    self.setup
-                        .tick(
-                            &mut cx,
-                            &mut self.clocks,
-                            &mut self.vlight.pipe,
-                            &self.screen.tris,
-                            sub_bits,
-                        )
-                        .map_err(ov)?;
-                }
-            );
-            napped!(
-                FF,
-                cx,
-                front,
-                2,
-                self.tri_fifo.len(),
-                self.vlight.pipe.len(),
-                up true,
-                down |_o| 0,
-                |_i, _o| {},
-                {
-                    self.vlight
-                        .tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
-                }
-            );
+            // The front units keep their naps themselves (`Dispatcher::tick`, `Setup::tick`,
+            // `VertexLight::tick`); dispatch's send wakes the lanes' edge walkers.
+            {
+                let mut lf = LaneFifos {
+                    lanes: &mut self.lanes,
+                };
+                self.dispatch.tick::<FF>(
+                    &mut cx,
+                    &mut self.setup.pipe,
+                    &mut lf,
+                    &mut front,
+                    &mut naps,
+                );
+            }
+            self.setup
+                .tick::<FF>(
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut self.vlight.pipe,
+                    &self.screen.tris,
+                    sub_bits,
+                    &mut front,
+                )
+                .map_err(ov)?;
+            self.vlight
+                .tick::<FF>(&mut cx, &mut self.clocks, &mut self.tri_fifo, &mut front);
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
                 self.tri_fifo.push(now, self.next_tri as u32);
                 self.next_tri += 1;

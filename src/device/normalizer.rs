@@ -163,8 +163,8 @@ impl ZnormSeq {
         self.cur.is_some()
     }
 
-    /// One cycle of the sequencer in slot 5 of its lane's nap table `nap` (the `napped!` rule
-    /// of src/device/mod.rs, applied with what only the sequencer knows): unless its nap
+    /// One cycle of the sequencer in slot 5 of its lane's nap table `nap` (the nap rule
+    /// of docs/device.md "Naps", applied with what only the sequencer knows): unless its nap
     /// holds, take a span from `input` (the walker's pipe) or step the held one. A take
     /// changes both ports: it wakes the walker (slot 6), which reads only whether its output
     /// is full, only from a full `input`, and clears the interpolator's nap (slot 4: it also

@@ -75,6 +75,30 @@ pub fn class_code(c: Class) -> i128 {
     }
 }
 
+/// A front unit's tick (dispatch, setup, vertex lighting: slots 0, 1, 2 of the loop's front
+/// nap table) that moved nothing and changed none of its port levels: the unit naps until
+/// `w`, its earliest timer (after `now`, or never), which a fast-forward jump also reads.
+#[inline(always)]
+pub(super) fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut u64, w: u64) {
+    *nap = if cx.every { 0 } else { w };
+    if FF {
+        cx.wake(w);
+    }
+}
+
+/// True when a front unit's nap `nap` still holds at `cx.now` (its tick would repeat the
+/// last one); only a fast-forward jump reads the wake-up.
+#[inline(always)]
+pub(super) fn napping<const FF: bool>(cx: &mut Ctx, nap: u64) -> bool {
+    if cx.now < nap {
+        if FF {
+            cx.wake(nap);
+        }
+        return true;
+    }
+    false
+}
+
 /// The vertex-lighting unit.
 #[derive(Debug, Clone)]
 pub struct VertexLight {
@@ -102,21 +126,38 @@ impl VertexLight {
         }
     }
 
-    /// One cycle.
-    pub fn tick(&mut self, cx: &mut Ctx, clocks: &mut [Clock], input: &mut Fifo<u32>) {
+    /// One cycle of the unit in slot 2 of the front nap table `front` (the loop's nap rule,
+    /// docs/device.md "Naps"): unless its nap holds, take a triangle from `input` when the
+    /// unit's clock is free and its pipe has room. A take clears its own nap and setup's
+    /// (slot 1, which reads this pipe); a tick without one naps until its clock's next issue,
+    /// or until a neighbour wakes it (the host's push, setup's take). `FF` is the loop's
+    /// fast-forward.
+    #[inline(always)]
+    pub fn tick<const FF: bool>(
+        &mut self,
+        cx: &mut Ctx,
+        clocks: &mut [Clock],
+        input: &mut Fifo<u32>,
+        front: &mut [u64; 4],
+    ) {
+        if napping::<FF>(cx, front[2]) {
+            return;
+        }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
-            cx.wake(clk.next_issue);
             cx.put(&mut self.st, self.stat, ST_BUSY);
+            rest::<FF>(cx, &mut front[2], clk.next_issue);
             return;
         }
         if input.is_empty() {
             cx.put(&mut self.st, self.stat, ST_IDLE);
+            rest::<FF>(cx, &mut front[2], u64::MAX);
             return;
         }
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            rest::<FF>(cx, &mut front[2], u64::MAX);
             return;
         }
         let t = input.pop(cx.now);
@@ -126,6 +167,9 @@ impl VertexLight {
             Method::Phong => 0,
         };
         cx.fire(self.stat);
+        // (The host, upstream, ticks after every unit and never naps.)
+        front[2] = 0;
+        front[1] = 0;
         if ops == 0 {
             self.pipe.push(now, t);
             cx.put(&mut self.st, self.stat, ST_IDLE);
@@ -178,35 +222,50 @@ impl Setup {
         }
     }
 
-    /// One cycle.
+    /// One cycle of the unit in slot 1 of the front nap table `front` (the loop's nap rule,
+    /// docs/device.md "Naps"): unless its nap holds, set up the triangle at the head of
+    /// `input` when it is ready, the unit's clock is free and its pipe has room. A take clears
+    /// its own nap, vertex lighting's (slot 2: its pipe has room again) and dispatch's (slot 0:
+    /// this pipe changed); a tick without one naps until its earliest timer (its clock's next
+    /// issue, the head's leaving cycle), or until a neighbour wakes it. `FF` is the loop's
+    /// fast-forward.
     #[inline(always)]
-    pub fn tick(
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick<const FF: bool>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Pipe<u32>,
         tris: &[ScreenTri],
         sub_bits: u32,
+        front: &mut [u64; 4],
     ) -> Result<(), OverflowError> {
+        if napping::<FF>(cx, front[1]) {
+            return Ok(());
+        }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
-            cx.wake(clk.next_issue);
             cx.put(&mut self.st, self.stat, ST_BUSY);
+            rest::<FF>(cx, &mut front[1], clk.next_issue);
             return Ok(());
         }
         let Some(&i) = input.ready(now) else {
-            if let Some(w) = input.pending(now) {
-                cx.wake(w);
-            }
+            let w = input.pending(now).unwrap_or(u64::MAX);
             cx.put(&mut self.st, self.stat, ST_IDLE);
+            rest::<FF>(cx, &mut front[1], w);
             return Ok(());
         };
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
+            rest::<FF>(cx, &mut front[1], u64::MAX);
             return Ok(());
         }
-        self.start(cx, clocks, input, i, tris, sub_bits)
+        self.start(cx, clocks, input, i, tris, sub_bits)?;
+        front[0] = 0;
+        front[1] = 0;
+        front[2] = 0;
+        Ok(())
     }
 
     /// Takes triangle `i` from the input and sets it up: out of line, so the waiting cycles
