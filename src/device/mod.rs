@@ -739,8 +739,8 @@ impl<'s> Device<'s> {
             }
             // Rotate lane priority for shared units.
             let l0 = (now % nl as u64) as usize;
-            for k in 0..nl {
-                let l = if l0 + k >= nl { l0 + k - nl } else { l0 + k };
+            let mut l = l0;
+            for _ in 0..nl {
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
                 let nap = &mut naps[l];
@@ -847,6 +847,7 @@ impl<'s> Device<'s> {
                 let o = &mut obs[l];
                 o.active = lane.active();
                 o.active_sum += o.active as u64;
+                l = if l + 1 == nl { 0 } else { l + 1 };
             }
             // The front units keep their naps themselves (`Dispatcher::tick`, `Setup::tick`,
             // `VertexLight::tick`); dispatch's send wakes the lanes' edge walkers.
