@@ -362,6 +362,8 @@ pub struct Lane {
     pub stages: [PixStage; 3],
     /// The lane's datapath (its own counters) with its fast kernels.
     pub dp: math::Math,
+    /// End-of-cycle activity, kept with the lane (in cache, no index of its own).
+    obs: LaneObs,
 }
 
 impl Lane {
@@ -596,6 +598,7 @@ impl<'s> Device<'s> {
                 interp,
                 stages,
                 dp: lane_math.clone(),
+                obs: LaneObs::default(),
             });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
@@ -671,7 +674,9 @@ impl<'s> Device<'s> {
         let fifo_names = self.fifo_names();
         let mut levels = vec![0u32; fifo_names.len()];
         let mut lane_active = vec![false; nl];
-        let mut obs = vec![LaneObs::default(); nl];
+        for lane in self.lanes.iter_mut() {
+            lane.obs = LaneObs::default();
+        }
         let mut st = stats::StatsProbe::new(&self.names, &fifo_names);
         st.lane_active = vec![0; nl];
         for p in opts.probes.iter_mut() {
@@ -844,8 +849,9 @@ impl<'s> Device<'s> {
                 }
                 // Nothing else touches this lane's units this cycle, so its activity is final
                 // here, where the lane is in cache.
-                let o = &mut obs[l];
-                o.active = lane.active();
+                let active = lane.active();
+                let o = &mut lane.obs;
+                o.active = active;
                 o.active_sum += o.active as u64;
                 l = if l + 1 == nl { 0 } else { l + 1 };
             }
@@ -894,7 +900,8 @@ impl<'s> Device<'s> {
             };
             // (The FIFOs count their own occupancy, on change.)
             if FF && repeat > 1 {
-                for o in obs.iter_mut() {
+                for lane in self.lanes.iter_mut() {
+                    let o = &mut lane.obs;
                     o.active_sum += o.active as u64 * (repeat - 1);
                 }
             }
@@ -902,10 +909,10 @@ impl<'s> Device<'s> {
             st.skipped += repeat - 1;
             if probing {
                 levels[0] = self.tri_fifo.len() as u32;
-                for (k, o) in obs.iter().enumerate() {
-                    levels[1 + k] = self.lanes[k].fifo.len() as u32;
+                for (k, lane) in self.lanes.iter().enumerate() {
+                    levels[1 + k] = lane.fifo.len() as u32;
                     levels[1 + nl + k] = self.pix_fifos[k].len() as u32;
-                    lane_active[k] = o.active;
+                    lane_active[k] = lane.obs.active;
                 }
                 let stamp = now + 1;
                 for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(&cx.units[..nu]) {
@@ -955,8 +962,8 @@ impl<'s> Device<'s> {
         }
         let host = t0.elapsed().as_secs_f64();
         (st.occ_sum[0], st.occ_max[0]) = self.tri_fifo.occupancy(now);
-        for (k, o) in obs.iter().enumerate() {
-            st.lane_active[k] = o.active_sum;
+        for (k, lane) in self.lanes.iter().enumerate() {
+            st.lane_active[k] = lane.obs.active_sum;
             (st.occ_sum[1 + k], st.occ_max[1 + k]) = self.lanes[k].fifo.occupancy(now);
             (st.occ_sum[1 + nl + k], st.occ_max[1 + nl + k]) = self.pix_fifos[k].occupancy(now);
         }
