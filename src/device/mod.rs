@@ -14,9 +14,10 @@
 //! time; with fast-forward on, a cycle in which nothing moved is followed by a jump to the
 //! next cycle at which a latency or interval expires (identical results, tested). Within a
 //! cycle, a unit whose last tick moved nothing naps until its own timer or a neighbour's port
-//! change (the `napped!` macro; `RunOptions::tick_every_unit` turns this off, tested equal). The values
-//! are computed with the shared fixed-point kernels of [`crate::shade`], by incremental walks;
-//! the device never calls the reference renderer. docs/device.md describes every unit.
+//! change (each unit keeps its nap in its `tick`; `RunOptions::tick_every_unit` turns this
+//! off, tested equal). The values are computed with the shared fixed-point kernels of
+//! [`crate::shade`], by incremental walks; the device never calls the reference renderer.
+//! docs/device.md describes every unit.
 
 pub mod depth;
 pub mod dispatch;
@@ -121,63 +122,6 @@ pub struct SpanTok {
     pub pstart: [i128; 3],
     /// Span slot of the z-recurrence.
     pub slot: u8,
-}
-
-/// Ticks unit `$i` of a chain unless its nap says the tick would repeat the last one.
-///
-/// `$nap[i]` is the cycle until which the unit's last outcome holds: after a tick that moved
-/// nothing and changed none of its port levels, its earliest timer (its state is held, so
-/// the accounting is unchanged); otherwise 0. `$inp` and `$out` are the levels of its input
-/// and output ports (read before and after the tick; a take without a handshake is a
-/// change). A change at the input clears the nap of the upstream unit `i + 1` (ticked later
-/// this cycle) when `up` (evaluated before the tick) says the upstream can see it — for a
-/// producer that reads only whether its output is full, only a pop from a full pipe; one at
-/// the output brings the downstream unit `i − 1`'s nap (ticked earlier: it sees the change
-/// next cycle) forward to `down` (given the output level before the tick) — for a consumer
-/// that reads only its input's head, the new head's leaving cycle, or never when the head
-/// was already there; then `$then` runs with `$din`, `$dout` telling which changed,
-/// for units outside the chain that read the same ports. `$ff` is the loop's const
-/// fast-forward flag: only then does a napping unit report its wake-up.
-macro_rules! napped {
-    ($ff:ident, $cx:ident, $nap:expr, $i:expr, $inp:expr, $out:expr, up $upb:expr, down |$o0:ident| $dw:expr, |$din:ident, $dout:ident| $then:block, $tick:block) => {{
-        let i: usize = $i;
-        if $cx.now < $nap[i] {
-            // Only a fast-forward jump reads the earliest wake-up.
-            if $ff {
-                $cx.wake($nap[i]);
-            }
-        } else {
-            let (in0, out0): (usize, usize) = ($inp, $out);
-            let upb: bool = $upb;
-            // Without fast-forward the cycle's earliest wake-up is never read, so only the
-            // unit's own is kept (for its nap).
-            let (m0, w0) = ($cx.moved, if $ff { $cx.wake_at } else { u64::MAX });
-            $cx.moved = false;
-            $cx.wake_at = u64::MAX;
-            $tick
-            let ($din, $dout) = ($inp != in0, $out != out0);
-            if $cx.moved || $din || $dout {
-                $nap[i] = 0;
-                if $din && upb {
-                    $nap[i + 1] = 0;
-                }
-                if $dout && i > 0 {
-                    let $o0: usize = out0;
-                    let t: u64 = $dw;
-                    if t < $nap[i - 1] {
-                        $nap[i - 1] = t;
-                    }
-                }
-                $then
-            } else {
-                $nap[i] = if $cx.every { 0 } else { $cx.wake_at };
-            }
-            $cx.moved |= m0;
-            if $ff && w0 < $cx.wake_at {
-                $cx.wake_at = w0;
-            }
-        }
-    }};
 }
 
 /// One lane's end-of-cycle activity and its sum (the FIFOs count their own occupancy).
@@ -418,6 +362,8 @@ pub struct Lane {
     pub stages: [PixStage; 3],
     /// The lane's datapath (its own counters) with its fast kernels.
     pub dp: math::Math,
+    /// End-of-cycle activity, kept with the lane (in cache, no index of its own).
+    obs: LaneObs,
 }
 
 impl Lane {
@@ -652,6 +598,7 @@ impl<'s> Device<'s> {
                 interp,
                 stages,
                 dp: lane_math.clone(),
+                obs: LaneObs::default(),
             });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
@@ -727,7 +674,9 @@ impl<'s> Device<'s> {
         let fifo_names = self.fifo_names();
         let mut levels = vec![0u32; fifo_names.len()];
         let mut lane_active = vec![false; nl];
-        let mut obs = vec![LaneObs::default(); nl];
+        for lane in self.lanes.iter_mut() {
+            lane.obs = LaneObs::default();
+        }
         let mut st = stats::StatsProbe::new(&self.names, &fifo_names);
         st.lane_active = vec![0; nl];
         for p in opts.probes.iter_mut() {
@@ -795,8 +744,8 @@ impl<'s> Device<'s> {
             }
             // Rotate lane priority for shared units.
             let l0 = (now % nl as u64) as usize;
-            for k in 0..nl {
-                let l = if l0 + k >= nl { l0 + k - nl } else { l0 + k };
+            let mut l = l0;
+            for _ in 0..nl {
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
                 let nap = &mut naps[l];
@@ -900,70 +849,38 @@ impl<'s> Device<'s> {
                 }
                 // Nothing else touches this lane's units this cycle, so its activity is final
                 // here, where the lane is in cache.
-                let o = &mut obs[l];
-                o.active = lane.active();
+                let active = lane.active();
+                let o = &mut lane.obs;
+                o.active = active;
                 o.active_sum += o.active as u64;
+                l = if l + 1 == nl { 0 } else { l + 1 };
             }
-            napped!(
-                FF,
-                cx,
-                front,
-                0,
-                self.setup.pipe.len(),
-                self.lanes.iter().map(|l| l.fifo.len()).sum::<usize>(),
-                up true,
-                down |_o| 0,
-                |_i, sent| {
-                    if sent {
-                        for n in naps.iter_mut() {
-                            n[6] = 0;
-                        }
-                    }
-                },
-                {
-                    let mut lf = LaneFifos {
-                        lanes: &mut self.lanes,
-                    };
-                    self.dispatch.tick(&mut cx, &mut self.setup.pipe, &mut lf);
-                }
-            );
-            napped!(
-                FF,
-                cx,
-                front,
-                1,
-                self.vlight.pipe.len(),
-                self.setup.pipe.len(),
-                up true,
-                down |_o| 0,
-                |_i, _o| {},
-                {
-                    self.setup
-                        .tick(
-                            &mut cx,
-                            &mut self.clocks,
-                            &mut self.vlight.pipe,
-                            &self.screen.tris,
-                            sub_bits,
-                        )
-                        .map_err(ov)?;
-                }
-            );
-            napped!(
-                FF,
-                cx,
-                front,
-                2,
-                self.tri_fifo.len(),
-                self.vlight.pipe.len(),
-                up true,
-                down |_o| 0,
-                |_i, _o| {},
-                {
-                    self.vlight
-                        .tick(&mut cx, &mut self.clocks, &mut self.tri_fifo);
-                }
-            );
+            // The front units keep their naps themselves (`Dispatcher::tick`, `Setup::tick`,
+            // `VertexLight::tick`); dispatch's send wakes the lanes' edge walkers.
+            {
+                let mut lf = LaneFifos {
+                    lanes: &mut self.lanes,
+                };
+                self.dispatch.tick::<FF>(
+                    &mut cx,
+                    &mut self.setup.pipe,
+                    &mut lf,
+                    &mut front,
+                    &mut naps,
+                );
+            }
+            self.setup
+                .tick::<FF>(
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut self.vlight.pipe,
+                    &self.screen.tris,
+                    sub_bits,
+                    &mut front,
+                )
+                .map_err(ov)?;
+            self.vlight
+                .tick::<FF>(&mut cx, &mut self.clocks, &mut self.tri_fifo, &mut front);
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
                 self.tri_fifo.push(now, self.next_tri as u32);
                 self.next_tri += 1;
@@ -983,7 +900,8 @@ impl<'s> Device<'s> {
             };
             // (The FIFOs count their own occupancy, on change.)
             if FF && repeat > 1 {
-                for o in obs.iter_mut() {
+                for lane in self.lanes.iter_mut() {
+                    let o = &mut lane.obs;
                     o.active_sum += o.active as u64 * (repeat - 1);
                 }
             }
@@ -991,10 +909,10 @@ impl<'s> Device<'s> {
             st.skipped += repeat - 1;
             if probing {
                 levels[0] = self.tri_fifo.len() as u32;
-                for (k, o) in obs.iter().enumerate() {
-                    levels[1 + k] = self.lanes[k].fifo.len() as u32;
+                for (k, lane) in self.lanes.iter().enumerate() {
+                    levels[1 + k] = lane.fifo.len() as u32;
                     levels[1 + nl + k] = self.pix_fifos[k].len() as u32;
-                    lane_active[k] = o.active;
+                    lane_active[k] = lane.obs.active;
                 }
                 let stamp = now + 1;
                 for ((f, s), u) in fired.iter_mut().zip(states.iter_mut()).zip(&cx.units[..nu]) {
@@ -1044,8 +962,8 @@ impl<'s> Device<'s> {
         }
         let host = t0.elapsed().as_secs_f64();
         (st.occ_sum[0], st.occ_max[0]) = self.tri_fifo.occupancy(now);
-        for (k, o) in obs.iter().enumerate() {
-            st.lane_active[k] = o.active_sum;
+        for (k, lane) in self.lanes.iter().enumerate() {
+            st.lane_active[k] = lane.obs.active_sum;
             (st.occ_sum[1 + k], st.occ_max[1 + k]) = self.lanes[k].fifo.occupancy(now);
             (st.occ_sum[1 + nl + k], st.occ_max[1 + nl + k]) = self.pix_fifos[k].occupancy(now);
         }
