@@ -12,7 +12,6 @@
 
 use super::edge_walker::pixel_bounds;
 use super::fifo::Pipe;
-use super::setup::{napping, rest};
 use super::{Ctx, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
 use crate::hw::timing::Dispatch as Policy;
 use crate::shade::setup::TriSetup;
@@ -183,7 +182,7 @@ impl Dispatcher {
         front: &mut [u64; 4],
         walkers: &mut [[u64; 8]],
     ) {
-        if napping::<FF>(cx, front[0]) {
+        if cx.napping::<FF>(front[0]) {
             return;
         }
         let now = cx.now;
@@ -192,12 +191,12 @@ impl Dispatcher {
             let Some(s) = input.ready(now) else {
                 let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                rest::<FF>(cx, &mut front[0], w);
+                cx.rest::<FF>(&mut front[0], w);
                 return;
             };
             if !cx.sb.can_alloc() {
                 cx.put(&mut self.st, self.stat, ST_ORDER);
-                rest::<FF>(cx, &mut front[0], u64::MAX);
+                cx.rest::<FF>(&mut front[0], u64::MAX);
                 return;
             }
             cx.fire(self.stat);
@@ -215,7 +214,7 @@ impl Dispatcher {
             // Nothing can be sent this cycle (the loop below would send nothing).
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {
-                rest::<FF>(cx, &mut front[0], u64::MAX);
+                cx.rest::<FF>(&mut front[0], u64::MAX);
             }
             return;
         }
@@ -249,7 +248,7 @@ impl Dispatcher {
         } else {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {
-                rest::<FF>(cx, &mut front[0], u64::MAX);
+                cx.rest::<FF>(&mut front[0], u64::MAX);
             }
         }
     }

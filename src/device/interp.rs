@@ -16,8 +16,7 @@ use super::fifo::Pipe;
 use super::math::Math;
 use super::normalizer::{Slots, SpanSlot};
 use super::{
-    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL,
-    ST_RESOURCE,
+    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback};
@@ -63,28 +62,6 @@ fn tap_span(cx: &mut Ctx, t: &SpanTok, lane: u16) {
         v[10 + k] = planes[k].gx as i128;
     }
     cx.tap(super::Tap::InterpIn, lane, &v);
-}
-
-/// Records the tick's handshake on the interpolator's input: [`Ctx::fire`] without its
-/// once-per-cycle test, since each path of a tick that moves hands shakes exactly once (a span
-/// taken and its first pixel issued in one cycle are one handshake) and the unit owns its
-/// statistics slot.
-#[inline(always)]
-fn handshake(cx: &mut Ctx, i: usize, now: u64) {
-    let u = &mut cx.units[i & (MAX_UNITS - 1)];
-    u.fire_at = now + 1;
-    u.fires += 1;
-    cx.moved = true;
-}
-
-/// A tick that moved nothing: the interpolator naps until `w`, its earliest timer (after
-/// `now`, or never), which a fast-forward jump also reads.
-#[inline(always)]
-fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut [u64; 8], i: usize, w: u64) {
-    nap[i] = if cx.every { 0 } else { w };
-    if FF {
-        cx.wake(w);
-    }
 }
 
 /// How the current span's pixels are formed.
@@ -236,13 +213,13 @@ impl Interp {
             let (st, w) = self.taken_state(clk, input, now);
             let w = w.min(clk.next_issue);
             cx.put(&mut self.st, self.stat, st);
-            rest::<FF>(cx, nap, i, w);
+            cx.rest::<FF>(&mut nap[i], w);
             return Ok(());
         }
         if !self.active {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                rest::<FF>(cx, nap, i, u64::MAX);
+                cx.rest::<FF>(&mut nap[i], u64::MAX);
                 return Ok(());
             }
             if !self.start::<FF>(cx, input, m, lane, nap, i, now) {
@@ -250,14 +227,14 @@ impl Interp {
             }
             // Taken (the sequencer woken): stream its first pixel.
             if self.pipe.is_full() {
-                handshake(cx, self.stat, now);
+                cx.handshake(self.stat, now);
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
         } else if self.pipe.is_full() {
             // Only the normaliser stage's take from the full pipe changes this.
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            rest::<FF>(cx, nap, i, u64::MAX);
+            cx.rest::<FF>(&mut nap[i], u64::MAX);
             return Ok(());
         }
         // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
@@ -286,7 +263,7 @@ impl Interp {
             head => {
                 let w = head.map_or(u64::MAX, |h| h.0);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                rest::<FF>(cx, nap, i, w);
+                cx.rest::<FF>(&mut nap[i], w);
                 return false;
             }
         };
@@ -300,7 +277,7 @@ impl Interp {
         }
         if xl > xr {
             input.pop();
-            handshake(cx, self.stat, now);
+            cx.handshake(self.stat, now);
             // An item's empty last row: the item is done.
             if last {
                 cx.sb.slot_mut(seq).items -= 1;
@@ -400,7 +377,7 @@ impl Interp {
         }
         self.pixels += 1;
         let c = &self.cur;
-        handshake(cx, self.stat, now);
+        cx.handshake(self.stat, now);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
         if c.fast {

@@ -11,30 +11,10 @@
 use super::fifo::Pipe;
 use super::math::Math;
 use super::{
-    Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, MAX_UNITS, ST_BUSY, ST_IDLE,
-    ST_OUT_FULL, ST_RESOURCE,
+    Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
+    ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
-
-/// Records a handshake on stage `i`'s input: [`Ctx::fire`] without its once-per-cycle test,
-/// since a stage ticks once per cycle, takes at most one pixel and owns its statistics slot.
-#[inline(always)]
-fn handshake(cx: &mut Ctx, i: usize, now: u64) {
-    let u = &mut cx.units[i & (MAX_UNITS - 1)];
-    u.fire_at = now + 1;
-    u.fires += 1;
-    cx.moved = true;
-}
-
-/// A tick without a take: the stage naps until `w`, its earliest timer (after `now`, or
-/// never), which a fast-forward jump also reads.
-#[inline(always)]
-fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut [u64; 8], i: usize, w: u64) {
-    nap[i] = if cx.every { 0 } else { w };
-    if FF {
-        cx.wake(w);
-    }
-}
 
 /// A take by the stage in slot `i` that moved a pixel due at `ready` into its output: it
 /// ticks again next cycle, the upstream stage reads only whether its output is full and the
@@ -227,13 +207,13 @@ impl PixStage {
                     None => own_wake,
                 };
                 cx.put(&mut self.st, self.stat, own);
-                rest::<FF>(cx, nap, i, w);
+                cx.rest::<FF>(&mut nap[i], w);
                 return Ok(());
             }
         };
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            rest::<FF>(cx, nap, i, own_wake);
+            cx.rest::<FF>(&mut nap[i], own_wake);
             return Ok(());
         }
         let up_full = input.is_full();
@@ -246,7 +226,7 @@ impl PixStage {
                 }
             }
             self.pipe.push_from(now, input);
-            handshake(cx, self.stat, now);
+            cx.handshake(self.stat, now);
             cx.put(&mut self.st, self.stat, own);
             took(nap, i, up_full, out_empty, now);
             return Ok(());
@@ -265,7 +245,7 @@ impl PixStage {
                 ST_RESOURCE
             };
             cx.put(&mut self.st, self.stat, s);
-            rest::<FF>(cx, nap, i, w);
+            cx.rest::<FF>(&mut nap[i], w);
             return Ok(());
         }
         let ready = clk.issue(now, me);
@@ -335,7 +315,7 @@ impl PixStage {
         if cx.debug.is_some() {
             self.debug_event(cx, lane);
         }
-        handshake(cx, self.stat, now);
+        cx.handshake(self.stat, now);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         Ok(())
     }

@@ -421,11 +421,7 @@ impl Memos {
                     px: (i32::MAX, i32::MIN),
                     na: [0; 3],
                     nb: [0; 3],
-                    plan: ZPlan {
-                        levels: 0,
-                        fallback: None,
-                        recips: [0; MAX_LEVELS + 1],
-                    },
+                    plan: ZPlan::default(),
                     tally: KernelTally::default(),
                     pc: PlanCounts::default(),
                 };

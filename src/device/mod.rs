@@ -291,6 +291,40 @@ impl Ctx<'_> {
         self.moved = true;
     }
 
+    /// Records the handshake of unit `i`, which hands shakes at most once per cycle and owns its
+    /// statistics slot: [`Ctx::fire`] without its once-per-cycle test.
+    #[inline(always)]
+    pub fn handshake(&mut self, i: usize, now: u64) {
+        let u = &mut self.units[i & (MAX_UNITS - 1)];
+        u.fire_at = now + 1;
+        u.fires += 1;
+        self.moved = true;
+    }
+
+    /// A tick that moved nothing and changed none of the unit's port levels: the unit naps
+    /// (`nap`, its slot of a nap table) until `w`, its earliest timer (after `now`, or never),
+    /// which a fast-forward jump (`FF`) also reads. Every unit ticking every cycle never naps.
+    #[inline(always)]
+    pub fn rest<const FF: bool>(&mut self, nap: &mut u64, w: u64) {
+        *nap = if self.every { 0 } else { w };
+        if FF {
+            self.wake(w);
+        }
+    }
+
+    /// True when a unit's nap `nap` still holds at `now` (its tick would repeat the last one);
+    /// only a fast-forward jump reads the wake-up.
+    #[inline(always)]
+    pub fn napping<const FF: bool>(&mut self, nap: u64) -> bool {
+        if self.now < nap {
+            if FF {
+                self.wake(nap);
+            }
+            return true;
+        }
+        false
+    }
+
     /// Records progress without a handshake.
     #[inline]
     pub fn progress(&mut self) {

@@ -49,11 +49,7 @@ impl Slots {
         let slot = SpanSlot {
             na: [0; 3],
             nb: [0; 3],
-            plan: ZPlan {
-                levels: 0,
-                fallback: None,
-                recips: [0; MAX_LEVELS + 1],
-            },
+            plan: ZPlan::default(),
             nodes: vec![[0; 3]; max_nodes],
         };
         Slots {
@@ -89,16 +85,6 @@ struct Phase {
     unit: u8,
     count: u32,
     chain: bool,
-}
-
-/// A tick that moved nothing and changed no port: the sequencer (slot 5) naps until `w`,
-/// its earliest timer (after `now`, or never), which a fast-forward jump also reads.
-#[inline(always)]
-fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut [u64; 8], w: u64) {
-    nap[5] = if cx.every { 0 } else { w };
-    if FF {
-        cx.wake(w);
-    }
 }
 
 /// The z-recurrence sequencer of one lane.
@@ -197,13 +183,13 @@ impl ZnormSeq {
         if self.cur.is_none() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                rest::<FF>(cx, nap, u64::MAX);
+                cx.rest::<FF>(&mut nap[5], u64::MAX);
                 return Ok(());
             }
         } else if now < self.wait {
             // Waiting for a previous result (or the last one) with the next step known.
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            rest::<FF>(cx, nap, self.wait);
+            cx.rest::<FF>(&mut nap[5], self.wait);
             return Ok(());
         }
         self.tick_full::<FF>(cx, clocks, input, m, lane, nap, now)
@@ -228,7 +214,7 @@ impl ZnormSeq {
                 // (The fast path saw a head: it is still on its way.)
                 let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                rest::<FF>(cx, nap, w);
+                cx.rest::<FF>(&mut nap[5], w);
                 return Ok(());
             };
             // Only the fields that decide are read before the token moves.
@@ -237,7 +223,7 @@ impl ZnormSeq {
                 && cx.sb.slot(h.seq).setup.class == Class::Phong;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-                rest::<FF>(cx, nap, u64::MAX);
+                cx.rest::<FF>(&mut nap[5], u64::MAX);
                 return Ok(());
             }
             cx.fire(self.stat);
@@ -297,7 +283,7 @@ impl ZnormSeq {
             if now < self.dep_ready {
                 // (Moved or not, the nap is the same: the wait.)
                 cx.put(&mut self.st, self.stat, ST_BUSY);
-                rest::<FF>(cx, nap, self.dep_ready);
+                cx.rest::<FF>(&mut nap[5], self.dep_ready);
                 return Ok(());
             }
             let ph = &mut self.ph;
@@ -321,7 +307,7 @@ impl ZnormSeq {
                     }
                     nap[5] = 0;
                 } else {
-                    rest::<FF>(cx, nap, w);
+                    cx.rest::<FF>(&mut nap[5], w);
                 }
                 return Ok(());
             }
@@ -349,12 +335,12 @@ impl ZnormSeq {
         self.wait = self.done_at;
         if now < self.done_at {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            rest::<FF>(cx, nap, self.done_at);
+            cx.rest::<FF>(&mut nap[5], self.done_at);
             return Ok(());
         }
         if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            rest::<FF>(cx, nap, u64::MAX);
+            cx.rest::<FF>(&mut nap[5], u64::MAX);
             return Ok(());
         }
         if let Some(t) = self.cur.take() {

@@ -75,30 +75,6 @@ pub fn class_code(c: Class) -> i128 {
     }
 }
 
-/// A front unit's tick (dispatch, setup, vertex lighting: slots 0, 1, 2 of the loop's front
-/// nap table) that moved nothing and changed none of its port levels: the unit naps until
-/// `w`, its earliest timer (after `now`, or never), which a fast-forward jump also reads.
-#[inline(always)]
-pub(super) fn rest<const FF: bool>(cx: &mut Ctx, nap: &mut u64, w: u64) {
-    *nap = if cx.every { 0 } else { w };
-    if FF {
-        cx.wake(w);
-    }
-}
-
-/// True when a front unit's nap `nap` still holds at `cx.now` (its tick would repeat the
-/// last one); only a fast-forward jump reads the wake-up.
-#[inline(always)]
-pub(super) fn napping<const FF: bool>(cx: &mut Ctx, nap: u64) -> bool {
-    if cx.now < nap {
-        if FF {
-            cx.wake(nap);
-        }
-        return true;
-    }
-    false
-}
-
 /// The vertex-lighting unit.
 #[derive(Debug, Clone)]
 pub struct VertexLight {
@@ -140,24 +116,24 @@ impl VertexLight {
         input: &mut Fifo<u32>,
         front: &mut [u64; 4],
     ) {
-        if napping::<FF>(cx, front[2]) {
+        if cx.napping::<FF>(front[2]) {
             return;
         }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            rest::<FF>(cx, &mut front[2], clk.next_issue);
+            cx.rest::<FF>(&mut front[2], clk.next_issue);
             return;
         }
         if input.is_empty() {
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            rest::<FF>(cx, &mut front[2], u64::MAX);
+            cx.rest::<FF>(&mut front[2], u64::MAX);
             return;
         }
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            rest::<FF>(cx, &mut front[2], u64::MAX);
+            cx.rest::<FF>(&mut front[2], u64::MAX);
             return;
         }
         let t = input.pop(cx.now);
@@ -240,25 +216,25 @@ impl Setup {
         sub_bits: u32,
         front: &mut [u64; 4],
     ) -> Result<(), OverflowError> {
-        if napping::<FF>(cx, front[1]) {
+        if cx.napping::<FF>(front[1]) {
             return Ok(());
         }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            rest::<FF>(cx, &mut front[1], clk.next_issue);
+            cx.rest::<FF>(&mut front[1], clk.next_issue);
             return Ok(());
         }
         let Some(&i) = input.ready(now) else {
             let w = input.pending(now).unwrap_or(u64::MAX);
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            rest::<FF>(cx, &mut front[1], w);
+            cx.rest::<FF>(&mut front[1], w);
             return Ok(());
         };
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            rest::<FF>(cx, &mut front[1], u64::MAX);
+            cx.rest::<FF>(&mut front[1], u64::MAX);
             return Ok(());
         }
         self.start(cx, clocks, input, i, tris, sub_bits)?;

@@ -38,8 +38,8 @@ pub enum Fallback {
     DepthLimit,
 }
 
-/// The recurrence's plan for one span.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The recurrence's plan for one span (the default: no levels, no fallback, no reciprocals).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ZPlan {
     /// Levels of bisection (0: plain lerp between the ends).
     pub levels: u32,
