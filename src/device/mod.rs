@@ -643,6 +643,12 @@ impl<'s> Device<'s> {
         let depth = DepthUnit::new(ps, u.depth_test.latency, u.depth_test.interval);
         let blank = setup::blank_setup();
         let n = screen.width as usize * screen.height as usize;
+        // Every framebuffer plane is written here, before the first cycle: a zeroed plane from
+        // the allocator is only mapped on its first write, which would put the page faults
+        // inside the cycle loop (the other planes are filled with non-zero values anyway).
+        // `black_box` keeps the fill from being folded into the zeroed allocation.
+        let mut writer_cycle = std::hint::black_box(vec![0u64; n]);
+        writer_cycle.fill(0);
         Device {
             screen,
             dev: dev.clone(),
@@ -665,7 +671,7 @@ impl<'s> Device<'s> {
                 color: vec![scene.background; n],
                 depth: vec![u32::MAX; n],
                 writer_lane: vec![u8::MAX; n],
-                writer_cycle: vec![0; n],
+                writer_cycle,
             },
         }
     }
