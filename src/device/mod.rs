@@ -590,6 +590,7 @@ impl<'s> Device<'s> {
             );
             let seq = ZnormSeq::new(
                 [no, zl, zn],
+                s_zl.is_none() && s_zn.is_none(),
                 stat(format!("lane{l}.znorm_seq")),
                 screen.width,
             );

@@ -109,6 +109,9 @@ pub struct ZnormSeq {
     wait: u64,
     /// Clocks of the normaliser, level and node units.
     pub clocks: [usize; 3],
+    /// The level and node units are this lane's own (no other sequencer issues on them):
+    /// their phases issue in one tick (see [`ZnormSeq::issue_excl`]).
+    excl: bool,
     /// Statistics slot.
     pub stat: usize,
     /// The state last set (a copy of the statistics' record: a repeat costs one compare).
@@ -122,8 +125,9 @@ pub struct ZnormSeq {
 }
 
 impl ZnormSeq {
-    /// A sequencer; `width` bounds the span length and so the node count.
-    pub fn new(clocks: [usize; 3], stat: usize, width: u32) -> ZnormSeq {
+    /// A sequencer; `width` bounds the span length and so the node count; `excl`: nothing
+    /// but this sequencer issues on the level and node clocks.
+    pub fn new(clocks: [usize; 3], excl: bool, stat: usize, width: u32) -> ZnormSeq {
         let k = znorm::max_levels(width.max(1));
         ZnormSeq {
             slots: Slots::new((1usize << k) + 1),
@@ -136,6 +140,7 @@ impl ZnormSeq {
             done_at: 0,
             wait: 0,
             clocks,
+            excl,
             stat,
             st: 0,
             out: Pipe::new(SLOTS),
@@ -321,7 +326,13 @@ impl ZnormSeq {
             self.wait = if ph.count != 0 {
                 self.dep_ready
             } else if self.phase < self.nphases {
-                0
+                if self.excl {
+                    // The per-operation path would load the next phase next cycle.
+                    self.issue_excl(clocks, now + 1);
+                    self.done_at
+                } else {
+                    0
+                }
             } else {
                 self.done_at
             };
@@ -356,6 +367,33 @@ impl ZnormSeq {
         cx.put(&mut self.st, self.stat, ST_BUSY);
         nap[5] = 0;
         Ok(())
+    }
+
+    /// Issues every phase left, all on units only this sequencer issues on, in one tick: the
+    /// schedule (issue cycles, results, the clocks' `next_issue`/`owner`, the counts) the
+    /// per-operation path gives, with nobody else to see a clock before its last issue and
+    /// the state `BUSY` throughout either way. `load` is the cycle the next phase would load
+    /// at (one after the previous phase's last issue). A phase's first operation issues when
+    /// the previous phases' results are in and its clock is free; the others follow at the
+    /// clock's interval, or, chained, at max(latency, interval) after their predecessor.
+    #[inline(always)]
+    fn issue_excl(&mut self, clocks: &mut [Clock], mut load: u64) {
+        let me = self.stat as u16;
+        for ph in &self.phases[self.phase..self.nphases] {
+            let clk = &mut clocks[ph.clock];
+            let (lat, int) = (clk.latency as u64, clk.interval as u64);
+            let t0 = load.max(self.done_at).max(clk.next_issue);
+            let step = if ph.chain { lat.max(int) } else { int };
+            let last = t0 + (ph.count as u64 - 1) * step;
+            clk.next_issue = last + int;
+            clk.owner = me;
+            self.ops[ph.unit as usize] += ph.count as u64;
+            // Every result of the phase is ready by the last one's (latencies are equal).
+            self.done_at = self.done_at.max(last + lat);
+            load = last + 1;
+        }
+        self.phase = self.nphases;
+        self.dep_ready = self.done_at;
     }
 
     /// The functional work for the held span and its micro-operation schedule.
