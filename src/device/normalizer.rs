@@ -8,6 +8,12 @@
 //! previous one). A lane that shades part of a row repeats this work: the cost of midline
 //! subdivision for M3, visible in cycles.
 //!
+//! Operations issue one per tick, except where the level and node units are this lane's own
+//! (`per_lane: true`): then every level and node operation of a span issues in the tick of
+//! the last end normalisation, each at the cycle the one-at-a-time rule gives
+//! (`ZnormSeq::issue_excl`). The normaliser is shared with the lane's normaliser pixel
+//! stage, so the end normalisations always issue one at a time.
+//!
 //! Unit timings: `normalizer`, `znorm_level`, `znorm_node` from the device file; ports
 //! `span_in` (from the edge walker) and `span_out` (to the interpolator). Other spans pass
 //! through in one cycle.
@@ -110,7 +116,7 @@ pub struct ZnormSeq {
     /// Clocks of the normaliser, level and node units.
     pub clocks: [usize; 3],
     /// The level and node units are this lane's own (no other sequencer issues on them):
-    /// their phases issue in one tick (see [`ZnormSeq::issue_excl`]).
+    /// their phases issue in one tick (see `ZnormSeq::issue_excl`).
     excl: bool,
     /// Statistics slot.
     pub stat: usize,
