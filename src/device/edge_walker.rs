@@ -12,6 +12,7 @@
 //! quotient and remainder that a row step advances with two adds and a compare.
 
 use super::fifo::{Fifo, Pipe};
+use super::math::Math;
 use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
 use crate::shade::{Class, Normalize};
 
@@ -290,6 +291,112 @@ pub fn walk_rows(
     }
 }
 
+/// A walk's attribute accumulators in one width: i64 where the triangle's proof holds (the
+/// same bits as i128 at a fraction of the cost), else i128.
+#[derive(Debug, Clone, Copy, Default)]
+struct Accs<T> {
+    /// Attribute accumulators at (xref, y): depth, then three colour or normal components
+    /// (zero with zero gradients for a flat triangle, which has depth only).
+    acc: [T; 4],
+    /// Parent normal accumulators at (pxref, y).
+    pacc: [T; 3],
+    /// Per-row steps, widened once per item (a row adds them with no sign extension).
+    gy: [T; 4],
+}
+
+/// An accumulator width.
+trait Acc: Copy {
+    /// The exact value (which fits, for i64, where the triangle's proof holds).
+    fn of(v: i128) -> Self;
+    /// `self + g·d`: wrapping in i64, exact where every value the walk reaches fits.
+    fn mac(self, g: i64, d: i64) -> Self;
+    /// `self + g`.
+    fn add(self, g: Self) -> Self;
+    /// The value, widened for the span token.
+    fn wide(self) -> i128;
+}
+
+impl Acc for i64 {
+    #[inline(always)]
+    fn of(v: i128) -> i64 {
+        v as i64
+    }
+    #[inline(always)]
+    fn mac(self, g: i64, d: i64) -> i64 {
+        self.wrapping_add(g.wrapping_mul(d))
+    }
+    #[inline(always)]
+    fn add(self, g: i64) -> i64 {
+        self.wrapping_add(g)
+    }
+    #[inline(always)]
+    fn wide(self) -> i128 {
+        self as i128
+    }
+}
+
+impl Acc for i128 {
+    #[inline(always)]
+    fn of(v: i128) -> i128 {
+        v
+    }
+    #[inline(always)]
+    fn mac(self, g: i64, d: i64) -> i128 {
+        self + g as i128 * d as i128
+    }
+    #[inline(always)]
+    fn add(self, g: i128) -> i128 {
+        self + g
+    }
+    #[inline(always)]
+    fn wide(self) -> i128 {
+        self
+    }
+}
+
+impl<T: Acc> Accs<T> {
+    /// Loads the item's first-row values and row steps.
+    #[inline(always)]
+    fn load(&mut self, acc: [i128; 4], gy: [i64; 4], has_p: bool) {
+        self.acc = acc.map(T::of);
+        self.gy = gy.map(|g| T::of(g as i128));
+        if has_p {
+            self.pacc = [self.acc[1], self.acc[2], self.acc[3]];
+        }
+    }
+
+    /// Moves the accumulators `d` pixels along the row (the parent's `pd`, when `has_p`), and
+    /// returns the span token's start values.
+    #[inline(always)]
+    fn span(&mut self, gx: &[i64; 4], d: i64, pd: i64, has_p: bool) -> ([i128; 4], [i128; 3]) {
+        for i in 0..4 {
+            self.acc[i] = self.acc[i].mac(gx[i], d);
+        }
+        let start = self.acc.map(T::wide);
+        if has_p {
+            for i in 0..3 {
+                self.pacc[i] = self.pacc[i].mac(gx[i + 1], pd);
+            }
+            (start, self.pacc.map(T::wide))
+        } else {
+            (start, [start[1], start[2], start[3]])
+        }
+    }
+
+    /// Steps to the next row.
+    #[inline(always)]
+    fn next_row(&mut self, has_p: bool) {
+        for i in 0..4 {
+            self.acc[i] = self.acc[i].add(self.gy[i]);
+        }
+        if has_p {
+            for i in 0..3 {
+                self.pacc[i] = self.pacc[i].add(self.gy[i + 1]);
+            }
+        }
+    }
+}
+
 /// The walk of the current item, kept in place between items (valid while
 /// [`EdgeWalker::busy`]): a start overwrites every field a row reads.
 #[derive(Debug, Clone, Copy, Default)]
@@ -300,16 +407,14 @@ struct Current {
     /// `has_p`.
     pwalk: TriWalk,
     has_p: bool,
-    /// Attribute accumulators at (xref, y): depth, then three colour or normal components
-    /// (zero with zero gradients for a flat triangle, which has depth only).
-    acc: [i128; 4],
+    /// The accumulators are `w` (the triangle's planes are not proven to fit an i64 over its
+    /// box), else `n`.
+    wide: bool,
+    n: Accs<i64>,
+    w: Accs<i128>,
     xref: i64,
-    /// Parent normal accumulators at (pxref, y).
-    pacc: [i128; 3],
     pxref: i64,
     gx: [i64; 4],
-    /// Per-row steps, widened once per item (a row adds them with no sign extension).
-    gy: [i128; 4],
 }
 
 /// Edge-walker unit of one lane.
@@ -367,6 +472,7 @@ impl EdgeWalker {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Fifo<WorkItem>,
+        m: &Math,
         nap: &mut [u64; 8],
         now: u64,
     ) -> bool {
@@ -402,7 +508,7 @@ impl EdgeWalker {
             return false;
         }
         let took = !self.busy;
-        self.tick_full(cx, clocks, input, nap, now);
+        self.tick_full(cx, clocks, input, m, nap, now);
         took
     }
 
@@ -415,12 +521,13 @@ impl EdgeWalker {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Fifo<WorkItem>,
+        m: &Math,
         nap: &mut [u64; 8],
         now: u64,
     ) {
         nap[6] = 0;
         if !self.busy {
-            self.start(cx, input.front());
+            self.start(cx, m, input.front());
             input.pop(now);
             self.items += 1;
             if self.out.is_full() {
@@ -457,46 +564,49 @@ impl EdgeWalker {
 
     /// Loads `item` into `cur` in place: its first row's edges and accumulators, and the
     /// parent's edges on that row when the z-recurrence needs the parent's spans.
-    fn start(&mut self, cx: &Ctx, item: &WorkItem) {
+    fn start(&mut self, cx: &mut Ctx, m: &Math, item: &WorkItem) {
         let slot = cx.sb.slot(item.seq);
         let s = &slot.setup;
         let b = pixel_bounds(&item.v, item.bits, cx.width, cx.height);
+        // The parent's clipped box, as dispatch computed it for the scoreboard: it holds
+        // every item's box (a piece lies inside its parent).
+        let pb = slot.bbox;
+        // The interpolator's proof (memoised by sequence number, over the same box): every
+        // plane value the walk reaches (at pixels of the box) has |v| < 2^62, so the i64
+        // accumulators and their moves (differences of two of them) are exact.
+        let narrow = m.tri_in_range(cx.memos, item.seq, s, pb);
         let c = &mut self.cur;
         self.busy = true;
         c.seq = item.seq;
         c.walk = TriWalk::start(&item.v, item.bits, b, b.2);
         let a = s.geom.anchor;
         let depth = &s.depth;
-        c.acc[0] = depth.eval(a, b.0, b.2);
-        c.gx[0] = depth.gx;
-        c.gy[0] = depth.gy as i128;
+        let mut acc = [depth.eval(a, b.0, b.2), 0, 0, 0];
+        let mut gy = [depth.gy, 0, 0, 0];
+        c.gx = [depth.gx, 0, 0, 0];
         let attrs = match s.class {
             Class::Flat => None,
             Class::Gouraud => Some(&s.color),
             Class::Phong => Some(&s.normal),
         };
-        match attrs {
-            Some(pl) => {
-                for (i, p) in pl.iter().enumerate() {
-                    c.acc[i + 1] = p.eval(a, b.0, b.2);
-                    c.gx[i + 1] = p.gx;
-                    c.gy[i + 1] = p.gy as i128;
-                }
-            }
-            None => {
-                c.acc[1..].fill(0);
-                c.gx[1..].fill(0);
-                c.gy[1..].fill(0);
+        if let Some(pl) = attrs {
+            for (i, p) in pl.iter().enumerate() {
+                acc[i + 1] = p.eval(a, b.0, b.2);
+                c.gx[i + 1] = p.gx;
+                gy[i + 1] = p.gy;
             }
         }
         c.xref = b.0;
         let sub = item.bits != s.geom.sub_bits;
         c.has_p = s.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm && sub;
+        c.wide = !narrow;
+        if c.wide {
+            c.w.load(acc, gy, c.has_p);
+        } else {
+            c.n.load(acc, gy, c.has_p);
+        }
         if c.has_p {
-            // The parent's clipped box, as dispatch computed it for the scoreboard.
-            let pb = slot.bbox;
             c.pwalk = TriWalk::start(&s.geom.v, s.geom.sub_bits, pb, b.2);
-            c.pacc = [c.acc[1], c.acc[2], c.acc[3]];
             c.pxref = b.0;
         }
     }
@@ -512,20 +622,19 @@ impl EdgeWalker {
         let last = y >= c.walk.y_end;
         if lo <= hi {
             let d = lo - c.xref;
-            for i in 0..4 {
-                c.acc[i] += c.gx[i] as i128 * d as i128;
-            }
             c.xref = lo;
-            let (pxl, pxr, pstart) = if c.has_p {
+            let (pxl, pxr, pd) = if c.has_p {
                 let (plo, phi) = c.pwalk.span();
                 let pd = plo - c.pxref;
-                for i in 0..3 {
-                    c.pacc[i] += c.gx[i + 1] as i128 * pd as i128;
-                }
                 c.pxref = plo;
-                (plo as i32, phi as i32, c.pacc)
+                (plo, phi, pd)
             } else {
-                (lo as i32, hi as i32, [c.acc[1], c.acc[2], c.acc[3]])
+                (lo, hi, 0)
+            };
+            let (start, pstart) = if c.wide {
+                c.w.span(&c.gx, d, pd, c.has_p)
+            } else {
+                c.n.span(&c.gx, d, pd, c.has_p)
             };
             self.out.push(
                 ready,
@@ -535,9 +644,9 @@ impl EdgeWalker {
                     xl: lo as i32,
                     xr: hi as i32,
                     last,
-                    start: c.acc,
-                    pxl,
-                    pxr,
+                    start,
+                    pxl: pxl as i32,
+                    pxr: pxr as i32,
                     pstart,
                     slot: 0,
                 },
@@ -565,14 +674,13 @@ impl EdgeWalker {
             return;
         }
         c.walk.next_row();
-        for i in 0..4 {
-            c.acc[i] += c.gy[i];
-        }
         if c.has_p {
             c.pwalk.next_row();
-            for i in 0..3 {
-                c.pacc[i] += c.gy[i + 1];
-            }
+        }
+        if c.wide {
+            c.w.next_row(c.has_p);
+        } else {
+            c.n.next_row(c.has_p);
         }
     }
 }
