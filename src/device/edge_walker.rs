@@ -369,8 +369,8 @@ impl<T: Acc> Accs<T> {
     /// returns the span token's start values.
     #[inline(always)]
     fn span(&mut self, gx: &[i64; 4], d: i64, pd: i64, has_p: bool) -> ([i128; 4], [i128; 3]) {
-        for i in 0..4 {
-            self.acc[i] = self.acc[i].mac(gx[i], d);
+        for (a, &g) in self.acc.iter_mut().zip(gx) {
+            *a = a.mac(g, d);
         }
         let start = self.acc.map(T::wide);
         if has_p {
