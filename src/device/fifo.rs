@@ -139,8 +139,10 @@ impl<T: Copy + Default> Fifo<T> {
 #[derive(Debug, Clone)]
 pub struct Pipe<T: Copy + Default> {
     /// A ring of (leaving cycle, token) whose size is a power of two ≥ `cap`, so an index
-    /// wraps with one AND (every token moves through a pipeline: this is the hot ring).
-    buf: Vec<(u64, T)>,
+    /// wraps with one AND (every token moves through a pipeline: this is the hot ring). Its
+    /// length is `mask + 1` from [`Pipe::new`] on (never resized), so a masked index is in
+    /// bounds by construction and [`Pipe::slot`] reads it without a bounds check.
+    buf: Box<[(u64, T)]>,
     mask: usize,
     cap: usize,
     head: usize,
@@ -153,12 +155,31 @@ impl<T: Copy + Default> Pipe<T> {
         let cap = cap.max(1);
         let size = cap.next_power_of_two();
         Pipe {
-            buf: vec![(0, T::default()); size],
+            buf: vec![(0, T::default()); size].into_boxed_slice(),
             mask: size - 1,
             cap,
             head: 0,
             len: 0,
         }
+    }
+
+    /// The slot at ring position `i & mask` (every index wraps here, so none is out of range).
+    #[inline(always)]
+    fn slot(&self, i: usize) -> &(u64, T) {
+        let i = i & self.mask;
+        debug_assert!(i < self.buf.len());
+        // SAFETY: `buf.len() == mask + 1` (set in `new`, the box is never replaced or
+        // resized), so `i & mask < buf.len()`.
+        unsafe { self.buf.get_unchecked(i) }
+    }
+
+    /// The slot at ring position `i & mask`, mutable.
+    #[inline(always)]
+    fn slot_mut(&mut self, i: usize) -> &mut (u64, T) {
+        let i = i & self.mask;
+        debug_assert!(i < self.buf.len());
+        // SAFETY: as in `slot`.
+        unsafe { self.buf.get_unchecked_mut(i) }
     }
 
     /// Pipeline registers for latency `lat` and interval `ii`: enough to keep it streaming.
@@ -188,8 +209,7 @@ impl<T: Copy + Default> Pipe<T> {
     #[inline]
     pub fn push(&mut self, ready: u64, t: T) {
         debug_assert!(!self.is_full());
-        let i = (self.head + self.len) & self.mask;
-        self.buf[i] = (ready, t);
+        *self.slot_mut(self.head + self.len) = (ready, t);
         self.len += 1;
     }
 
@@ -198,11 +218,10 @@ impl<T: Copy + Default> Pipe<T> {
     #[inline]
     pub fn push_from(&mut self, ready: u64, src: &mut Pipe<T>) {
         debug_assert!(!self.is_full() && !src.is_empty());
-        let i = (self.head + self.len) & self.mask;
         // Field by field: the token goes from slot to slot without a copy on the stack.
-        let slot = &mut self.buf[i];
+        let slot = self.slot_mut(self.head + self.len);
         slot.0 = ready;
-        slot.1 = src.buf[src.head].1;
+        slot.1 = src.slot(src.head).1;
         self.len += 1;
         src.head = (src.head + 1) & src.mask;
         src.len -= 1;
@@ -213,15 +232,14 @@ impl<T: Copy + Default> Pipe<T> {
     #[inline]
     pub fn back_mut(&mut self) -> &mut T {
         debug_assert!(!self.is_empty());
-        let i = (self.head + self.len - 1) & self.mask;
-        &mut self.buf[i].1
+        &mut self.slot_mut(self.head + self.len - 1).1
     }
 
     /// The head, if its time has come at `now`.
     #[inline]
     pub fn ready(&self, now: u64) -> Option<&T> {
         if self.len != 0 {
-            let (r, t) = &self.buf[self.head];
+            let (r, t) = self.slot(self.head);
             if *r <= now {
                 return Some(t);
             }
@@ -235,7 +253,7 @@ impl<T: Copy + Default> Pipe<T> {
         if self.len == 0 {
             None
         } else {
-            Some(&self.buf[self.head])
+            Some(self.slot(self.head))
         }
     }
 
@@ -243,7 +261,7 @@ impl<T: Copy + Default> Pipe<T> {
     #[inline]
     pub fn pop(&mut self) -> T {
         debug_assert!(!self.is_empty());
-        let t = self.buf[self.head].1;
+        let t = self.slot(self.head).1;
         self.head = (self.head + 1) & self.mask;
         self.len -= 1;
         t
