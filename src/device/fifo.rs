@@ -9,7 +9,12 @@
 /// level after a push is that cycle's final level and the maximum is taken there.
 #[derive(Debug, Clone)]
 pub struct Fifo<T: Copy + Default> {
-    buf: Vec<T>,
+    /// A ring whose size is a power of two ≥ `cap`, so an index wraps with one AND (no
+    /// compare and branch). Its length is `mask + 1` from [`Fifo::new`] on (never resized),
+    /// so a masked index is in bounds by construction ([`Fifo::at`]).
+    buf: Box<[T]>,
+    mask: usize,
+    cap: usize,
     head: usize,
     len: usize,
     /// Σ over cycles before `since` of the end-of-cycle level.
@@ -23,14 +28,37 @@ pub struct Fifo<T: Copy + Default> {
 impl<T: Copy + Default> Fifo<T> {
     /// An empty FIFO of `cap` ≥ 1 entries.
     pub fn new(cap: usize) -> Fifo<T> {
+        let cap = cap.max(1);
+        let size = cap.next_power_of_two();
         Fifo {
-            buf: vec![T::default(); cap.max(1)],
+            buf: vec![T::default(); size].into_boxed_slice(),
+            mask: size - 1,
+            cap,
             head: 0,
             len: 0,
             occ: 0,
             since: 0,
             max: 0,
         }
+    }
+
+    /// The entry at ring position `i & mask` (every index wraps here, so none is out of range).
+    #[inline(always)]
+    fn at(&self, i: usize) -> &T {
+        let i = i & self.mask;
+        debug_assert!(i < self.buf.len());
+        // SAFETY: `buf.len() == mask + 1` (set in `new`, the box is never replaced or
+        // resized), so `i & mask < buf.len()`.
+        unsafe { self.buf.get_unchecked(i) }
+    }
+
+    /// The entry at ring position `i & mask`, mutable.
+    #[inline(always)]
+    fn at_mut(&mut self, i: usize) -> &mut T {
+        let i = i & self.mask;
+        debug_assert!(i < self.buf.len());
+        // SAFETY: as in `at`.
+        unsafe { self.buf.get_unchecked_mut(i) }
     }
 
     /// Counts the level held since the last change up to cycle `now` (exclusive).
@@ -49,7 +77,7 @@ impl<T: Copy + Default> Fifo<T> {
     /// Capacity in entries.
     #[inline]
     pub fn cap(&self) -> usize {
-        self.buf.len()
+        self.cap
     }
 
     /// Entries held.
@@ -67,7 +95,7 @@ impl<T: Copy + Default> Fifo<T> {
     /// True when no entry is free (ready low).
     #[inline]
     pub fn is_full(&self) -> bool {
-        self.len == self.buf.len()
+        self.len == self.cap
     }
 
     /// Appends `t` at cycle `now`; the caller checked `!is_full()`.
@@ -75,11 +103,7 @@ impl<T: Copy + Default> Fifo<T> {
     pub fn push(&mut self, now: u64, t: T) {
         debug_assert!(!self.is_full());
         self.account(now);
-        let mut i = self.head + self.len;
-        if i >= self.buf.len() {
-            i -= self.buf.len();
-        }
-        self.buf[i] = t;
+        *self.at_mut(self.head + self.len) = t;
         self.len += 1;
         self.max = self.max.max(self.len as u32);
     }
@@ -88,14 +112,14 @@ impl<T: Copy + Default> Fifo<T> {
     #[inline]
     pub fn front(&self) -> &T {
         debug_assert!(!self.is_empty());
-        &self.buf[self.head]
+        self.at(self.head)
     }
 
     /// The oldest entry, mutable.
     #[inline]
     pub fn front_mut(&mut self) -> &mut T {
         debug_assert!(!self.is_empty());
-        &mut self.buf[self.head]
+        self.at_mut(self.head)
     }
 
     /// Removes and returns the oldest entry at cycle `now`; the caller checked `!is_empty()`.
@@ -103,33 +127,22 @@ impl<T: Copy + Default> Fifo<T> {
     pub fn pop(&mut self, now: u64) -> T {
         debug_assert!(!self.is_empty());
         self.account(now);
-        let t = self.buf[self.head];
-        self.head += 1;
-        if self.head == self.buf.len() {
-            self.head = 0;
-        }
+        let t = *self.at(self.head);
+        self.head = (self.head + 1) & self.mask;
         self.len -= 1;
         t
     }
 
-    /// The `i`-th oldest entry (0 = front).
+    /// The `i`-th oldest entry (0 = front); the caller checked `i < len()`.
     #[inline]
     pub fn get(&self, i: usize) -> &T {
-        let mut j = self.head + i;
-        if j >= self.buf.len() {
-            j -= self.buf.len();
-        }
-        &self.buf[j]
+        self.at(self.head + i)
     }
 
     /// The `i`-th oldest entry, mutable.
     #[inline]
     pub fn get_mut(&mut self, i: usize) -> &mut T {
-        let mut j = self.head + i;
-        if j >= self.buf.len() {
-            j -= self.buf.len();
-        }
-        &mut self.buf[j]
+        self.at_mut(self.head + i)
     }
 }
 
