@@ -18,14 +18,15 @@ use crate::fixed::OverflowError;
 
 /// A take by the stage in slot `i` that moved a pixel due at `ready` into its output: it
 /// ticks again next cycle, the upstream stage reads only whether its output is full and the
-/// downstream stage only its input's head (the pow stage's reader, slot 0, never naps).
+/// downstream reader (a stage, or the pixel-FIFO writer in slot 0) only its input's head, so
+/// a push into an empty output brings the reader's nap forward to `ready`.
 #[inline(always)]
 fn took(nap: &mut [u64; 8], i: usize, up_full: bool, out_empty: bool, ready: u64) {
     nap[i] = 0;
     if up_full {
         nap[i + 1] = 0;
     }
-    if i > 1 && out_empty && ready < nap[i - 1] {
+    if out_empty && ready < nap[i - 1] {
         nap[i - 1] = ready;
     }
 }
@@ -147,6 +148,17 @@ impl PixStage {
         }
     }
 
+    /// ST_IDLE / ST_BUSY by the stage's own interval (mirrored in `busy_until`), and the
+    /// interval's end while it runs (`u64::MAX` otherwise).
+    #[inline(always)]
+    fn own(&self, now: u64) -> (u8, u64) {
+        let busy = now < self.busy_until;
+        (
+            busy as u8 * ST_BUSY + !busy as u8 * ST_IDLE,
+            if busy { self.busy_until } else { u64::MAX },
+        )
+    }
+
     /// Records the upstream unit's output word for the pixel this stage takes.
     fn tap_taken(&self, cx: &mut Ctx, p: &Pix, lane: u16) {
         let tap = match self.kind {
@@ -164,8 +176,8 @@ impl PixStage {
     /// take the head of `input` if it is ready and this stage can accept it. The stage's port
     /// levels change only by a take, which is also its only move, so a take clears its own
     /// nap, wakes the upstream stage (slot `i + 1`) only from a full input and brings the
-    /// downstream stage's nap (slot `i − 1`; none for the pow stage in slot 1, whose reader
-    /// never naps) forward to the new head's leaving cycle only if its output was empty; a
+    /// downstream reader's nap (slot `i − 1`: for the pow stage in slot 1, the pixel-FIFO
+    /// writer's) forward to the new head's leaving cycle only if its output was empty; a
     /// tick without a take naps until its earliest timer. `kind` is this stage's
     /// [`PixStage::kind`], given by the call site as a constant so that each inlined tick
     /// holds only its own stage's datapath and flag tests; `FF` is the loop's fast-forward.
@@ -193,25 +205,20 @@ impl PixStage {
             }
             return Ok(());
         }
-        // ST_IDLE / ST_BUSY by the stage's own interval (mirrored in `busy_until`).
-        let own_busy = now < self.busy_until;
-        let own = own_busy as u8 * ST_BUSY + !own_busy as u8 * ST_IDLE;
-        // Every timer noted lies after `now`: the interval's end, a head's leaving cycle, a
-        // busy clock's next issue.
-        let own_wake = if own_busy { self.busy_until } else { u64::MAX };
-        let flags = match input.head() {
-            Some(&(r, ref h)) if r <= now => h.flags,
-            head => {
-                let w = match head {
-                    Some(&(r, _)) => r.min(own_wake),
-                    None => own_wake,
-                };
-                cx.put(&mut self.st, self.stat, own);
-                cx.rest::<FF>(&mut nap[i], w);
-                return Ok(());
-            }
+        // The head's leaving cycle and flags (`u64::MAX` for an empty input: never ready).
+        let (r, flags) = match input.head() {
+            Some(&(r, ref h)) => (r, h.flags),
+            None => (u64::MAX, 0),
         };
+        if r > now {
+            // Every timer noted lies after `now`: the head's leaving cycle, the interval's end.
+            let (own, own_wake) = self.own(now);
+            cx.put(&mut self.st, self.stat, own);
+            cx.rest::<FF>(&mut nap[i], r.min(own_wake));
+            return Ok(());
+        }
         if self.pipe.is_full() {
+            let (_, own_wake) = self.own(now);
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             cx.rest::<FF>(&mut nap[i], own_wake);
             return Ok(());
@@ -227,6 +234,7 @@ impl PixStage {
             }
             self.pipe.push_from(now, input);
             cx.handshake(self.stat, now);
+            let (own, _) = self.own(now);
             cx.put(&mut self.st, self.stat, own);
             took(nap, i, up_full, out_empty, now);
             return Ok(());
@@ -238,6 +246,7 @@ impl PixStage {
         let ci = if lerp { self.lerp_clock } else { self.clock };
         let clk = &mut clocks[ci];
         if !clk.free(now) {
+            let (_, own_wake) = self.own(now);
             let w = clk.next_issue.min(own_wake);
             let s = if clk.owner == me {
                 ST_BUSY

@@ -716,7 +716,7 @@ impl<'s> Device<'s> {
         for p in opts.probes.iter_mut() {
             p.start(&self.names, &fifo_names, nl);
         }
-        // Per lane: pixel-FIFO writer (slot 0, never napping), pow, lighting, normaliser,
+        // Per lane: pixel-FIFO writer (slot 0), pow, lighting, normaliser,
         // interpolator, sequencer, edge walker (downstream to upstream; slot 7 is spare);
         // then dispatch, setup, vertex lighting.
         let mut naps = vec![[0u64; 8]; nl];
@@ -784,29 +784,35 @@ impl<'s> Device<'s> {
                 let lu = l as u16;
                 let nap = &mut naps[l];
                 let pf = &mut self.pix_fifos[l];
-                // The pixel-FIFO writer ticks every cycle: its tick is two compares, cheaper
-                // than a nap's bookkeeping.
+                // The pixel-FIFO writer naps in slot 0 until the pow stage's head leaves (its
+                // leaving cycle, `u64::MAX` for an empty pipe: the pow stage's push into its
+                // empty pipe brings it forward); blocked by a full pixel FIFO it tries again
+                // every cycle.
                 {
                     let pow = &mut lane.stages[2].pipe;
-                    if let Some(&p) = pow.ready(now) {
+                    if now >= nap[0] {
                         if !pf.is_full() {
-                            // The pow stage reads only whether its output is full.
-                            let was_full = pow.is_full();
-                            pow.pop();
-                            if cx.want_transfers && p.flags & F_POW != 0 {
-                                lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
-                            }
-                            pf.push(now, p);
-                            cx.progress();
-                            if was_full {
-                                // The pow stage's output has room again.
-                                nap[1] = 0;
+                            match pow.head() {
+                                Some(&(r, _)) if r <= now => {
+                                    // The pow stage reads only whether its output is full.
+                                    let was_full = pow.is_full();
+                                    let p = pow.pop();
+                                    if cx.want_transfers && p.flags & F_POW != 0 {
+                                        lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
+                                    }
+                                    pf.push(now, p);
+                                    cx.progress();
+                                    if was_full {
+                                        // The pow stage's output has room again.
+                                        nap[1] = 0;
+                                    }
+                                    nap[0] = pow.head().map_or(u64::MAX, |h| h.0);
+                                }
+                                h => nap[0] = h.map_or(u64::MAX, |h| h.0),
                             }
                         }
                     } else if FF {
-                        if let Some(t) = pow.pending(now) {
-                            cx.wake(t);
-                        }
+                        cx.wake(nap[0]);
                     }
                 }
                 let [s0, s1, s2] = &mut lane.stages;
