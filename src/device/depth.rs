@@ -43,7 +43,8 @@ pub struct SbSlot {
 impl SbSlot {
     #[inline]
     fn finished(&self) -> bool {
-        self.dispatched && self.items == 0 && self.frags == 0
+        // One test, not three: the head entry's finishing is rare, its fields' values are not.
+        self.dispatched & ((self.items | self.frags) == 0)
     }
 }
 
@@ -314,6 +315,9 @@ pub struct DepthUnit {
     /// issue order is ready order: retirement looks at the front only, and an idle unit
     /// costs one compare.
     inflight: Flights,
+    /// The front write's leaving cycle (`u64::MAX`: none in flight), so that a cycle without
+    /// a retirement costs one compare.
+    next_retire: u64,
     rr: usize,
     /// Ports (bit `p`) whose state may not be idle: a port outside it and outside
     /// `in_interval` holds state idle and is free, so a cycle that offers it nothing leaves
@@ -330,9 +334,9 @@ pub struct DepthUnit {
 }
 
 /// One fragment in a write port's pipeline.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct Flight {
-    /// The cycle it leaves the pipeline.
+    /// The cycle it leaves the pipeline (`u64::MAX` in a free entry).
     ready: u64,
     /// Its triangle (all a retiring write needs, so the pipeline holds no pixel token).
     seq: u32,
@@ -407,10 +411,17 @@ impl DepthUnit {
             lat,
             ii,
             inflight: Flights {
-                buf: vec![Flight::default(); cap],
+                buf: vec![
+                    Flight {
+                        ready: u64::MAX,
+                        seq: 0
+                    };
+                    cap
+                ],
                 head: 0,
                 len: 0,
             },
+            next_retire: u64::MAX,
             rr: 0,
             unsettled: all,
             tested: 0,
@@ -425,8 +436,11 @@ impl DepthUnit {
     pub fn tick(&mut self, cx: &mut Ctx, fifos: &mut [Fifo<Pix>], fb: &mut Framebuffer) {
         let now = cx.now;
         // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
-        if self.inflight.len != 0 {
+        if now >= self.next_retire {
             self.retire_writes(cx);
+        } else {
+            // What `Ctx::wake` does for a later cycle (or none: `u64::MAX`), without a branch.
+            cx.wake_at = cx.wake_at.min(self.next_retire);
         }
         if cx.sb.retire() {
             cx.progress();
@@ -512,7 +526,11 @@ impl DepthUnit {
                     writer_cycle[idx] = now;
                     self.writes += 1;
                 }
-                self.inflight.push(now + self.lat as u64, seq);
+                let ready = now + self.lat as u64;
+                self.inflight.push(ready, seq);
+                // The front leaves first (one latency): a push moves the cached time only
+                // into an empty ring.
+                self.next_retire = self.next_retire.min(ready);
                 cx.fire(pt.stat);
                 cx.put(&mut pt.held, pt.stat, ST_BUSY);
             }
@@ -551,29 +569,22 @@ impl DepthUnit {
         let q = &mut self.inflight;
         let mask = q.buf.len() - 1;
         // Consecutive writes of one triangle are counted off together.
-        let (mut seq, mut k) = (0u32, 0u32);
+        // Called when the front's time has come: at least one write leaves. A free entry
+        // reads as never ready (`u64::MAX`), so the loop's one exit test also ends it at an
+        // empty ring; each write counts itself off (no branch on a change of triangle).
         loop {
             let e = q.buf[q.head];
             if e.ready > now {
+                self.next_retire = e.ready;
                 cx.wake(e.ready);
                 break;
             }
+            q.buf[q.head].ready = u64::MAX;
             q.head = (q.head + 1) & mask;
             q.len -= 1;
-            if e.seq != seq && k != 0 {
-                cx.sb.slot_mut(seq).frags -= k;
-                k = 0;
-            }
-            seq = e.seq;
-            k += 1;
-            if q.len == 0 {
-                break;
-            }
+            cx.sb.slot_mut(e.seq).frags -= 1;
         }
-        if k != 0 {
-            cx.sb.slot_mut(seq).frags -= k;
-            cx.progress();
-        }
+        cx.progress();
     }
 
     /// The transfer taps and the followed pixel's event of one tested fragment.
