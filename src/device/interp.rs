@@ -95,12 +95,15 @@ struct Cur {
     /// The triangle is proven in range ([`Math::tri_in_range`]): values step in `v64`
     /// and round with no clamp.
     fast: bool,
+    /// `xr` when its end frees a span slot (z-recurrence) or finishes its item (`last`),
+    /// else `i32::MAX` (no end work: one compare finds the ends that have some).
+    xr_work: i32,
 }
 
 /// The interpolator unit of one lane.
 #[derive(Debug, Clone)]
 pub struct Interp {
-    active: bool,
+    /// The span being interpolated, if `x ≤ cur.xr` (a span's end needs no flag of its own).
     cur: Cur,
     x: i32,
     vals: [i128; 4],
@@ -128,8 +131,12 @@ impl Interp {
     /// An interpolator with its pipeline.
     pub fn new(clock: usize, stat: usize, lat: u32, ii: u32) -> Interp {
         Interp {
-            active: false,
-            cur: Cur::default(),
+            // No span: `x` past `xr`.
+            cur: Cur {
+                xr: -1,
+                xr_work: i32::MAX,
+                ..Cur::default()
+            },
             x: 0,
             vals: [0; 4],
             gx: [0; 4],
@@ -146,7 +153,13 @@ impl Interp {
     }
     /// True when it holds a span.
     pub fn active(&self) -> bool {
-        self.active
+        self.holds()
+    }
+
+    /// True when it holds a span (the next pixel lies in it).
+    #[inline(always)]
+    fn holds(&self) -> bool {
+        self.x <= self.cur.xr
     }
 
     /// The state while the unit's issue port is taken, with the earliest timer besides the
@@ -155,7 +168,7 @@ impl Interp {
     #[inline]
     fn taken_state(&self, clk: &Clock, input: &Pipe<SpanTok>, now: u64) -> (u8, u64) {
         let mut w = u64::MAX;
-        if !self.active {
+        if !self.holds() {
             // A span arriving while the port is taken changes `idle` to `stalled_resource`.
             if let Some(r) = input.pending(now) {
                 w = r;
@@ -163,7 +176,7 @@ impl Interp {
         }
         let st = if clk.owner == self.stat as u16 {
             ST_BUSY
-        } else if !self.active && input.ready(now).is_none() {
+        } else if !self.holds() && input.ready(now).is_none() {
             ST_IDLE
         } else if self.pipe.is_full() {
             ST_OUT_FULL
@@ -216,7 +229,7 @@ impl Interp {
             cx.rest::<FF>(&mut nap[i], w);
             return Ok(());
         }
-        if !self.active {
+        if !self.holds() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
                 cx.rest::<FF>(&mut nap[i], u64::MAX);
@@ -339,8 +352,12 @@ impl Interp {
             mode,
             ub: m.dp.func.formats.znorm_u.frac(),
             fast,
+            xr_work: if last | (mode == Mode::PhongZnorm) {
+                xr
+            } else {
+                i32::MAX
+            },
         };
-        self.active = true;
         true
     }
 
@@ -391,7 +408,9 @@ impl Interp {
                 self.vals[i] += self.gx[i];
             }
         }
-        if self.x > c.xr {
+        // A span ends by `x` passing `xr` (no flag to clear); only an end with work (a span
+        // slot to free, an item done) branches.
+        if self.x > c.xr_work {
             if c.mode == Mode::PhongZnorm {
                 slots.free();
                 nap[i + 1] = 0;
@@ -399,7 +418,6 @@ impl Interp {
             if c.last {
                 cx.sb.slot_mut(c.seq).items -= 1;
             }
-            self.active = false;
         }
         Ok(())
     }
