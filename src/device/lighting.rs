@@ -26,9 +26,16 @@ fn took(nap: &mut [u64; 8], i: usize, up_full: bool, out_empty: bool, ready: u64
     if up_full {
         nap[i + 1] = 0;
     }
-    if out_empty && ready < nap[i - 1] {
-        nap[i - 1] = ready;
-    }
+    // A select, not a branch: whether the output was empty depends on the pixel stream.
+    let wake = if out_empty { ready } else { u64::MAX };
+    nap[i - 1] = nap[i - 1].min(wake);
+}
+
+/// The leaving cycle of `pipe`'s head (`u64::MAX` for an empty pipe: never ready), read
+/// through a selected pointer (a cmov and one load, not a branch on the pixel stream).
+#[inline(always)]
+pub fn head_at(pipe: &Pipe<Pix>) -> u64 {
+    *pipe.head().map(|h| &h.0).unwrap_or(&u64::MAX)
 }
 
 /// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).

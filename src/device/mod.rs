@@ -813,9 +813,9 @@ impl<'s> Device<'s> {
                                         // The pow stage's output has room again.
                                         nap[1] = 0;
                                     }
-                                    nap[0] = pow.head().map_or(u64::MAX, |h| h.0);
+                                    nap[0] = lighting::head_at(pow);
                                 }
-                                h => nap[0] = h.map_or(u64::MAX, |h| h.0),
+                                _ => nap[0] = lighting::head_at(pow),
                             }
                         }
                     } else if FF {
