@@ -51,27 +51,22 @@ impl EdgeDda {
         let bias = top_left as i64 - 1;
         let cy = py * one + half;
         let c = dx * (cy - a.1) - dy * (half - a.0) + bias;
-        let (kind, q, r, k, sq, sr) = if dy == 0 {
-            (2, c, 0, 1, dx * one, 0)
-        } else if dy < 0 {
-            // k = −dy·2^bits > 0: lower bound ceil(−c / k).
-            let k = -dy * one;
-            let (q, r) = floor_div_rem(-c + k - 1, k);
-            let (sq, sr) = floor_div_rem(-dx, -dy);
-            (0, q, r, k, sq, sr * one)
-        } else {
-            let kk = dy * one;
-            let (q, r) = floor_div_rem(c, kk);
-            let (sq, sr) = floor_div_rem(dx, dy);
-            (1, q, r, kk, sq, sr * one)
-        };
+        // The kinds as masks (the third edge's kind follows no pattern a predictor could
+        // learn): a horizontal edge divides by one, `q = c` and a step of `dx·2^bits`.
+        let sm = dy >> 63;
+        let hz = (dy == 0) as i64;
+        let ady = dy.abs() | hz;
+        let k = (dy.abs() << bits) | hz;
+        // dy < 0: k = −dy·2^bits > 0, lower bound ceil(−c / k); dy > 0: floor(c / k).
+        let (q, r) = floor_div_rem((c ^ sm) - sm + ((k - 1) & sm), k);
+        let (sq, sr) = floor_div_rem(((dx ^ sm) - sm) << (bits & (hz as u32).wrapping_neg()), ady);
         EdgeDda {
-            kind,
+            kind: (1 + sm + hz) as u8,
             q,
             r,
             k,
             sq1: sq + 1,
-            srk: sr - k,
+            srk: sr * one - k,
         }
     }
 
