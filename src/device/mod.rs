@@ -511,6 +511,14 @@ pub struct Device<'s> {
     fb: Framebuffer,
 }
 
+/// A plane of `n` copies of `v`, every page of it written (so mapped) now.
+fn written_plane<T: Copy>(v: T, n: usize) -> Vec<T> {
+    // `black_box` hides that a zero-filled allocation is already zero, so the fill is kept.
+    let mut p = std::hint::black_box(vec![v; n]);
+    p.fill(v);
+    p
+}
+
 impl<'s> Device<'s> {
     /// Builds every unit from the device file.
     pub fn new(
@@ -644,12 +652,11 @@ impl<'s> Device<'s> {
         let depth = DepthUnit::new(ps, u.depth_test.latency, u.depth_test.interval);
         let blank = setup::blank_setup();
         let n = screen.width as usize * screen.height as usize;
-        // Every framebuffer plane is written here, before the first cycle: a zeroed plane from
-        // the allocator is only mapped on its first write, which would put the page faults
-        // inside the cycle loop (the other planes are filled with non-zero values anyway).
-        // `black_box` keeps the fill from being folded into the zeroed allocation.
-        let mut writer_cycle = std::hint::black_box(vec![0u64; n]);
-        writer_cycle.fill(0);
+        // Every framebuffer plane is written here, before the first cycle: a plane of zeros
+        // (a black background, the writer cycles) comes from the allocator unmapped, and its
+        // page faults would otherwise land inside the cycle loop, one per 4 KB first written.
+        let color = written_plane(scene.background, n);
+        let writer_cycle = written_plane(0u64, n);
         Device {
             screen,
             dev: dev.clone(),
@@ -669,7 +676,7 @@ impl<'s> Device<'s> {
             sb: Scoreboard::new(SCOREBOARD, blank),
             fb: Framebuffer {
                 width: screen.width,
-                color: vec![scene.background; n],
+                color,
                 depth: vec![u32::MAX; n],
                 writer_lane: vec![u8::MAX; n],
                 writer_cycle,
@@ -756,6 +763,8 @@ impl<'s> Device<'s> {
             every: opts.tick_every_unit,
         };
         let ntris = self.screen.tris.len();
+        // Lane priority for shared units rotates with the cycle: `now % nl`.
+        let mut rot = 0usize;
         loop {
             // Done: every triangle fed and every unit drained (the scoreboard empties last).
             if self.next_tri == ntris
@@ -784,8 +793,8 @@ impl<'s> Device<'s> {
                 front[0] = 0;
             }
             // Rotate lane priority for shared units.
-            let l0 = (now % nl as u64) as usize;
-            let mut l = l0;
+            // (`rot` is `now % nl`, kept by the loop: no division per cycle.)
+            let mut l = rot;
             for _ in 0..nl {
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
@@ -992,6 +1001,15 @@ impl<'s> Device<'s> {
                 last_progress = now;
             }
             now += repeat;
+            rot = if repeat == 1 {
+                if rot + 1 == nl {
+                    0
+                } else {
+                    rot + 1
+                }
+            } else {
+                (now % nl as u64) as usize
+            };
             if !moved && now - last_progress >= watchdog {
                 let units = self
                     .names
