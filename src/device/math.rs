@@ -712,6 +712,93 @@ impl Math {
         self.node_checked(l, r, w)
     }
 
+    /// A span's nodes by [`Math::node`], level by level (`recips[level]` the level's
+    /// reciprocal, `levels ≥ 1`, ends `nodes[0]` and `nodes[2^levels]` set): at each level
+    /// the odd multiples of its step that pieces `j0..=j1` need ([`znorm::needed_nodes`]),
+    /// in increasing order; `counts[level]` gets how many. The left parent of a node is the
+    /// right parent of the one before, so it stays in registers, and the unit's constants
+    /// are loaded once per span.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn span_nodes(
+        &mut self,
+        nodes: &mut [[i64; 3]],
+        recips: &[i64; MAX_LEVELS + 1],
+        levels: u32,
+        j0: usize,
+        j1: usize,
+        counts: &mut [u32; MAX_LEVELS + 1],
+    ) -> Result<(), OverflowError> {
+        let n = 1usize << levels;
+        let op = self.node_op;
+        let mut fast = 0u64;
+        let mut ie = 0u64;
+        let mut res = Ok(());
+        for level in 1..=levels {
+            let step = 1usize << (levels - level);
+            let w = recips[level as usize];
+            let (first, last) = znorm::needed_nodes(j0, j1, step, n);
+            let mut count = 0u32;
+            if first <= last {
+                let mut left = nodes[first - step];
+                let mut pos = first;
+                while pos <= last {
+                    let right = nodes[pos + step];
+                    let mut ok = op.is_some();
+                    let mut e = 0u64;
+                    let out = match &op {
+                        Some(op) => [
+                            op.apply(
+                                left[0].wrapping_add(right[0]).wrapping_mul(w),
+                                &mut ok,
+                                &mut e,
+                            ),
+                            op.apply(
+                                left[1].wrapping_add(right[1]).wrapping_mul(w),
+                                &mut ok,
+                                &mut e,
+                            ),
+                            op.apply(
+                                left[2].wrapping_add(right[2]).wrapping_mul(w),
+                                &mut ok,
+                                &mut e,
+                            ),
+                        ],
+                        None => [0; 3],
+                    };
+                    nodes[pos] = if ok {
+                        fast += 1;
+                        ie += e;
+                        out
+                    } else {
+                        // The pending counts first: an error leaves them as the per-node
+                        // path did.
+                        self.znode.ops += 3 * fast;
+                        self.znode.inexact += ie;
+                        (fast, ie) = (0, 0);
+                        match self.node_checked(left, right, w) {
+                            Ok(v) => v,
+                            Err(err) => {
+                                res = Err(err);
+                                break;
+                            }
+                        }
+                    };
+                    left = right;
+                    count += 1;
+                    pos += 2 * step;
+                }
+            }
+            counts[level as usize] = count;
+            if res.is_err() {
+                break;
+            }
+        }
+        self.znode.ops += 3 * fast;
+        self.znode.inexact += ie;
+        res
+    }
+
     #[cold]
     #[inline(never)]
     fn node_checked(

@@ -492,17 +492,16 @@ impl ZnormSeq {
         let (j0, _, _) = znorm::param((t.xl - t.pxl) as u32, len, k, ub);
         let (j1, rem1, _) = znorm::param((t.xr - t.pxl) as u32, len, k, ub);
         let j1 = (j1 as usize + (rem1 > 0) as usize).min(n);
-        for level in 1..=k {
-            let step = 1usize << (k - level);
-            let w = slot.plan.recips[level as usize];
-            let (first, last) = znorm::needed_nodes(j0 as usize, j1, step, n);
-            let mut pos = first;
-            let mut count = 0;
-            while pos <= last {
-                slot.nodes[pos] = m.node(slot.nodes[pos - step], slot.nodes[pos + step], w)?;
-                count += 1;
-                pos += 2 * step;
-            }
+        let mut counts = [0u32; MAX_LEVELS + 1];
+        m.span_nodes(
+            &mut slot.nodes,
+            &slot.plan.recips,
+            k,
+            j0 as usize,
+            j1,
+            &mut counts,
+        )?;
+        for &count in &counts[1..=k as usize] {
             if count != 0 {
                 self.phases[self.nphases] = Phase {
                     clock: cnode,
