@@ -131,15 +131,21 @@ impl EdgeDda {
     }
 }
 
-/// `(floor(n / d), n mod d)` for `d > 0`: one division.
+/// `(floor(n / d), n mod d)` for `d > 0`: one unsigned division.
+///
+/// For `n < 0`, `!n = −n − 1 ≥ 0` and `floor(n / d) = !floor(!n / d)`, with remainder
+/// `d − 1 − (!n mod d)`: the dividend is never negative, so the compiler's 32-bit division
+/// path (taken when both operands fit 32 bits) does not hinge on the dividend's sign, which
+/// follows no pattern a predictor could learn.
 #[inline(always)]
 fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
-    // `d > 0` already: the clamp (no change) lets the compiler drop the checks for a zero
-    // divisor and for `i64::MIN / −1`.
+    // `d > 0` already: the clamp (no change) lets the compiler drop the check for a zero
+    // divisor.
     let d = d.max(1);
-    let (q, r) = (n / d, n % d);
-    let m = r >> 63;
-    (q + m, r + (d & m))
+    let s = n >> 63;
+    let (t, du) = ((n ^ s) as u64, d as u64);
+    let (q, r) = ((t / du) as i64, (t % du) as i64);
+    (q ^ s, (r ^ s) + (d & s))
 }
 
 /// Pixel bounding box of a triangle clipped to the viewport: (x_lo, x_hi, y_lo, y_hi),
