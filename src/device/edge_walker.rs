@@ -13,7 +13,9 @@
 
 use super::fifo::{Fifo, Pipe};
 use super::math::Math;
-use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
+use super::{
+    Clock, Ctx, Fault, SpanTok, WorkItem, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+};
 use crate::shade::{Class, Normalize};
 
 /// One edge's exact per-row bound.
@@ -537,8 +539,16 @@ impl EdgeWalker {
             }
         }
         let ready = clocks[self.clock].issue(now, self.stat as u16);
-        cx.put(&mut self.st, self.stat, ST_BUSY);
-        cx.fire(self.stat);
+        // `busy`, set without a test (half of the issues follow another state, in no
+        // pattern a predictor could learn): closing the held state's run at `now` also when
+        // it is `busy` already leaves every total as it was.
+        let u = &mut cx.units[self.stat & (MAX_UNITS - 1)];
+        u.acc[(u.state & 7) as usize] += now - u.since;
+        u.since = now;
+        u.state = ST_BUSY;
+        self.st = ST_BUSY;
+        // The walker's slot is its own and it takes or issues once per cycle.
+        cx.handshake(self.stat, now);
         let was_empty = self.out.is_empty();
         self.emit_row(cx, ready);
         // The sequencer reads only its input's head: a new head wakes it when it leaves.
