@@ -317,6 +317,8 @@ trait Acc: Copy {
     fn add(self, g: Self) -> Self;
     /// The value, widened for the span token.
     fn wide(self) -> i128;
+    /// The walk's accumulators of this width.
+    fn pick<'a>(n: &'a mut Accs<i64>, w: &'a mut Accs<i128>) -> &'a mut Accs<Self>;
 }
 
 impl Acc for i64 {
@@ -336,6 +338,10 @@ impl Acc for i64 {
     fn wide(self) -> i128 {
         self as i128
     }
+    #[inline(always)]
+    fn pick<'a>(n: &'a mut Accs<i64>, _: &'a mut Accs<i128>) -> &'a mut Accs<i64> {
+        n
+    }
 }
 
 impl Acc for i128 {
@@ -354,6 +360,10 @@ impl Acc for i128 {
     #[inline(always)]
     fn wide(self) -> i128 {
         self
+    }
+    #[inline(always)]
+    fn pick<'a>(_: &'a mut Accs<i64>, w: &'a mut Accs<i128>) -> &'a mut Accs<i128> {
+        w
     }
 }
 
@@ -622,7 +632,21 @@ impl EdgeWalker {
         }
     }
 
+    /// Walks one row of the current item, its two per-item flags tested once.
     fn emit_row(&mut self, cx: &mut Ctx, ready: u64) {
+        // The flags vary from item to item (and from lane to lane in the shared code): one
+        // test per row, not one per use.
+        match (self.cur.wide, self.cur.has_p) {
+            (false, false) => self.emit_row_as::<i64, false>(cx, ready),
+            (false, true) => self.emit_row_as::<i64, true>(cx, ready),
+            (true, false) => self.emit_row_as::<i128, false>(cx, ready),
+            (true, true) => self.emit_row_as::<i128, true>(cx, ready),
+        }
+    }
+
+    /// [`EdgeWalker::emit_row`] for accumulators of width `T` and `P` = `has_p`.
+    #[inline(always)]
+    fn emit_row_as<T: Acc, const P: bool>(&mut self, cx: &mut Ctx, ready: u64) {
         self.rows += 1;
         let c = &mut self.cur;
         let (mut lo, hi) = c.walk.span();
@@ -634,7 +658,7 @@ impl EdgeWalker {
         if lo <= hi {
             let d = lo - c.xref;
             c.xref = lo;
-            let (pxl, pxr, pd) = if c.has_p {
+            let (pxl, pxr, pd) = if P {
                 let (plo, phi) = c.pwalk.span();
                 let pd = plo - c.pxref;
                 c.pxref = plo;
@@ -642,11 +666,7 @@ impl EdgeWalker {
             } else {
                 (lo, hi, 0)
             };
-            let (start, pstart) = if c.wide {
-                c.w.span(&c.gx, d, pd, c.has_p)
-            } else {
-                c.n.span(&c.gx, d, pd, c.has_p)
-            };
+            let (start, pstart) = T::pick(&mut c.n, &mut c.w).span(&c.gx, d, pd, P);
             self.out.push(
                 ready,
                 SpanTok {
@@ -685,13 +705,9 @@ impl EdgeWalker {
             return;
         }
         c.walk.next_row();
-        if c.has_p {
+        if P {
             c.pwalk.next_row();
         }
-        if c.wide {
-            c.w.next_row(c.has_p);
-        } else {
-            c.n.next_row(c.has_p);
-        }
+        T::pick(&mut c.n, &mut c.w).next_row(P);
     }
 }
