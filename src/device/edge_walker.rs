@@ -13,7 +13,9 @@
 
 use super::fifo::{Fifo, Pipe};
 use super::math::Math;
-use super::{Clock, Ctx, Fault, SpanTok, WorkItem, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
+use super::{
+    Clock, Ctx, Fault, SpanTok, WorkItem, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+};
 use crate::shade::{Class, Normalize};
 
 /// One edge's exact per-row bound.
@@ -131,15 +133,21 @@ impl EdgeDda {
     }
 }
 
-/// `(floor(n / d), n mod d)` for `d > 0`: one division.
+/// `(floor(n / d), n mod d)` for `d > 0`: one unsigned division.
+///
+/// For `n < 0`, `!n = −n − 1 ≥ 0` and `floor(n / d) = !floor(!n / d)`, with remainder
+/// `d − 1 − (!n mod d)`: the dividend is never negative, so the compiler's 32-bit division
+/// path (taken when both operands fit 32 bits) does not hinge on the dividend's sign, which
+/// follows no pattern a predictor could learn.
 #[inline(always)]
 fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
-    // `d > 0` already: the clamp (no change) lets the compiler drop the checks for a zero
-    // divisor and for `i64::MIN / −1`.
+    // `d > 0` already: the clamp (no change) lets the compiler drop the check for a zero
+    // divisor.
     let d = d.max(1);
-    let (q, r) = (n / d, n % d);
-    let m = r >> 63;
-    (q + m, r + (d & m))
+    let s = n >> 63;
+    let (t, du) = ((n ^ s) as u64, d as u64);
+    let (q, r) = ((t / du) as i64, (t % du) as i64);
+    (q ^ s, (r ^ s) + (d & s))
 }
 
 /// Pixel bounding box of a triangle clipped to the viewport: (x_lo, x_hi, y_lo, y_hi),
@@ -309,6 +317,8 @@ trait Acc: Copy {
     fn add(self, g: Self) -> Self;
     /// The value, widened for the span token.
     fn wide(self) -> i128;
+    /// The walk's accumulators of this width.
+    fn pick<'a>(n: &'a mut Accs<i64>, w: &'a mut Accs<i128>) -> &'a mut Accs<Self>;
 }
 
 impl Acc for i64 {
@@ -328,6 +338,10 @@ impl Acc for i64 {
     fn wide(self) -> i128 {
         self as i128
     }
+    #[inline(always)]
+    fn pick<'a>(n: &'a mut Accs<i64>, _: &'a mut Accs<i128>) -> &'a mut Accs<i64> {
+        n
+    }
 }
 
 impl Acc for i128 {
@@ -346,6 +360,10 @@ impl Acc for i128 {
     #[inline(always)]
     fn wide(self) -> i128 {
         self
+    }
+    #[inline(always)]
+    fn pick<'a>(_: &'a mut Accs<i64>, w: &'a mut Accs<i128>) -> &'a mut Accs<i128> {
+        w
     }
 }
 
@@ -531,8 +549,16 @@ impl EdgeWalker {
             }
         }
         let ready = clocks[self.clock].issue(now, self.stat as u16);
-        cx.put(&mut self.st, self.stat, ST_BUSY);
-        cx.fire(self.stat);
+        // `busy`, set without a test (half of the issues follow another state, in no
+        // pattern a predictor could learn): closing the held state's run at `now` also when
+        // it is `busy` already leaves every total as it was.
+        let u = &mut cx.units[self.stat & (MAX_UNITS - 1)];
+        u.acc[(u.state & 7) as usize] += now - u.since;
+        u.since = now;
+        u.state = ST_BUSY;
+        self.st = ST_BUSY;
+        // The walker's slot is its own and it takes or issues once per cycle.
+        cx.handshake(self.stat, now);
         let was_empty = self.out.is_empty();
         self.emit_row(cx, ready);
         // The sequencer reads only its input's head: a new head wakes it when it leaves.
@@ -606,7 +632,21 @@ impl EdgeWalker {
         }
     }
 
+    /// Walks one row of the current item, its two per-item flags tested once.
     fn emit_row(&mut self, cx: &mut Ctx, ready: u64) {
+        // The flags vary from item to item (and from lane to lane in the shared code): one
+        // test per row, not one per use.
+        match (self.cur.wide, self.cur.has_p) {
+            (false, false) => self.emit_row_as::<i64, false>(cx, ready),
+            (false, true) => self.emit_row_as::<i64, true>(cx, ready),
+            (true, false) => self.emit_row_as::<i128, false>(cx, ready),
+            (true, true) => self.emit_row_as::<i128, true>(cx, ready),
+        }
+    }
+
+    /// [`EdgeWalker::emit_row`] for accumulators of width `T` and `P` = `has_p`.
+    #[inline(always)]
+    fn emit_row_as<T: Acc, const P: bool>(&mut self, cx: &mut Ctx, ready: u64) {
         self.rows += 1;
         let c = &mut self.cur;
         let (mut lo, hi) = c.walk.span();
@@ -618,7 +658,7 @@ impl EdgeWalker {
         if lo <= hi {
             let d = lo - c.xref;
             c.xref = lo;
-            let (pxl, pxr, pd) = if c.has_p {
+            let (pxl, pxr, pd) = if P {
                 let (plo, phi) = c.pwalk.span();
                 let pd = plo - c.pxref;
                 c.pxref = plo;
@@ -626,11 +666,7 @@ impl EdgeWalker {
             } else {
                 (lo, hi, 0)
             };
-            let (start, pstart) = if c.wide {
-                c.w.span(&c.gx, d, pd, c.has_p)
-            } else {
-                c.n.span(&c.gx, d, pd, c.has_p)
-            };
+            let (start, pstart) = T::pick(&mut c.n, &mut c.w).span(&c.gx, d, pd, P);
             self.out.push(
                 ready,
                 SpanTok {
@@ -669,13 +705,9 @@ impl EdgeWalker {
             return;
         }
         c.walk.next_row();
-        if c.has_p {
+        if P {
             c.pwalk.next_row();
         }
-        if c.wide {
-            c.w.next_row(c.has_p);
-        } else {
-            c.n.next_row(c.has_p);
-        }
+        T::pick(&mut c.n, &mut c.w).next_row(P);
     }
 }
