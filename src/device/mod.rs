@@ -899,7 +899,14 @@ impl<'s> Device<'s> {
                 )
                 .map_err(ov)?;
                 // The walker keeps its nap itself (`EdgeWalker::tick`).
-                if walker.tick::<FF>(&mut cx, &mut self.clocks, &mut lane.fifo, &lane.dp, nap, now) {
+                if walker.tick::<FF>(
+                    &mut cx,
+                    &mut self.clocks,
+                    &mut lane.fifo,
+                    &lane.dp,
+                    nap,
+                    now,
+                ) {
                     // An item entry freed: dispatch may send again.
                     front[0] = 0;
                 }
