@@ -61,7 +61,9 @@ pub struct Scoreboard {
     edges: [[[i64; 3]; 3]; SB_MAX],
     /// Per entry: the entries (bit = ring index) that were in use when it was allocated (all
     /// older) and whose boxes intersect its box. Only these can ever block its fragments, so
-    /// the order search visits them alone (set once per triangle at `alloc`).
+    /// the order search visits them alone (set once per triangle at `alloc`). A retiring
+    /// entry leaves every mask, and the search drops the candidates it finds finished, so a
+    /// triangle whose older neighbours are all done has an empty mask.
     overlap: [u64; SB_MAX],
     /// The capacity less one (a power of two, so an index is a mask; below `SB_MAX`).
     mask: usize,
@@ -156,17 +158,34 @@ impl Scoreboard {
 
     /// Retires finished triangles from the head; true if any retired.
     pub fn retire(&mut self) -> bool {
-        let mut any = false;
+        let h0 = self.head;
         while self.head < self.tail && self.slot(self.head).finished() {
             self.head += 1;
-            any = true;
         }
-        any
+        if self.head == h0 {
+            return false;
+        }
+        // The retired entries leave every candidate mask (a branch-free pass over the table).
+        let mut gone = 0u64;
+        for s in h0..self.head {
+            gone |= 1u64 << (s as usize & self.mask & (SB_MAX - 1));
+        }
+        for o in self.overlap.iter_mut() {
+            *o &= !gone;
+        }
+        true
+    }
+
+    /// True when some older triangle whose box meets `seq`'s is not yet known finished (false:
+    /// no fragment of `seq` waits for order).
+    #[inline]
+    pub fn has_older(&self, seq: u32) -> bool {
+        self.overlap[seq as usize & self.mask & (SB_MAX - 1)] != 0
     }
 
     /// True while an older unfinished triangle's box holds pixel (x, y).
     #[inline]
-    pub fn blocked(&self, seq: u32, x: u32, y: u32) -> bool {
+    pub fn blocked(&mut self, seq: u32, x: u32, y: u32) -> bool {
         self.blocker(seq, x, y, self.head).is_some()
     }
 
@@ -176,7 +195,7 @@ impl Scoreboard {
     /// finished) never blocks that pixel later: a waiting fragment resumes its search after
     /// its last blocker instead of from the head.
     #[inline]
-    pub fn blocker(&self, seq: u32, x: u32, y: u32, from: u32) -> Option<u32> {
+    pub fn blocker(&mut self, seq: u32, x: u32, y: u32, from: u32) -> Option<u32> {
         let s0 = from.max(self.head);
         if s0 >= seq {
             return None;
@@ -201,14 +220,13 @@ impl Scoreboard {
             cand &= cand - 1;
             let i = s as usize & m;
             let b = self.boxes[i];
-            if xi >= b[0]
-                && xi <= b[1]
-                && yi >= b[2]
-                && yi <= b[3]
-                && !self.slots[i].finished()
-                && covers(&self.edges[i], x as i64, y as i64)
-            {
-                return Some(s);
+            if xi >= b[0] && xi <= b[1] && yi >= b[2] && yi <= b[3] {
+                if self.slots[i].finished() {
+                    // Finishing is final: it never blocks `seq` again.
+                    self.overlap[seq as usize & m] &= !(1u64 << i);
+                } else if covers(&self.edges[i], x as i64, y as i64) {
+                    return Some(s);
+                }
             }
         }
         None
@@ -255,7 +273,7 @@ fn covers(e: &[[i64; 3]; 3], px: i64, py: i64) -> bool {
 /// True while an older unfinished triangle covers the pixel of head fragment `f` (the
 /// lane's memo remembers the last blocker, so a waiting fragment re-checks only that one).
 #[inline]
-fn order_blocked(sb: &Scoreboard, memo: &mut ((u32, u32, u32), u32), f: &Pix) -> bool {
+fn order_blocked(sb: &mut Scoreboard, memo: &mut ((u32, u32, u32), u32), f: &Pix) -> bool {
     let key = (f.seq, f.x, f.y);
     let from = if memo.0 == key {
         if sb.unfinished(memo.1) {
@@ -495,8 +513,8 @@ impl DepthUnit {
                 walk &= walk - 1;
                 let l = if rr + i >= n { rr + i - n } else { rr + i };
                 let f = fifos[l].front();
-                // The head triangle has no older one to wait for (the common case).
-                if f.seq > cx.sb.head
+                // No older triangle meeting the head triangle's box is left (the common case).
+                if cx.sb.has_older(f.seq)
                     && order_blocked(cx.sb, &mut self.memo[l & (MAX_LANES - 1)], f)
                 {
                     waiting = true;
