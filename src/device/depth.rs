@@ -138,7 +138,8 @@ impl Scoreboard {
         for s in self.head..seq {
             let i = s as usize & self.mask;
             let b = self.boxes[i];
-            let hit = b[0] <= nb[1] && b[1] >= nb[0] && b[2] <= nb[3] && b[3] >= nb[2];
+            // Four compares and no branch: whether boxes meet is data, not a pattern.
+            let hit = (b[0] <= nb[1]) & (b[1] >= nb[0]) & (b[2] <= nb[3]) & (b[3] >= nb[2]);
             ov |= (hit as u64) << i;
         }
         self.overlap[seq as usize & self.mask] = ov;
@@ -158,12 +159,13 @@ impl Scoreboard {
 
     /// Retires finished triangles from the head; true if any retired.
     pub fn retire(&mut self) -> bool {
+        // Most cycles retire nothing: one test, then the loop.
+        if !(self.head < self.tail && self.slot(self.head).finished()) {
+            return false;
+        }
         let h0 = self.head;
         while self.head < self.tail && self.slot(self.head).finished() {
             self.head += 1;
-        }
-        if self.head == h0 {
-            return false;
         }
         // The retired entries leave every candidate mask (a branch-free pass over the table).
         let mut gone = 0u64;
