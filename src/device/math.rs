@@ -408,6 +408,26 @@ impl SpanKey {
     }
 }
 
+/// The node unit's fast kernel on one node, `(l + r) · w` per component: `ok` is cleared
+/// where the fast path declines, `e` counts its inexact roundings (one copy for
+/// [`Math::node`] and [`Math::span_nodes`]).
+#[inline(always)]
+fn node_fast(
+    op: &FastOp,
+    l: [i64; 3],
+    r: [i64; 3],
+    w: i64,
+    ok: &mut bool,
+    e: &mut u64,
+) -> [i64; 3] {
+    // Written out: `[0, 1, 2].map` with this closure is an out-of-line `try_map`.
+    [
+        op.apply(l[0].wrapping_add(r[0]).wrapping_mul(w), ok, e),
+        op.apply(l[1].wrapping_add(r[1]).wrapping_mul(w), ok, e),
+        op.apply(l[2].wrapping_add(r[2]).wrapping_mul(w), ok, e),
+    ]
+}
+
 impl Memos {
     /// Empty tables for the lanes of `m`'s datapath on frame `fr`.
     pub fn new(m: &Math, fr: &Frame) -> Memos {
@@ -695,14 +715,9 @@ impl Math {
     #[inline]
     pub fn node(&mut self, l: [i64; 3], r: [i64; 3], w: i64) -> Result<[i64; 3], OverflowError> {
         if let Some(m) = &self.node_op {
-            // Written out: `[0, 1, 2].map` with this closure is an out-of-line `try_map`.
             let mut ok = true;
             let mut e = 0u64;
-            let out = [
-                m.apply(l[0].wrapping_add(r[0]).wrapping_mul(w), &mut ok, &mut e),
-                m.apply(l[1].wrapping_add(r[1]).wrapping_mul(w), &mut ok, &mut e),
-                m.apply(l[2].wrapping_add(r[2]).wrapping_mul(w), &mut ok, &mut e),
-            ];
+            let out = node_fast(m, l, r, w, &mut ok, &mut e);
             if ok {
                 self.znode.ops += 3;
                 self.znode.inexact += e;
@@ -747,23 +762,7 @@ impl Math {
                     let mut ok = op.is_some();
                     let mut e = 0u64;
                     let out = match &op {
-                        Some(op) => [
-                            op.apply(
-                                left[0].wrapping_add(right[0]).wrapping_mul(w),
-                                &mut ok,
-                                &mut e,
-                            ),
-                            op.apply(
-                                left[1].wrapping_add(right[1]).wrapping_mul(w),
-                                &mut ok,
-                                &mut e,
-                            ),
-                            op.apply(
-                                left[2].wrapping_add(right[2]).wrapping_mul(w),
-                                &mut ok,
-                                &mut e,
-                            ),
-                        ],
+                        Some(op) => node_fast(op, left, right, w, &mut ok, &mut e),
                         None => [0; 3],
                     };
                     nodes[pos] = if ok {
