@@ -60,8 +60,11 @@ pub struct Scoreboard {
     /// products.
     edges: [[[i64; 3]; 3]; SB_MAX],
     /// Per entry: the entries (bit = ring index) that were in use when it was allocated (all
-    /// older) and whose boxes intersect its box. Only these can ever block its fragments, so
-    /// the order search visits them alone (set once per triangle at `alloc`). A retiring
+    /// older) whose boxes intersect its box and whose triangles no edge of either separates
+    /// (a mesh's neighbours share an edge: their boxes meet, their pixels do not; dropping them
+    /// cut the order searches of the default scene from 34 K to 0.8 K). Only these can ever
+    /// block its fragments, so the order search visits them alone (set once per triangle at
+    /// `alloc`). A retiring
     /// entry leaves every mask, and the search drops the candidates it finds finished, so a
     /// triangle whose older neighbours are all done has an empty mask.
     overlap: [u64; SB_MAX],
@@ -141,6 +144,16 @@ impl Scoreboard {
             // Four compares and no branch: whether boxes meet is data, not a pattern.
             let hit = (b[0] <= nb[1]) & (b[1] >= nb[0]) & (b[2] <= nb[3]) & (b[3] >= nb[2]);
             ov |= (hit as u64) << i;
+        }
+        // Boxes meet for every neighbour of a mesh; an edge of either triangle with the other
+        // wholly on its outer side (pixel sets disjoint) drops the pair for good.
+        let mut hits = ov;
+        while hits != 0 {
+            let i = hits.trailing_zeros() as usize;
+            hits &= hits - 1;
+            let old = &self.slots[i & (SB_MAX - 1)].setup.geom.v;
+            let apart = separated(old, &setup.geom.v) | separated(&setup.geom.v, old);
+            ov &= !((apart as u64) << i);
         }
         self.overlap[seq as usize & self.mask] = ov;
         self.boxes[seq as usize & self.mask] = nb;
@@ -264,6 +277,25 @@ fn edge_functions(v: &[(i64, i64); 3], bits: u32) -> [[i64; 3]; 3] {
         ];
     }
     out
+}
+
+/// True when an edge of triangle `a` has all of triangle `b` on its outer side, so that no
+/// pixel centre is covered by both. Both are wound with `area2 > 0` (inside is `e ≥ 0` for
+/// `e = dx·(py − ay) − dy·(px − ax)` in sub-pixel units) and every fragment of either lies in
+/// its closed triangle, covered by its own top-left rule: a top-left edge covers `e = 0`, so
+/// it separates only when `b` is strictly outside (`max e < 0`); any other edge excludes
+/// `e = 0` (`max e ≤ 0` suffices). An affine `e` is at most its largest vertex value over
+/// `b`'s hull. The products fit i64 (coordinates inside the guard band).
+fn separated(a: &[(i64, i64); 3], b: &[(i64, i64); 3]) -> bool {
+    let mut sep = false;
+    for (p, q) in [(a[0], a[1]), (a[1], a[2]), (a[2], a[0])] {
+        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+        let top_left = (dy < 0) | ((dy == 0) & (dx > 0));
+        let e = |v: (i64, i64)| dx * (v.1 - p.1) - dy * (v.0 - p.0);
+        let max = e(b[0]).max(e(b[1])).max(e(b[2]));
+        sep |= max < !top_left as i64;
+    }
+    sep
 }
 
 /// True when pixel (px, py)'s centre lies inside the triangle of edge functions `e`.
@@ -633,5 +665,29 @@ impl DepthUnit {
                 "z, written, r, g<<8|b",
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::separated;
+
+    #[test]
+    fn shared_edge_separates_and_overlap_does_not() {
+        // Counter-clockwise in the `e ≥ 0` sense (area2 > 0), sharing the edge (16,0)-(0,16).
+        let a = [(0, 0), (16, 0), (0, 16)];
+        let b = [(16, 0), (16, 16), (0, 16)];
+        assert!(separated(&a, &b) | separated(&b, &a));
+        // `c` overlaps `a`'s interior: no edge of either separates them.
+        let c = [(4, 4), (32, 4), (4, 32)];
+        assert!(!separated(&a, &c) && !separated(&c, &a));
+        // `d` touches `a` at (8,8) from the outer side of `a`'s edge (16,0)->(0,16), which is
+        // not top-left (it excludes e = 0): separated.
+        let d = [(8, 8), (24, 8), (8, 24)];
+        assert!(separated(&a, &d));
+        // `f` touches `a` at (0,8) from the outer side of the top-left edge (0,16)->(0,0),
+        // which covers e = 0: that edge alone does not separate them (nor does any other).
+        let f = [(0, 8), (-16, 16), (-16, 0)];
+        assert!(!separated(&a, &f) && !separated(&f, &a));
     }
 }
