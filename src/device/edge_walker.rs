@@ -16,6 +16,7 @@ use super::math::Math;
 use super::{
     Clock, Ctx, Fault, SpanTok, WorkItem, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
 };
+use crate::shade::plane::Plane;
 use crate::shade::{Class, Normalize};
 
 /// One edge's exact per-row bound.
@@ -371,7 +372,13 @@ impl<T: Acc> Accs<T> {
     /// Loads the item's first-row values and row steps.
     #[inline(always)]
     fn load(&mut self, acc: [i128; 4], gy: [i64; 4], has_p: bool) {
-        self.acc = acc.map(T::of);
+        self.load_as(acc.map(T::of), gy, has_p);
+    }
+
+    /// [`Accs::load`] with the first-row values already in this width.
+    #[inline(always)]
+    fn load_as(&mut self, acc: [T; 4], gy: [i64; 4], has_p: bool) {
+        self.acc = acc;
         self.gy = gy.map(|g| T::of(g as i128));
         if has_p {
             self.pacc = [self.acc[1], self.acc[2], self.acc[3]];
@@ -498,7 +505,7 @@ impl EdgeWalker {
             return false;
         }
         // Fast paths, the same outcomes as the full tick's: interval running, or no item.
-        let clk = &clocks[self.clock];
+        let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             let w = clk.next_issue;
             let st = self.taken_state(clk, input);
@@ -521,18 +528,19 @@ impl EdgeWalker {
             return false;
         }
         let took = !self.busy;
-        self.tick_full(cx, clocks, input, m, nap, now);
+        self.tick_full(cx, clk, input, m, nap, now);
         took
     }
 
     /// The rest of [`EdgeWalker::tick`], which has checked that the clock is free and that
     /// there is work: an item held with room at the output, or one at the input; it takes or
-    /// issues, so it ticks again next cycle.
+    /// issues, so it ticks again next cycle. `clk` is the walker's clock (indexed once, by
+    /// the caller).
     #[inline(never)]
     fn tick_full(
         &mut self,
         cx: &mut Ctx,
-        clocks: &mut [Clock],
+        clk: &mut Clock,
         input: &mut Fifo<WorkItem>,
         m: &Math,
         nap: &mut [u64; 8],
@@ -548,7 +556,7 @@ impl EdgeWalker {
                 return;
             }
         }
-        let ready = clocks[self.clock].issue(now, self.stat as u16);
+        let ready = clk.issue(now, self.stat as u16);
         // `busy`, set without a test (half of the issues follow another state, in no
         // pattern a predictor could learn): closing the held state's run at `now` also when
         // it is `busy` already leaves every total as it was.
@@ -557,8 +565,11 @@ impl EdgeWalker {
         u.since = now;
         u.state = ST_BUSY;
         self.st = ST_BUSY;
-        // The walker's slot is its own and it takes or issues once per cycle.
-        cx.handshake(self.stat, now);
+        // The handshake (`Ctx::handshake`) on the same record: the walker's slot is its own
+        // and it takes or issues once per cycle.
+        u.fire_at = now + 1;
+        u.fires += 1;
+        cx.moved = true;
         let was_empty = self.out.is_empty();
         self.emit_row(cx, ready);
         // The sequencer reads only its input's head: a new head wakes it when it leaves.
@@ -602,7 +613,6 @@ impl EdgeWalker {
         c.walk = TriWalk::start(&item.v, item.bits, b, b.2);
         let a = s.geom.anchor;
         let depth = &s.depth;
-        let mut acc = [depth.eval(a, b.0, b.2), 0, 0, 0];
         let mut gy = [depth.gy, 0, 0, 0];
         c.gx = [depth.gx, 0, 0, 0];
         let attrs = match s.class {
@@ -612,7 +622,6 @@ impl EdgeWalker {
         };
         if let Some(pl) = attrs {
             for (i, p) in pl.iter().enumerate() {
-                acc[i + 1] = p.eval(a, b.0, b.2);
                 c.gx[i + 1] = p.gx;
                 gy[i + 1] = p.gy;
             }
@@ -621,10 +630,29 @@ impl EdgeWalker {
         let sub = item.bits != s.geom.sub_bits;
         c.has_p = s.class == Class::Phong && cx.cfg.normalize == Normalize::Znorm && sub;
         c.wide = !narrow;
+        // The first row's values at (b.0, b.2).
         if c.wide {
+            let mut acc = [depth.eval(a, b.0, b.2), 0, 0, 0];
+            if let Some(pl) = attrs {
+                for (i, p) in pl.iter().enumerate() {
+                    acc[i + 1] = p.eval(a, b.0, b.2);
+                }
+            }
             c.w.load(acc, gy, c.has_p);
         } else {
-            c.n.load(acc, gy, c.has_p);
+            // The direct form modulo 2^64: the same bits as the i128 value cast to i64, and
+            // exact where the proof holds (no i128 products).
+            let ev = |p: &Plane| {
+                p.a0.wrapping_add(p.gx.wrapping_mul(b.0 - a.0))
+                    .wrapping_add(p.gy.wrapping_mul(b.2 - a.1))
+            };
+            let mut acc = [ev(depth), 0, 0, 0];
+            if let Some(pl) = attrs {
+                for (i, p) in pl.iter().enumerate() {
+                    acc[i + 1] = ev(p);
+                }
+            }
+            c.n.load_as(acc, gy, c.has_p);
         }
         if c.has_p {
             c.pwalk = TriWalk::start(&s.geom.v, s.geom.sub_bits, pb, b.2);
