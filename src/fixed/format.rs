@@ -231,23 +231,18 @@ impl Format {
         }
         let i = y as i64;
         let f = y - i as f64;
-        // round(y) from i = trunc(y) and f = y − i ∈ (−1, 1), same sign as y.
+        // round(y) from i = trunc(y) and f = y − i ∈ (−1, 1), same sign as y: an up-step
+        // (only for f ≥ 0) minus a down-step (only for f < 0), with non-short-circuit `&`/`|`
+        // so the sign of the value (data, not a pattern) costs no branch. HalfEven below
+        // zero: floor = i − 1 with fraction f + 1 rounds back up unless f < −1/2, or
+        // f = −1/2 with i − 1 even (i odd).
+        let odd = i & 1 != 0;
         let q = match r {
             Rounding::Truncate => i - (f < 0.0) as i64,
-            Rounding::HalfUp => {
-                if f >= 0.0 {
-                    i + (f >= 0.5) as i64
-                } else {
-                    i - (f < -0.5) as i64
-                }
-            }
+            Rounding::HalfUp => i + (f >= 0.5) as i64 - (f < -0.5) as i64,
             Rounding::HalfEven => {
-                if f >= 0.0 {
-                    i + (f > 0.5 || (f == 0.5 && i & 1 != 0)) as i64
-                } else {
-                    // floor = i − 1, fraction f + 1: up above half, or at half from odd i − 1.
-                    i - 1 + (f > -0.5 || (f == -0.5 && i & 1 == 0)) as i64
-                }
+                i + ((f > 0.5) | ((f == 0.5) & odd)) as i64
+                    - ((f < -0.5) | ((f == -0.5) & odd)) as i64
             }
         };
         self.contains(q).then_some(q)
