@@ -264,6 +264,11 @@ impl PlaneSetup {
         let numx = da1 * dy2 - da2 * dy1;
         let numy = da2 * dx1 - da1 * dx2;
         let (d, g, rk, odd) = (self.geom.area2, self.g, self.rk, self.odd);
+        // The budget above already declines D < 1; saying so here lets the compiler drop
+        // the divisions' zero and overflow checks.
+        if d < 1 {
+            return None;
+        }
         let sg = self.geom.sub_bits + g;
         let mut inexact = 0u64;
         // `low`: what the full quotient adds to `q` (its parity decides a HalfEven tie).
