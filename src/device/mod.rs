@@ -1042,6 +1042,7 @@ impl<'s> Device<'s> {
         for lane in &mut self.lanes {
             lane.dp.flush();
         }
+        self.setup.flush();
         let units = &mut units_all[..nu];
         for u in units.iter_mut() {
             u.acc[(u.state & 7) as usize] += now - u.since;

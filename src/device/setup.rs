@@ -194,8 +194,14 @@ impl Setup {
             sc: SetupCounters::default(),
             classes: [0; 3],
             kernel: None,
-            memo: VertexMemo::default(),
+            memo: VertexMemo::deferred(),
         }
+    }
+
+    /// Adds the vertex memo's deferred counts to the datapath: call before reading its
+    /// counters (the end of a run).
+    pub fn flush(&mut self) {
+        self.memo.flush(&mut self.dp);
     }
 
     /// One cycle of the unit in slot 1 of the front nap table `front` (the loop's nap rule,

@@ -121,12 +121,17 @@ struct MemoEntry {
     color: [i64; 3],
     /// The kernel's counts for this vertex.
     fc: FastCounts,
+    /// Uses of `fc` not yet added to the datapath (a deferring memo only).
+    uses: u64,
 }
 
 /// A direct-mapped memo of vertex quantisations and kernel colours for [`setup_memo`].
 #[derive(Debug, Clone)]
 pub struct VertexMemo {
     entries: Vec<MemoEntry>,
+    /// Counts uses per entry instead of adding the entry's counts to `fc` at each use: they
+    /// reach the datapath, multiplied, when the entry is replaced or at [`VertexMemo::flush`].
+    defer: bool,
 }
 
 /// log2 of the memo's slots: a few rows of a tessellated mesh.
@@ -136,11 +141,32 @@ impl Default for VertexMemo {
     fn default() -> Self {
         VertexMemo {
             entries: vec![MemoEntry::default(); 1 << MEMO_BITS],
+            defer: false,
         }
     }
 }
 
 impl VertexMemo {
+    /// A memo that defers its counts: [`setup_memo`] adds nothing to `fc` for the vertices
+    /// it serves; their counts go to the `dp` of the calls (the one datapath the memo serves)
+    /// when an entry is replaced, and the rest at [`VertexMemo::flush`], which the owner must
+    /// call before reading that datapath's counters. One multiply-add per entry instead of
+    /// 31 adds per use.
+    pub fn deferred() -> VertexMemo {
+        VertexMemo {
+            defer: true,
+            ..VertexMemo::default()
+        }
+    }
+
+    /// Adds every pending use's counts to `dp` (a deferring memo; nothing otherwise).
+    pub fn flush(&mut self, dp: &mut Datapath) {
+        for e in self.entries.iter_mut().filter(|e| e.uses != 0) {
+            dp.add_fast_counts(&scaled_fast(&e.fc, e.uses));
+            e.uses = 0;
+        }
+    }
+
     /// The slot of `key`.
     #[inline]
     fn slot(key: &[u64; 4]) -> usize {
@@ -176,6 +202,41 @@ fn merge_fast(a: &mut FastCounts, b: &FastCounts) {
     a.acc.merge(acc);
     a.convert.merge(convert);
     a.roots += roots;
+}
+
+/// `b` taken `k` times (exhaustive, as [`merge_fast`]).
+fn scaled_fast(b: &FastCounts, k: u64) -> FastCounts {
+    let FastCounts {
+        dot,
+        len2,
+        rsqrt,
+        scale,
+        vr,
+        pow,
+        kd_mul,
+        ks_mul,
+        acc,
+        convert,
+        roots,
+    } = b;
+    let m = |c: &Counters| Counters {
+        ops: c.ops * k,
+        saturations: c.saturations * k,
+        inexact: c.inexact * k,
+    };
+    FastCounts {
+        dot: m(dot),
+        len2: m(len2),
+        rsqrt: m(rsqrt),
+        scale: m(scale),
+        vr: m(vr),
+        pow: m(pow),
+        kd_mul: m(kd_mul),
+        ks_mul: m(ks_mul),
+        acc: m(acc),
+        convert: m(convert),
+        roots: roots * k,
+    }
 }
 
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
@@ -228,10 +289,15 @@ fn setup_impl(
             ];
             let k = VertexMemo::slot(&key);
             keys[i] = key;
-            let e = &m.entries[k];
+            let defer = m.defer;
+            let e = &mut m.entries[k];
             if e.valid && e.key == key {
                 (z[i], vn[i], colors[i]) = (e.z, e.vn, e.color);
-                merge_fast(fc, &e.fc);
+                if defer {
+                    e.uses += 1;
+                } else {
+                    merge_fast(fc, &e.fc);
+                }
                 hit[i] = true;
                 continue;
             }
@@ -267,7 +333,12 @@ fn setup_impl(
                     let mut own = FastCounts::default();
                     colors[i] = match k.vertex_color(vn[i], &mut own) {
                         Some(c) => {
-                            merge_fast(fc, &own);
+                            let old = &m.entries[slots[i]];
+                            if !m.defer {
+                                merge_fast(fc, &own);
+                            } else if old.uses != 0 {
+                                dp.add_fast_counts(&scaled_fast(&old.fc, old.uses));
+                            }
                             m.entries[slots[i]] = MemoEntry {
                                 key: keys[i],
                                 valid: true,
@@ -275,6 +346,7 @@ fn setup_impl(
                                 vn: vn[i],
                                 color: c,
                                 fc: own,
+                                uses: m.defer as u64,
                             };
                             c
                         }
@@ -346,9 +418,11 @@ mod tests {
         let dp = Datapath::new(func, scene.material.n);
         let fr = Frame::new(&scene, func, &dp);
         let k = dp.pixel_kernel(&fr).expect("the kernel applies");
-        let (mut da, mut db) = (dp.clone(), dp.clone());
+        let (mut da, mut db, mut dc) = (dp.clone(), dp.clone(), dp.clone());
         let (mut sa, mut sb) = (SetupCounters::default(), SetupCounters::default());
+        let mut sc = SetupCounters::default();
         let mut memo = VertexMemo::default();
+        let mut deferred = VertexMemo::deferred();
         let sub = screen.subpixel_bits;
         assert!(screen.tris.len() > 100);
         for _ in 0..2 {
@@ -359,9 +433,28 @@ mod tests {
                 assert_eq!(a, b, "{cfg:?}");
                 da.add_fast_counts(&fa);
                 db.add_fast_counts(&fb);
+                let mut fc = FastCounts::default();
+                let c = setup_memo(
+                    &mut dc,
+                    &fr,
+                    t,
+                    sub,
+                    cfg,
+                    &mut sc,
+                    &k,
+                    &mut fc,
+                    &mut deferred,
+                );
+                assert_eq!(a, c, "{cfg:?}");
+                dc.add_fast_counts(&fc);
             }
         }
         assert_eq!(da.unit_counters(), db.unit_counters(), "{cfg:?}");
+        // The deferring memo's counts arrive at the flush (a second flush adds nothing).
+        deferred.flush(&mut dc);
+        deferred.flush(&mut dc);
+        assert_eq!(da.unit_counters(), dc.unit_counters(), "{cfg:?} deferred");
+        assert_eq!(sa.div, sc.div, "{cfg:?} deferred");
         assert_eq!(sa.div, sb.div, "{cfg:?}");
         assert!(sa.div.ops > 0);
     }
