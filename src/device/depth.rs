@@ -68,6 +68,10 @@ pub struct Scoreboard {
     /// entry leaves every mask, and the search drops the candidates it finds finished, so a
     /// triangle whose older neighbours are all done has an empty mask.
     overlap: [u64; SB_MAX],
+    /// Each entry's three edges in sub-pixel units, `[a, b, c]` with `a·vx + b·vy + c < 0`
+    /// exactly where a point lies outside the edge's closed half-plane as its top-left rule
+    /// counts it (made once at `alloc`, so a candidate pair's separation test evaluates only).
+    sep: [[[i64; 3]; 3]; SB_MAX],
     /// The capacity less one (a power of two, so an index is a mask; below `SB_MAX`).
     mask: usize,
     /// Oldest unretired sequence number.
@@ -97,6 +101,7 @@ impl Scoreboard {
             boxes: [[1, 0, 1, 0]; SB_MAX],
             edges: [[[0; 3]; 3]; SB_MAX],
             overlap: [0; SB_MAX],
+            sep: [[[0; 3]; 3]; SB_MAX],
             mask: cap - 1,
             head: 0,
             tail: 0,
@@ -147,15 +152,18 @@ impl Scoreboard {
         }
         // Boxes meet for every neighbour of a mesh; an edge of either triangle with the other
         // wholly on its outer side (pixel sets disjoint) drops the pair for good.
+        let nv = &setup.geom.v;
+        let ne = sep_edges(nv);
         let mut hits = ov;
         while hits != 0 {
-            let i = hits.trailing_zeros() as usize;
+            let i = hits.trailing_zeros() as usize & (SB_MAX - 1);
             hits &= hits - 1;
-            let old = &self.slots[i & (SB_MAX - 1)].setup.geom.v;
-            let apart = separated(old, &setup.geom.v) | separated(&setup.geom.v, old);
+            let old = &self.slots[i].setup.geom.v;
+            let apart = outside(&self.sep[i], nv) | outside(&ne, old);
             ov &= !((apart as u64) << i);
         }
         self.overlap[seq as usize & self.mask] = ov;
+        self.sep[seq as usize & self.mask] = ne;
         self.boxes[seq as usize & self.mask] = nb;
         self.edges[seq as usize & self.mask] = edge_functions(&setup.geom.v, setup.geom.sub_bits);
         *self.slot_mut(seq) = SbSlot {
@@ -180,13 +188,14 @@ impl Scoreboard {
         while self.head < self.tail && self.slot(self.head).finished() {
             self.head += 1;
         }
-        // The retired entries leave every candidate mask (a branch-free pass over the table).
+        // The retired entries leave every live candidate mask (a free entry's mask is
+        // written afresh at its `alloc`, so the pass covers the live range only).
         let mut gone = 0u64;
         for s in h0..self.head {
             gone |= 1u64 << (s as usize & self.mask & (SB_MAX - 1));
         }
-        for o in self.overlap.iter_mut() {
-            *o &= !gone;
+        for s in self.head..self.tail {
+            self.overlap[s as usize & self.mask & (SB_MAX - 1)] &= !gone;
         }
         true
     }
@@ -279,21 +288,35 @@ fn edge_functions(v: &[(i64, i64); 3], bits: u32) -> [[i64; 3]; 3] {
     out
 }
 
-/// True when an edge of triangle `a` has all of triangle `b` on its outer side, so that no
-/// pixel centre is covered by both. Both are wound with `area2 > 0` (inside is `e ≥ 0` for
-/// `e = dx·(py − ay) − dy·(px − ax)` in sub-pixel units) and every fragment of either lies in
-/// its closed triangle, covered by its own top-left rule: a top-left edge covers `e = 0`, so
-/// it separates only when `b` is strictly outside (`max e < 0`); any other edge excludes
-/// `e = 0` (`max e ≤ 0` suffices). An affine `e` is at most its largest vertex value over
-/// `b`'s hull. The products fit i64 (coordinates inside the guard band).
-fn separated(a: &[(i64, i64); 3], b: &[(i64, i64); 3]) -> bool {
-    let mut sep = false;
-    for (p, q) in [(a[0], a[1]), (a[1], a[2]), (a[2], a[0])] {
+/// Triangle `v`'s three edges as `[a, b, c]` for `outside`'s test: with `(p, q)` an edge,
+/// `e = dx·(vy − py) − dy·(vx − px)` is `−dy·vx + dx·vy + (dy·px − dx·py)`, and the edge's
+/// exclusion threshold (`e < 0` for a top-left edge, which covers `e = 0`; `e ≤ 0`, which is
+/// `e − 1 < 0`, for any other) is folded into `c`. Coordinates inside the guard band (below
+/// 2^28 sub-pixel units) keep every product and sum inside i64.
+fn sep_edges(v: &[(i64, i64); 3]) -> [[i64; 3]; 3] {
+    let mut out = [[0; 3]; 3];
+    for (k, (p, q)) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])]
+        .into_iter()
+        .enumerate()
+    {
         let (dx, dy) = (q.0 - p.0, q.1 - p.1);
         let top_left = (dy < 0) | ((dy == 0) & (dx > 0));
-        let e = |v: (i64, i64)| dx * (v.1 - p.1) - dy * (v.0 - p.0);
-        let max = e(b[0]).max(e(b[1])).max(e(b[2]));
-        sep |= max < !top_left as i64;
+        out[k] = [-dy, dx, dy * p.0 - dx * p.1 - !top_left as i64];
+    }
+    out
+}
+
+/// True when an edge of a triangle (its `sep_edges`) has all of triangle `b` on its outer side,
+/// so that no pixel centre is covered by both. Both are wound with `area2 > 0` (inside is
+/// `e ≥ 0`) and every fragment of either lies in its closed triangle, covered by its own
+/// top-left rule, so an edge whose exclusion test holds at `b`'s three vertices holds on
+/// `b`'s hull (an affine function is at most its largest vertex value there).
+#[inline]
+fn outside(e: &[[i64; 3]; 3], b: &[(i64, i64); 3]) -> bool {
+    let mut sep = false;
+    for f in e {
+        let ev = |v: (i64, i64)| f[0] * v.0 + f[1] * v.1 + f[2];
+        sep |= ev(b[0]).max(ev(b[1])).max(ev(b[2])) < 0;
     }
     sep
 }
@@ -670,7 +693,11 @@ impl DepthUnit {
 
 #[cfg(test)]
 mod tests {
-    use super::separated;
+    use super::{outside, sep_edges};
+
+    fn separated(a: &[(i64, i64); 3], b: &[(i64, i64); 3]) -> bool {
+        outside(&sep_edges(a), b)
+    }
 
     #[test]
     fn shared_edge_separates_and_overlap_does_not() {
