@@ -379,15 +379,29 @@ impl Interp {
         now: u64,
     ) -> Result<(), OverflowError> {
         let ready = clocks[self.clock].issue(now, self.stat as u16);
-        let p = if self.cur.fast {
-            self.pixel_fast(slots, m)?
+        // The downstream wake reads the level before the push; it is written after it, so a
+        // pixel that fails leaves the nap table as it was.
+        let was_empty = self.pipe.is_empty();
+        // Each mode's arm pushes its own pixel and the step follows in the same branch: no
+        // merged tail whose fields wait on the stack for the push.
+        if self.cur.fast {
+            self.push_fast(slots, m, ready)?;
+            for k in 0..4 {
+                self.v64[k] = self.v64[k].wrapping_add(self.g64[k]);
+            }
         } else {
-            self.pixel(slots, m)?
-        };
-        if self.pipe.is_empty() && ready < nap[i - 1] {
+            self.push_exact(slots, m, ready)?;
+            if self.cur.mode == Mode::Flat {
+                self.vals[0] += self.gx[0];
+            } else {
+                for k in 0..4 {
+                    self.vals[k] += self.gx[k];
+                }
+            }
+        }
+        if was_empty && ready < nap[i - 1] {
             nap[i - 1] = ready;
         }
-        self.pipe.push(ready, p);
         // Read back from the slot: a pixel that never escapes by reference is built in it.
         if cx.debug.is_some() {
             debug_pixel(cx, lane, self.pipe.back_mut());
@@ -397,17 +411,6 @@ impl Interp {
         cx.handshake(self.stat, now);
         cx.put(&mut self.st, self.stat, ST_BUSY);
         self.x += 1;
-        if c.fast {
-            for i in 0..4 {
-                self.v64[i] = self.v64[i].wrapping_add(self.g64[i]);
-            }
-        } else if c.mode == Mode::Flat {
-            self.vals[0] += self.gx[0];
-        } else {
-            for i in 0..4 {
-                self.vals[i] += self.gx[i];
-            }
-        }
         // A span ends by `x` passing `xr` (no flag to clear); only an end with work (a span
         // slot to free, an item done) branches.
         if self.x > c.xr_work {
@@ -422,21 +425,22 @@ impl Interp {
         Ok(())
     }
 
-    /// [`Interp::pixel`] for a proven span: the same values, no clamp and no saturation
+    /// [`Interp::push_exact`] for a proven span: the same values, no clamp and no saturation
     /// (none can occur), the normal rounded only where it is used.
     #[inline(always)]
-    fn pixel_fast(&mut self, slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
+    fn push_fast(&mut self, slots: &Slots, m: &mut Math, ready: u64) -> Result<(), OverflowError> {
         let Interp {
             cur: c,
             v64: v,
             x,
             flat,
+            pipe,
             ..
         } = self;
         let x = *x;
         let z = m.zconv.round_bare(v[0]) as u32;
-        let (color, n, flags) = match c.mode {
-            Mode::Flat => (*flat, [0; 3], 0),
+        match c.mode {
+            Mode::Flat => put_pix(pipe, ready, c, x, z, *flat, [0; 3], 0),
             Mode::Gouraud => {
                 let cv = &m.cconv;
                 let color = [
@@ -444,7 +448,7 @@ impl Interp {
                     cv.round_bare(v[2]) as u8,
                     cv.round_bare(v[3]) as u8,
                 ];
-                (color, [0; 3], 0)
+                put_pix(pipe, ready, c, x, z, color, [0; 3], 0)
             }
             Mode::PhongExact => {
                 let cv = &m.nconv;
@@ -453,7 +457,7 @@ impl Interp {
                     cv.round_bare(v[2]),
                     cv.round_bare(v[3]),
                 ];
-                ([0; 3], n, F_LIGHT | F_EXACT)
+                put_pix(pipe, ready, c, x, z, [0; 3], n, F_LIGHT | F_EXACT)
             }
             Mode::PhongZnorm => {
                 let sl = &slots.s[c.slot as usize];
@@ -465,35 +469,28 @@ impl Interp {
                         cv.round_bare(v[3]),
                     ]
                 })?;
-                ([0; 3], n, flags)
+                put_pix(pipe, ready, c, x, z, [0; 3], n, flags)
             }
-        };
-        Ok(Pix {
-            seq: c.seq,
-            x: x as u32,
-            y: c.y,
-            z,
-            color,
-            n,
-            flags,
-        })
+        }
+        Ok(())
     }
 
-    /// The pixel at `self.x`.
+    /// Pushes the pixel at `self.x`, leaving at `ready`.
     #[inline(always)]
-    fn pixel(&mut self, slots: &Slots, m: &mut Math) -> Result<Pix, OverflowError> {
+    fn push_exact(&mut self, slots: &Slots, m: &mut Math, ready: u64) -> Result<(), OverflowError> {
         let Interp {
             cur: c,
             vals: v,
             saturations: sat,
             x,
             flat,
+            pipe,
             ..
         } = self;
         let x = *x;
         let z = m.zconv.apply(v[0], sat) as u32;
-        let (color, n, flags) = match c.mode {
-            Mode::Flat => (*flat, [0; 3], 0),
+        match c.mode {
+            Mode::Flat => put_pix(pipe, ready, c, x, z, *flat, [0; 3], 0),
             Mode::Gouraud => {
                 let cv = &m.cconv;
                 let color = [
@@ -501,7 +498,7 @@ impl Interp {
                     cv.apply(v[2], sat) as u8,
                     cv.apply(v[3], sat) as u8,
                 ];
-                (color, [0; 3], 0)
+                put_pix(pipe, ready, c, x, z, color, [0; 3], 0)
             }
             Mode::PhongExact => {
                 let cv = &m.nconv;
@@ -510,7 +507,7 @@ impl Interp {
                     cv.apply(v[2], sat),
                     cv.apply(v[3], sat),
                 ];
-                ([0; 3], n, F_LIGHT | F_EXACT)
+                put_pix(pipe, ready, c, x, z, [0; 3], n, F_LIGHT | F_EXACT)
             }
             Mode::PhongZnorm => {
                 let cv = &m.nconv;
@@ -521,10 +518,30 @@ impl Interp {
                 ];
                 let sl = &slots.s[c.slot as usize];
                 let (n, flags) = znorm_normal(sl, c, x, m, |_| n)?;
-                ([0; 3], n, flags)
+                put_pix(pipe, ready, c, x, z, [0; 3], n, flags)
             }
-        };
-        Ok(Pix {
+        }
+        Ok(())
+    }
+}
+
+/// Pushes pixel `x` of span `c` into the pipe (the caller checked it has room), built as one
+/// literal in its slot.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn put_pix(
+    pipe: &mut Pipe<Pix>,
+    ready: u64,
+    c: &Cur,
+    x: i32,
+    z: u32,
+    color: [u8; 3],
+    n: [i64; 3],
+    flags: u8,
+) {
+    pipe.push(
+        ready,
+        Pix {
             seq: c.seq,
             x: x as u32,
             y: c.y,
@@ -532,8 +549,8 @@ impl Interp {
             color,
             n,
             flags,
-        })
-    }
+        },
+    );
 }
 
 /// The normal and flags of pixel `x` of z-recurrence span `c` from its slot `sl`: an end
