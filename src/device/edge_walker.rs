@@ -481,7 +481,9 @@ impl EdgeWalker {
     /// docs/device.md "Naps", applied with what only the walker knows): unless its nap holds,
     /// start an item from `input` or walk one row of the current one. True when it took an
     /// item (dispatch, which reads whether the FIFO is full, may send again). A tick that
-    /// takes or issues ticks again next cycle (slot 7, upstream, is spare: nothing to wake);
+    /// takes or issues ticks again next cycle (slot 7, upstream, is spare: nothing to wake),
+    /// unless its row filled the output of a held item (then it naps at once, the next
+    /// cycle's `out_full` state set ahead where no probe reads the states per cycle);
     /// a row pushed into an empty output brings the sequencer's nap (slot 5, which reads only
     /// its input's head) forward to the row's leaving cycle. A tick that does neither naps
     /// until its earliest timer (none: until a neighbour wakes it). `FF` is the loop's
@@ -572,6 +574,19 @@ impl EdgeWalker {
         cx.moved = true;
         let was_empty = self.out.is_empty();
         self.emit_row(cx, ready);
+        // A row that fills the output of a held item, with the walker's own interval over
+        // next cycle: that cycle's tick would only find the output full (the sequencer,
+        // ticking first, wakes it when it takes from the full pipe). Its state is set now,
+        // from next cycle on (the same totals), and the walker naps at once; not under
+        // probes, which read every cycle's state.
+        if self.busy & self.out.is_full() & (clk.next_issue <= now + 1) & !cx.probing {
+            let u = &mut cx.units[self.stat & (MAX_UNITS - 1)];
+            u.acc[ST_BUSY as usize] += 1;
+            u.since = now + 1;
+            u.state = ST_OUT_FULL;
+            self.st = ST_OUT_FULL;
+            nap[6] = if cx.every { 0 } else { u64::MAX };
+        }
         // The sequencer reads only its input's head: a new head wakes it when it leaves.
         if was_empty && !self.out.is_empty() && ready < nap[5] {
             nap[5] = ready;

@@ -249,6 +249,8 @@ pub struct Ctx<'a> {
     pub want_transfers: bool,
     /// Every unit ticks every cycle (no naps).
     pub every: bool,
+    /// Probes read the units' states every cycle (no state may be set ahead of its cycle).
+    pub probing: bool,
     /// Transfers this cycle.
     pub transfers: &'a mut Vec<Transfer>,
 }
@@ -761,6 +763,7 @@ impl<'s> Device<'s> {
             want_transfers,
             transfers: &mut transfers,
             every: opts.tick_every_unit,
+            probing,
         };
         let ntris = self.screen.tris.len();
         // Lane priority for shared units rotates with the cycle: `now % nl`.
