@@ -175,19 +175,25 @@ struct ZChain {
     /// the computing path).
     dead: bool,
     /// Rounding events of a plan of l levels, for l in 0..=known (the square roots'
-    /// argument conversions of z_1..=z_(l+1) in bits 0..8, the roots in bits 8..16, the
-    /// reciprocals of levels 1..=l from bit 16): counted once per level, not per plan.
-    events: [u32; MAX_LEVELS + 1],
+    /// argument conversions of z_1..=z_(l+1) in bits 0..5, the roots in bits 5..10, the
+    /// reciprocals of levels 1..=l from bit 10; each at most MAX_LEVELS + 1 = 16): counted
+    /// once per level, not per plan. 16-bit, like `recips`, so a chain is 112 bytes, not
+    /// 208: the chains' pages are first touched inside the run, each a page fault.
+    events: [u16; MAX_LEVELS + 1],
     /// z_(known+1), where the next level starts.
     z: i64,
-    /// `recips[k]` = 1/z_k for k in 1..=known, 0 elsewhere.
-    recips: [i64; MAX_LEVELS + 1],
+    /// `recips[k]` = 1/z_k for k in 1..=known, 0 elsewhere (a reciprocal that does not fit
+    /// in a u32 ends the chain: deeper plans take the computing path).
+    recips: [u32; MAX_LEVELS + 1],
 }
 
 /// [`ZChain::stop`] when ε is not reached within [`MAX_LEVELS`] levels (or a step declined).
 const NO_STOP: u8 = u8::MAX;
 /// [`ZMemo::index`] entry of a cosine whose first step declines (the checked plan runs).
-const NO_CHAIN: u32 = u32::MAX;
+const NO_CHAIN: u16 = u16::MAX;
+/// Most chains a [`ZMemo`] holds (its 16-bit index numbers them from 1 below
+/// [`NO_CHAIN`]); cosines beyond take the computing path.
+const ZCHAINS_MAX: usize = NO_CHAIN as usize - 1;
 /// Largest cosine range memoised (entries).
 const ZMEMO_MAX: i64 = 1 << 20;
 
@@ -199,7 +205,11 @@ struct ZMemo {
     /// The frame's 2ε the chains stop at.
     two_eps: i64,
     /// By `c − base`: 0 not yet computed, [`NO_CHAIN`], else the chain's index + 1.
-    index: Vec<u32>,
+    /// 16-bit: half the pages a run first touches (each a page fault, twice: a read maps
+    /// the zero page, the write copies it).
+    index: Vec<u16>,
+    /// Reserved up front for every chain the index can number, so that a run never
+    /// reallocates (and copies) it: only the pages the pushes reach are ever touched.
     chains: Vec<ZChain>,
     steps: ZSteps,
 }
@@ -214,7 +224,7 @@ impl ZMemo {
             base: fr.fallback_cos,
             two_eps: fr.znorm_two_eps,
             index: vec![0; size as usize],
-            chains: Vec::new(),
+            chains: Vec::with_capacity((size as usize).min(ZCHAINS_MAX)),
             steps,
         })
     }
@@ -261,7 +271,7 @@ impl ZChain {
             dead: false,
             events: {
                 let mut e = [0; MAX_LEVELS + 1];
-                e[0] = ai as u32 | (zi as u32) << 8;
+                e[0] = ai as u16 | (zi as u16) << 5;
                 e
             },
             z,
@@ -288,6 +298,10 @@ impl ZChain {
                 self.dead = true;
                 return;
             };
+            let Ok(r) = u32::try_from(r) else {
+                self.dead = true;
+                return;
+            };
             let Some((z, ai, zi)) = st.root(dp, (2i64 << st.fz) + self.z, st.fz) else {
                 self.dead = true;
                 return;
@@ -296,7 +310,7 @@ impl ZChain {
             let k = self.known as usize;
             self.recips[k] = r;
             self.events[k] =
-                self.events[k - 1] + ai as u32 + ((zi as u32) << 8) + ((ri as u32) << 16);
+                self.events[k - 1] + ai as u16 + ((zi as u16) << 5) + ((ri as u16) << 10);
             self.z = z;
         }
     }
@@ -891,20 +905,20 @@ impl Math {
                 };
                 if l != u32::MAX {
                     // l ≤ known: the stopping level or a depth the chain reached.
-                    let ev = ch.events[l as usize];
+                    let ev = ch.events[l as usize] as u32;
                     *pc = PlanCounts {
                         dot_ops: 1,
                         dot_ie: dot_ie as u32,
-                        conv_ie: ev & 0xff,
+                        conv_ie: ev & 0x1f,
                         sq_ops: l + 1,
-                        sq_ie: (ev >> 8) & 0xff,
+                        sq_ie: (ev >> 5) & 0x1f,
                         rc_ops: l,
-                        rc_ie: ev >> 16,
+                        rc_ie: ev >> 10,
                     };
                     out.levels = if fallback.is_none() { l } else { 0 };
                     out.fallback = fallback;
                     // Levels beyond l are zero in a plan (the chain's are beyond known).
-                    out.recips = ch.recips;
+                    out.recips = ch.recips.map(i64::from);
                     for r in &mut out.recips[l as usize + 1..=ch.known as usize] {
                         *r = 0;
                     }
@@ -948,10 +962,11 @@ impl Math {
         let e = zm.index.get_mut(c.wrapping_sub(zm.base) as usize)?;
         let i = match *e {
             NO_CHAIN => return None,
+            0 if zm.chains.len() == ZCHAINS_MAX => return None,
             0 => match ZChain::new(dp, &zm.steps, c) {
                 Some(ch) => {
                     zm.chains.push(ch);
-                    *e = zm.chains.len() as u32;
+                    *e = zm.chains.len() as u16;
                     zm.chains.len() - 1
                 }
                 None => {
