@@ -278,7 +278,7 @@ fn edge_functions(v: &[(i64, i64); 3], bits: u32) -> [[i64; 3]; 3] {
         .enumerate()
     {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let top_left = dy < 0 || (dy == 0 && dx > 0);
+        let top_left = (dy < 0) | ((dy == 0) & (dx > 0));
         out[k] = [
             -dy * one,
             dx * one,
@@ -549,26 +549,26 @@ impl DepthUnit {
         if nonempty != 0 {
             // The free ports, lowest first, take the lanes of one round-robin walk from `rr`
             // whose head fragment is not blocked (the same lanes, in the same order, as each
-            // port searching from the lane after the previous port's pick).
+            // port searching from the lane after the previous port's pick). The walk is one
+            // u64: lanes `rr..n` in their own bits, lanes `0..rr` 32 bits up, so a bit's
+            // position modulo 32 is its lane (no rotation mask, no wrap-around subtraction).
             let rr = self.rr;
-            let mut walk = if rr == 0 {
-                nonempty
-            } else {
-                let full: u32 = if n >= 32 { u32::MAX } else { (1u32 << n) - 1 };
-                ((nonempty >> rr) | (nonempty << (n - rr))) & full
-            };
+            let below = !(u32::MAX << (rr & 31));
+            let mut walk = (nonempty & !below) as u64 | ((nonempty & below) as u64) << 32;
+            // Taps and the followed pixel are off in a timed run: one test per cycle.
+            let observing = cx.want_transfers || cx.debug.is_some();
             // The four framebuffer planes cut to one length: one bounds check per write.
             let len = fb.depth.len();
             let width = fb.width as usize;
             let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
             let (writer_lane, writer_cycle) =
                 (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
+            let free0 = free;
             // The last lane served (`n`: none yet this cycle).
             let mut last = n;
             while walk != 0 && free != 0 {
-                let i = walk.trailing_zeros() as usize;
+                let l = walk.trailing_zeros() as usize & (MAX_LANES - 1);
                 walk &= walk - 1;
-                let l = if rr + i >= n { rr + i - n } else { rr + i };
                 let f = fifos[l].front();
                 // No older triangle meeting the head triangle's box is left (the common case).
                 if cx.sb.has_older(f.seq)
@@ -582,35 +582,34 @@ impl DepthUnit {
                 last = l;
                 let pt = &mut self.ports[pi & (MAX_PORTS - 1)];
                 pt.next_issue = now + self.ii as u64;
-                // Issued: busy now, and inside its interval if that is longer than a cycle.
-                self.unsettled |= 1 << pi;
-                self.in_interval |= (1 << pi) & self.long_ii;
                 self.tested += 1;
-                // Taken out at once: the pop's copy keeps only the fields read, and the
-                // FIFO's head is looked up once more, not twice.
-                let p = fifos[l].pop(now);
-                let (seq, idx, z) = (p.seq, p.y as usize * width + p.x as usize, p.z);
+                // Only the fields written are read; the pop below discards its copy.
+                let (seq, idx, z, rgb) = (f.seq, f.y as usize * width + f.x as usize, f.z, f.color);
                 let pass = z < depth[idx];
-                if cx.want_transfers || cx.debug.is_some() {
-                    Self::observe(cx, &p, l, pass);
+                if observing {
+                    Self::observe(cx, f, l, pass);
                 }
+                fifos[l].pop(now);
                 if pass {
                     depth[idx] = z;
-                    color[idx] = p.color;
+                    color[idx] = rgb;
                     writer_lane[idx] = l as u8;
                     writer_cycle[idx] = now;
-                    self.writes += 1;
                 }
-                let ready = now + self.lat as u64;
-                self.inflight.push(ready, seq);
-                // The front leaves first (one latency): a push moves the cached time only
-                // into an empty ring.
-                self.next_retire = self.next_retire.min(ready);
+                self.writes += pass as u64;
+                self.inflight.push(now + self.lat as u64, seq);
                 cx.fire(pt.stat);
                 cx.put(&mut pt.held, pt.stat, ST_BUSY);
             }
             if last != n {
                 self.rr = if last + 1 == n { 0 } else { last + 1 };
+                // Issued: busy now, and inside their interval if that is longer than a cycle.
+                let issued = free0 & !free;
+                self.unsettled |= issued;
+                self.in_interval |= issued & self.long_ii;
+                // The front leaves first (one latency): a push moves the cached time only
+                // into an empty ring.
+                self.next_retire = self.next_retire.min(now + self.lat as u64);
             }
         }
         // The free ports left find no lane: order-stalled if a head fragment waits, else idle.
