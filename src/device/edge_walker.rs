@@ -50,7 +50,7 @@ impl EdgeDda {
         let one = 1i64 << bits;
         let half = one >> 1;
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let top_left = (dy < 0) | ((dy == 0) & (dx > 0));
+        let top_left = super::top_left(dx, dy);
         let bias = top_left as i64 - 1;
         let cy = py * one + half;
         let c = dx * (cy - a.1) - dy * (half - a.0) + bias;
