@@ -63,7 +63,7 @@ fn check(scene: &str, size: u32, dev: &str) {
                 r.image.pixels[i],
                 out.image.pixels[i],
                 out.writer_lane[i],
-                out.writer_cycle[i]
+                out.writer_cycle.get(i)
             );
         }
         assert_eq!(

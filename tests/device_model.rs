@@ -62,6 +62,29 @@ fn run(s: &Scene, sm: &ScreenMesh, d: &DeviceFile, c: &ShadeConfig, no_ff: bool)
 }
 
 #[test]
+fn wide_writer_cycles_record_the_same_cycles() {
+    // A run past cycle u32::MAX widens the plane to 64 bits; starting wide takes that path.
+    let (s, sm) = scene("teapot", 96);
+    let d = hw("midline4");
+    let c = cfg(Method::Adaptive, Normalize::Znorm);
+    let narrow = run(&s, &sm, &d, &c, false);
+    let mut dev = device::Device::new(&s, &sm, &d, &c);
+    dev.widen_writer_cycles();
+    let wide = dev.run(&mut RunOptions::default()).unwrap();
+    assert!(matches!(
+        narrow.writer_cycle,
+        device::WriterCycles::Narrow(_)
+    ));
+    assert!(matches!(wide.writer_cycle, device::WriterCycles::Wide(_)));
+    assert!(narrow.writer_cycle.to_vec().iter().any(|&c| c > 0));
+    assert_eq!(narrow.writer_cycle.to_vec(), wide.writer_cycle.to_vec());
+    assert_eq!(
+        (narrow.image, narrow.stats.cycles),
+        (wide.image, wide.stats.cycles)
+    );
+}
+
+#[test]
 fn busy_stalled_idle_add_up_and_fast_forward_is_identical() {
     let (s, sm) = scene("teapot", 160);
     for dev in ["midline4", "iterative", "parallel4"] {

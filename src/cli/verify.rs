@@ -121,7 +121,7 @@ pub fn run(a: &VerifyArgs) -> Result<i32> {
                     r.image.pixels[i],
                     out.image.pixels[i],
                     if out.writer_lane[i] == u8::MAX { "none".to_string() } else { out.writer_lane[i].to_string() },
-                    out.writer_cycle[i]
+                    out.writer_cycle.get(i)
                 )),
                 None => {
                     println!(

@@ -361,7 +361,62 @@ pub struct Framebuffer {
     /// Lane that last wrote each pixel (u8::MAX: none).
     pub writer_lane: Vec<u8>,
     /// Cycle of that write.
-    pub writer_cycle: Vec<u64>,
+    pub writer_cycle: WriterCycles,
+}
+
+/// The cycle of each pixel's last write: 32 bits a pixel while the run's cycles fit in them
+/// (a quarter less framebuffer traffic per depth write than 64), 64 bits from the first cycle
+/// past `u32::MAX` on: [`WriterCycles::widen`] then copies the plane once, the run's only
+/// allocation after its first cycle.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum WriterCycles {
+    /// Every cycle written so far fits 32 bits.
+    Narrow(Vec<u32>),
+    /// The run has passed cycle `u32::MAX`.
+    Wide(Vec<u64>),
+}
+
+impl Default for WriterCycles {
+    fn default() -> WriterCycles {
+        WriterCycles::Narrow(Vec::new())
+    }
+}
+
+impl WriterCycles {
+    /// The cycle of pixel `i`'s last write (0: never written).
+    pub fn get(&self, i: usize) -> u64 {
+        match self {
+            WriterCycles::Narrow(v) => v[i] as u64,
+            WriterCycles::Wide(v) => v[i],
+        }
+    }
+
+    /// Pixels.
+    pub fn len(&self) -> usize {
+        match self {
+            WriterCycles::Narrow(v) => v.len(),
+            WriterCycles::Wide(v) => v.len(),
+        }
+    }
+
+    /// True for an empty frame.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Every cycle as 64 bits.
+    pub fn to_vec(&self) -> Vec<u64> {
+        (0..self.len()).map(|i| self.get(i)).collect()
+    }
+
+    /// Switches to 64-bit cycles, keeping the values (nothing to do when already wide).
+    #[cold]
+    #[inline(never)]
+    pub fn widen(&mut self) {
+        if let WriterCycles::Narrow(v) = self {
+            *self = WriterCycles::Wide(v.iter().map(|&c| c as u64).collect());
+        }
+    }
 }
 
 /// Lanes the arbiter can serve (its lane masks are u32).
@@ -520,6 +575,10 @@ impl DepthUnit {
         if cx.sb.retire() {
             cx.progress();
         }
+        if now > u32::MAX as u64 {
+            // (One test per tick: a run reaches this only after 2^32 cycles.)
+            fb.writer_cycle.widen();
+        }
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
         let mut nonempty: u32 = 0;
@@ -561,8 +620,13 @@ impl DepthUnit {
             let len = fb.depth.len();
             let width = fb.width as usize;
             let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
-            let (writer_lane, writer_cycle) =
-                (&mut fb.writer_lane[..len], &mut fb.writer_cycle[..len]);
+            let writer_lane = &mut fb.writer_lane[..len];
+            // Cycles are 32-bit until the run passes `u32::MAX` (then `cycle32` is empty).
+            let (cycle32, cycle64): (&mut [u32], &mut [u64]) = match &mut fb.writer_cycle {
+                WriterCycles::Narrow(v) => (&mut v[..len], &mut []),
+                WriterCycles::Wide(v) => (&mut [], &mut v[..len]),
+            };
+            let narrow = !cycle32.is_empty();
             let free0 = free;
             // The last lane served (`n`: none yet this cycle).
             let mut last = n;
@@ -594,7 +658,11 @@ impl DepthUnit {
                     depth[idx] = z;
                     color[idx] = rgb;
                     writer_lane[idx] = l as u8;
-                    writer_cycle[idx] = now;
+                    if narrow {
+                        cycle32[idx] = now as u32;
+                    } else {
+                        cycle64[idx] = now;
+                    }
                 }
                 self.writes += pass as u64;
                 self.inflight.push(now + self.lat as u64, seq);
@@ -692,7 +760,17 @@ impl DepthUnit {
 
 #[cfg(test)]
 mod tests {
-    use super::{outside, sep_edges};
+    use super::{outside, sep_edges, WriterCycles};
+
+    #[test]
+    fn writer_cycles_widen_keeping_their_values() {
+        let mut w = WriterCycles::Narrow(vec![0, 7, u32::MAX]);
+        assert_eq!(w.to_vec(), [0, 7, u32::MAX as u64]);
+        w.widen();
+        assert_eq!(w, WriterCycles::Wide(vec![0, 7, u32::MAX as u64]));
+        w.widen();
+        assert_eq!((w.len(), w.get(2)), (3, u32::MAX as u64));
+    }
 
     fn separated(a: &[(i64, i64); 3], b: &[(i64, i64); 3]) -> bool {
         outside(&sep_edges(a), b)

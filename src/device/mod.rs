@@ -44,6 +44,7 @@ use crate::shade::datapath::Datapath;
 use crate::shade::frame::Frame;
 use crate::shade::ShadeConfig;
 
+pub use depth::WriterCycles;
 use depth::{DepthUnit, Framebuffer, Scoreboard};
 use dispatch::Dispatcher;
 use edge_walker::EdgeWalker;
@@ -451,7 +452,7 @@ pub struct DeviceOutput {
     /// Lane that wrote each pixel last (u8::MAX: never written).
     pub writer_lane: Vec<u8>,
     /// Cycle of that write.
-    pub writer_cycle: Vec<u64>,
+    pub writer_cycle: WriterCycles,
     /// Statistics.
     pub stats: DeviceStats,
 }
@@ -666,7 +667,7 @@ impl<'s> Device<'s> {
         // (a black background, the writer cycles) comes from the allocator unmapped, and its
         // page faults would otherwise land inside the cycle loop, one per 4 KB first written.
         let color = written_plane(scene.background, n);
-        let writer_cycle = written_plane(0u64, n);
+        let writer_cycle = WriterCycles::Narrow(written_plane(0u32, n));
         Device {
             screen,
             dev: dev.clone(),
@@ -692,6 +693,12 @@ impl<'s> Device<'s> {
                 writer_cycle,
             },
         }
+    }
+
+    /// Starts the writer-cycle plane at 64 bits, as a run does once past cycle `u32::MAX`
+    /// (so that tests can check that path without running 2^32 cycles).
+    pub fn widen_writer_cycles(&mut self) {
+        self.fb.writer_cycle.widen();
     }
 
     /// Unit (statistics slot) names.
