@@ -622,11 +622,11 @@ impl DepthUnit {
             let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
             let writer_lane = &mut fb.writer_lane[..len];
             // Cycles are 32-bit until the run passes `u32::MAX` (then `cycle32` is empty).
-            let (cycle32, cycle64): (&mut [u32], &mut [u64]) = match &mut fb.writer_cycle {
-                WriterCycles::Narrow(v) => (&mut v[..len], &mut []),
-                WriterCycles::Wide(v) => (&mut [], &mut v[..len]),
-            };
-            let narrow = !cycle32.is_empty();
+            let (cycle32, cycle64, narrow): (&mut [u32], &mut [u64], bool) =
+                match &mut fb.writer_cycle {
+                    WriterCycles::Narrow(v) => (&mut v[..len], &mut [], true),
+                    WriterCycles::Wide(v) => (&mut [], &mut v[..len], false),
+                };
             let free0 = free;
             // The last lane served (`n`: none yet this cycle).
             let mut last = n;
