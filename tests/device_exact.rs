@@ -48,7 +48,18 @@ fn check(scene: &str, size: u32, dev: &str) {
     );
     for cfg in methods() {
         let r = reference::render(&s, &sm, f, &cfg).unwrap();
-        let out = device::run(&s, &sm, &d, &cfg, &mut RunOptions::default()).unwrap();
+        let out = device::run(
+            &s,
+            &sm,
+            &d,
+            &cfg,
+            &mut RunOptions {
+                writers: true,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let rec = out.writers.as_ref().expect("asked for");
         let diff = r
             .image
             .pixels
@@ -62,8 +73,8 @@ fn check(scene: &str, size: u32, dev: &str) {
                 cfg.label(),
                 r.image.pixels[i],
                 out.image.pixels[i],
-                out.writer_lane[i],
-                out.writer_cycle.get(i)
+                rec.lane[i],
+                rec.cycle.get(i)
             );
         }
         assert_eq!(

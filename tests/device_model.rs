@@ -55,6 +55,7 @@ fn run(s: &Scene, sm: &ScreenMesh, d: &DeviceFile, c: &ShadeConfig, no_ff: bool)
         c,
         &mut RunOptions {
             no_fast_forward: no_ff,
+            writers: true,
             ..Default::default()
         },
     )
@@ -71,17 +72,60 @@ fn wide_writer_cycles_record_the_same_cycles() {
     let mut dev = device::Device::new(&s, &sm, &d, &c);
     dev.widen_writer_cycles();
     let wide = dev.run(&mut RunOptions::default()).unwrap();
-    assert!(matches!(
-        narrow.writer_cycle,
-        device::WriterCycles::Narrow(_)
-    ));
-    assert!(matches!(wide.writer_cycle, device::WriterCycles::Wide(_)));
-    assert!(narrow.writer_cycle.to_vec().iter().any(|&c| c > 0));
-    assert_eq!(narrow.writer_cycle.to_vec(), wide.writer_cycle.to_vec());
+    let (n, w) = (narrow.writers.unwrap(), wide.writers.unwrap());
+    assert!(matches!(n.cycle, device::WriterCycles::Narrow(_)));
+    assert!(matches!(w.cycle, device::WriterCycles::Wide(_)));
+    assert!(n.cycle.to_vec().iter().any(|&c| c > 0));
+    assert_eq!(n.cycle.to_vec(), w.cycle.to_vec());
+    assert_eq!(n.lane, w.lane);
     assert_eq!(
         (narrow.image, narrow.stats.cycles),
         (wide.image, wide.stats.cycles)
     );
+}
+
+#[test]
+fn a_run_without_the_writer_record_is_the_same_run() {
+    // No unit reads the record: leaving it out changes nothing but the record itself.
+    let (s, sm) = scene("teapot", 128);
+    let c = cfg(Method::Adaptive, Normalize::Znorm);
+    for dev in ["midline4", "parallel4"] {
+        let d = hw(dev);
+        for no_ff in [false, true] {
+            let with = run(&s, &sm, &d, &c, no_ff);
+            let without = device::run(
+                &s,
+                &sm,
+                &d,
+                &c,
+                &mut RunOptions {
+                    no_fast_forward: no_ff,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let rec = with.writers.as_ref().expect("asked for");
+            assert!(
+                without.writers.is_none(),
+                "{dev}: a record nobody asked for"
+            );
+            assert_eq!(with.image, without.image, "{dev}: image");
+            assert_eq!(with.depth, without.depth, "{dev}: depth");
+            assert_eq!(with.stats.cycles, without.stats.cycles, "{dev}: cycles");
+            assert_eq!(
+                with.stats.units, without.stats.units,
+                "{dev}: per-unit accounting"
+            );
+            // Every written pixel has a writer, and only those.
+            for (i, &z) in with.depth.iter().enumerate() {
+                assert_eq!(
+                    z == u32::MAX,
+                    rec.lane[i] == u8::MAX,
+                    "{dev}: pixel {i}'s writer"
+                );
+            }
+        }
+    }
 }
 
 #[test]
@@ -98,7 +142,7 @@ fn busy_stalled_idle_add_up_and_fast_forward_is_identical() {
         );
         assert_eq!(a.stats.cycles, b.stats.cycles, "{dev}: cycles");
         assert_eq!(a.stats.units, b.stats.units, "{dev}: per-unit accounting");
-        assert_eq!(a.writer_cycle, b.writer_cycle, "{dev}: write cycles");
+        assert_eq!(a.writers, b.writers, "{dev}: writer records");
         assert_eq!(b.stats.cycles_skipped, 0);
         for st in [&a.stats, &b.stats] {
             for (n, u) in &st.units {
@@ -322,7 +366,7 @@ proptest! {
         let c = shadesim_methods()[m];
         let r = reference::render(&s, &sm, &d.functional, &c).unwrap();
         let mut sums = LevelSums::default();
-        let out = device::run(&s, &sm, &d, &c, &mut RunOptions { probes: vec![&mut sums], ..Default::default() }).unwrap();
+        let out = device::run(&s, &sm, &d, &c, &mut RunOptions { probes: vec![&mut sums], writers: true, ..Default::default() }).unwrap();
         prop_assert!(out.image == r.image, "{} {}", name, c.label());
         // The FIFOs' on-change occupancy and the lanes' activity equal what a probe sees each cycle.
         let cy = out.stats.cycles as f64;
@@ -339,22 +383,24 @@ proptest! {
         let plain = device::run(&s, &sm, &d, &c, &mut RunOptions {
             no_fast_forward: true,
             tick_every_unit: true,
+            writers: true,
             ..Default::default()
         }).unwrap();
         prop_assert_eq!(plain.stats.cycles, out.stats.cycles, "{} {}: cycles", name, c.label());
         prop_assert!(plain.stats.units == out.stats.units, "{} {}: per-unit accounting", name, c.label());
-        prop_assert!(plain.writer_cycle == out.writer_cycle, "{} {}: write cycles", name, c.label());
+        prop_assert!(plain.writers == out.writers, "{} {}: writer records", name, c.label());
         prop_assert!(plain.image == out.image, "{} {}: image", name, c.label());
         prop_assert!(plain.stats.fifos == out.stats.fifos, "{} {}: FIFO occupancy", name, c.label());
         prop_assert!(plain.stats.lanes == out.stats.lanes, "{} {}: lane activity", name, c.label());
         // Naps without fast-forward (the `--no-fast-forward` loop) give the same as well.
         let napped = device::run(&s, &sm, &d, &c, &mut RunOptions {
             no_fast_forward: true,
+            writers: true,
             ..Default::default()
         }).unwrap();
         prop_assert_eq!(plain.stats.cycles, napped.stats.cycles, "{} {}: cycles (no fast-forward)", name, c.label());
         prop_assert!(plain.stats.units == napped.stats.units, "{} {}: per-unit accounting (no fast-forward)", name, c.label());
-        prop_assert!(plain.writer_cycle == napped.writer_cycle, "{} {}: write cycles (no fast-forward)", name, c.label());
+        prop_assert!(plain.writers == napped.writers, "{} {}: writer records (no fast-forward)", name, c.label());
         prop_assert!(plain.stats.fifos == napped.stats.fifos, "{} {}: FIFO occupancy (no fast-forward)", name, c.label());
         prop_assert!(plain.stats.lanes == napped.stats.lanes, "{} {}: lane activity (no fast-forward)", name, c.label());
     }

@@ -134,6 +134,8 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
         debug_pixel: debug,
         fault: None,
         tick_every_unit: a.tick_every_unit,
+        // Only `verify` reports the writer of a pixel.
+        writers: false,
     };
     let out = device::run(&scene, &screen, &dev, &cfg, &mut opts)?;
     drop(opts);

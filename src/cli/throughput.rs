@@ -279,6 +279,7 @@ fn time_device(
         debug_pixel: None,
         fault: None,
         tick_every_unit: false,
+        writers: false,
     };
     let t0 = Instant::now();
     let out = device::run(scene, screen, dev, cfg, &mut opts)?;

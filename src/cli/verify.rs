@@ -6,9 +6,11 @@ use anyhow::{bail, Result};
 use clap::Args;
 use rayon::prelude::*;
 
-use shadesim::device::{self, RunOptions};
+use shadesim::device::{self, Fault, RunOptions};
 use shadesim::hw::DeviceFile;
 use shadesim::raster::reference;
+use shadesim::scene::screen::ScreenMesh;
+use shadesim::scene::Scene;
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
 use super::common::{parse_size, screen_of};
@@ -106,31 +108,16 @@ pub fn run(a: &VerifyArgs) -> Result<i32> {
         .map(|&(si, di, cfg)| {
             let (s, d) = (&scenes[si], &devs[di]);
             let screen = screen_of(s, d);
-            let r = reference::render(s, &screen, &d.functional, &cfg)?;
-            let out = device::run(s, &screen, d, &cfg, &mut RunOptions::default())?;
-            let w = s.width as usize;
-            let first = r.image.pixels.iter().zip(&out.image.pixels).position(|(x, y)| x != y);
-            Ok(match first {
-                Some(i) => Some(format!(
-                    "{} on {}, {}: first differing pixel ({},{}): reference {:?}, device {:?}, written by lane {} at cycle {}",
-                    s.name,
-                    d.name,
-                    cfg.label(),
-                    i % w,
-                    i / w,
-                    r.image.pixels[i],
-                    out.image.pixels[i],
-                    if out.writer_lane[i] == u8::MAX { "none".to_string() } else { out.writer_lane[i].to_string() },
-                    out.writer_cycle.get(i)
-                )),
-                None => {
+            Ok(match compare(s, &screen, d, &cfg, None)? {
+                Err(m) => Some(m),
+                Ok((cycles, ppc)) => {
                     println!(
                         "ok  {:<14} {:<10} {:<24} {:>10} cycles {:>6.3} px/cycle",
                         s.name,
                         d.name,
                         cfg.label(),
-                        out.stats.cycles,
-                        out.stats.pixels_per_cycle
+                        cycles,
+                        ppc
                     );
                     None
                 }
@@ -153,4 +140,99 @@ pub fn run(a: &VerifyArgs) -> Result<i32> {
         bail!("no scene to verify");
     }
     Ok(0)
+}
+
+/// One device run against the reference: its cycles and pixels per cycle when the images are
+/// equal, else the first differing pixel with the lane and cycle of its last write. `fault` is
+/// injected into the device (mutation tests).
+fn compare(
+    s: &Scene,
+    screen: &ScreenMesh,
+    d: &DeviceFile,
+    cfg: &ShadeConfig,
+    fault: Option<Fault>,
+) -> Result<std::result::Result<(u64, f64), String>> {
+    let r = reference::render(s, screen, &d.functional, cfg)?;
+    let mut opts = RunOptions {
+        fault,
+        ..Default::default()
+    };
+    let out = device::run(s, screen, d, cfg, &mut opts)?;
+    let first = r
+        .image
+        .pixels
+        .iter()
+        .zip(&out.image.pixels)
+        .position(|(x, y)| x != y);
+    let Some(i) = first else {
+        return Ok(Ok((out.stats.cycles, out.stats.pixels_per_cycle)));
+    };
+    // The run is deterministic: the same run again, keeping the writer record (which the
+    // bit-exact runs do without), names the lane and cycle of the pixel's last write.
+    let mut opts = RunOptions {
+        fault,
+        writers: true,
+        ..Default::default()
+    };
+    let again = device::run(s, screen, d, cfg, &mut opts)?;
+    let (lane, cycle) = match &again.writers {
+        Some(rec) if again.image == out.image => (rec.lane[i], rec.cycle.get(i)),
+        _ => bail!(
+            "{} on {}, {}: a second run of the device gave a different image",
+            s.name,
+            d.name,
+            cfg.label()
+        ),
+    };
+    let w = s.width as usize;
+    Ok(Err(format!(
+        "{} on {}, {}: first differing pixel ({},{}): reference {:?}, device {:?}, written by lane {} at cycle {}",
+        s.name,
+        d.name,
+        cfg.label(),
+        i % w,
+        i / w,
+        r.image.pixels[i],
+        out.image.pixels[i],
+        if lane == u8::MAX { "none".to_string() } else { lane.to_string() },
+        cycle
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_mismatch_names_the_pixel_lane_and_cycle_of_the_last_write() {
+        let (mut s, _) = shadesim::scene::file::resolve("sphere").unwrap();
+        (s.width, s.height) = (96, 96);
+        let d = shipped()
+            .into_iter()
+            .find(|d| d.name == "midline4")
+            .unwrap();
+        let screen = screen_of(&s, &d);
+        let cfg = methods()[1];
+        assert!(compare(&s, &screen, &d, &cfg, None).unwrap().is_ok());
+        let m = compare(&s, &screen, &d, &cfg, Some(Fault::EdgeWalkerOffByOne))
+            .unwrap()
+            .expect_err("the injected off-by-one must be caught");
+        // The pixel named is the first that differs, and its writer is the record's.
+        let at = m.split("first differing pixel (").nth(1).unwrap();
+        let (x, y) = at.split_once(')').unwrap().0.split_once(',').unwrap();
+        let i = y.parse::<usize>().unwrap() * 96 + x.parse::<usize>().unwrap();
+        let mut opts = RunOptions {
+            fault: Some(Fault::EdgeWalkerOffByOne),
+            writers: true,
+            ..Default::default()
+        };
+        let bad = device::run(&s, &screen, &d, &cfg, &mut opts).unwrap();
+        let rec = bad.writers.unwrap();
+        let lane = match rec.lane[i] {
+            u8::MAX => "none".to_string(),
+            l => l.to_string(),
+        };
+        let tail = format!("written by lane {lane} at cycle {}", rec.cycle.get(i));
+        assert!(m.ends_with(&tail), "{m} (expected ...{tail})");
+    }
 }

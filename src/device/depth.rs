@@ -358,10 +358,30 @@ pub struct Framebuffer {
     pub color: Vec<[u8; 3]>,
     /// Depth (u32::MAX where never written).
     pub depth: Vec<u32>,
+    /// Each pixel's last writer, kept only for a run that asks for it
+    /// ([`super::RunOptions::writers`]).
+    pub writers: Option<WriterRecord>,
+}
+
+/// Which lane wrote each pixel last, and at which cycle: what `verify` reports on a mismatch.
+/// No unit reads it, so a run that does not ask for it skips its two stores per write.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WriterRecord {
     /// Lane that last wrote each pixel (u8::MAX: none).
-    pub writer_lane: Vec<u8>,
+    pub lane: Vec<u8>,
     /// Cycle of that write.
-    pub writer_cycle: WriterCycles,
+    pub cycle: WriterCycles,
+}
+
+impl WriterRecord {
+    /// A record of `n` pixels none of which is written yet, every page of it mapped now (its
+    /// page faults would otherwise land inside the cycle loop).
+    pub fn new(n: usize) -> WriterRecord {
+        WriterRecord {
+            lane: vec![u8::MAX; n],
+            cycle: WriterCycles::Narrow(super::written_plane(0u32, n)),
+        }
+    }
 }
 
 /// The cycle of each pixel's last write: 32 bits a pixel while the run's cycles fit in them
@@ -563,7 +583,12 @@ impl DepthUnit {
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
     #[inline(always)]
-    pub fn tick(&mut self, cx: &mut Ctx, fifos: &mut [Fifo<Pix>], fb: &mut Framebuffer) {
+    pub fn tick<const W: bool>(
+        &mut self,
+        cx: &mut Ctx,
+        fifos: &mut [Fifo<Pix>],
+        fb: &mut Framebuffer,
+    ) {
         let now = cx.now;
         // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
         if now >= self.next_retire {
@@ -575,9 +600,11 @@ impl DepthUnit {
         if cx.sb.retire() {
             cx.progress();
         }
-        if now > u32::MAX as u64 {
+        if W && now > u32::MAX as u64 {
             // (One test per tick: a run reaches this only after 2^32 cycles.)
-            fb.writer_cycle.widen();
+            if let Some(w) = &mut fb.writers {
+                w.cycle.widen();
+            }
         }
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
@@ -620,12 +647,15 @@ impl DepthUnit {
             let len = fb.depth.len();
             let width = fb.width as usize;
             let (depth, color) = (&mut fb.depth[..], &mut fb.color[..len]);
-            let writer_lane = &mut fb.writer_lane[..len];
-            // Cycles are 32-bit until the run passes `u32::MAX` (then `cycle32` is empty).
-            let (cycle32, cycle64, narrow): (&mut [u32], &mut [u64], bool) =
-                match &mut fb.writer_cycle {
-                    WriterCycles::Narrow(v) => (&mut v[..len], &mut [], true),
-                    WriterCycles::Wide(v) => (&mut [], &mut v[..len], false),
+            // The writer record, if kept (`W`; `narrow`: 32-bit cycles until the run passes
+            // `u32::MAX`; the planes not in use are empty).
+            let (writer_lane, cycle32, cycle64, narrow): (&mut [u8], &mut [u32], &mut [u64], bool) =
+                match &mut fb.writers {
+                    Some(WriterRecord { lane, cycle }) if W => match cycle {
+                        WriterCycles::Narrow(v) => (&mut lane[..len], &mut v[..len], &mut [], true),
+                        WriterCycles::Wide(v) => (&mut lane[..len], &mut [], &mut v[..len], false),
+                    },
+                    _ => (&mut [], &mut [], &mut [], false),
                 };
             let free0 = free;
             // The last lane served (`n`: none yet this cycle).
@@ -657,11 +687,13 @@ impl DepthUnit {
                 if pass {
                     depth[idx] = z;
                     color[idx] = rgb;
-                    writer_lane[idx] = l as u8;
-                    if narrow {
-                        cycle32[idx] = now as u32;
-                    } else {
-                        cycle64[idx] = now;
+                    if W {
+                        writer_lane[idx] = l as u8;
+                        if narrow {
+                            cycle32[idx] = now as u32;
+                        } else {
+                            cycle64[idx] = now;
+                        }
                     }
                 }
                 self.writes += pass as u64;

@@ -44,8 +44,8 @@ use crate::shade::datapath::Datapath;
 use crate::shade::frame::Frame;
 use crate::shade::ShadeConfig;
 
-pub use depth::WriterCycles;
 use depth::{DepthUnit, Framebuffer, Scoreboard};
+pub use depth::{WriterCycles, WriterRecord};
 use dispatch::Dispatcher;
 use edge_walker::EdgeWalker;
 use fifo::Fifo;
@@ -440,6 +440,11 @@ pub struct RunOptions<'a> {
     /// nap until its timer or a neighbour's move: the plain schedule the naps must equal
     /// (tests compare the two).
     pub tick_every_unit: bool,
+    /// Keep the writer record (each pixel's last writing lane and cycle, which `verify`
+    /// reports on a mismatch) in [`DeviceOutput::writers`]. No unit reads it, so a run
+    /// without it skips two stores per framebuffer write; the image, depth and statistics
+    /// are the same either way.
+    pub writers: bool,
 }
 
 /// A device run's results.
@@ -449,10 +454,8 @@ pub struct DeviceOutput {
     pub image: Image,
     /// Depth buffer.
     pub depth: Vec<u32>,
-    /// Lane that wrote each pixel last (u8::MAX: never written).
-    pub writer_lane: Vec<u8>,
-    /// Cycle of that write.
-    pub writer_cycle: WriterCycles,
+    /// Each pixel's last writer (lane and cycle), if the run kept it ([`RunOptions::writers`]).
+    pub writers: Option<WriterRecord>,
     /// Statistics.
     pub stats: DeviceStats,
 }
@@ -523,7 +526,7 @@ pub struct Device<'s> {
 }
 
 /// A plane of `n` copies of `v`, every page of it written (so mapped) now.
-fn written_plane<T: Copy>(v: T, n: usize) -> Vec<T> {
+pub(crate) fn written_plane<T: Copy>(v: T, n: usize) -> Vec<T> {
     // `black_box` hides that a zero-filled allocation is already zero, so the fill is kept.
     let mut p = std::hint::black_box(vec![v; n]);
     p.fill(v);
@@ -664,10 +667,10 @@ impl<'s> Device<'s> {
         let blank = setup::blank_setup();
         let n = screen.width as usize * screen.height as usize;
         // Every framebuffer plane is written here, before the first cycle: a plane of zeros
-        // (a black background, the writer cycles) comes from the allocator unmapped, and its
-        // page faults would otherwise land inside the cycle loop, one per 4 KB first written.
+        // (a black background) comes from the allocator unmapped, and its page faults would
+        // otherwise land inside the cycle loop, one per 4 KB first written. (The writer record
+        // is made by the run that asks for it, [`RunOptions::writers`].)
         let color = written_plane(scene.background, n);
-        let writer_cycle = WriterCycles::Narrow(written_plane(0u32, n));
         Device {
             screen,
             dev: dev.clone(),
@@ -689,16 +692,21 @@ impl<'s> Device<'s> {
                 width: screen.width,
                 color,
                 depth: vec![u32::MAX; n],
-                writer_lane: vec![u8::MAX; n],
-                writer_cycle,
+                writers: None,
             },
         }
     }
 
-    /// Starts the writer-cycle plane at 64 bits, as a run does once past cycle `u32::MAX`
-    /// (so that tests can check that path without running 2^32 cycles).
+    /// Starts the writer record now with its cycle plane at 64 bits, as a run does once past
+    /// cycle `u32::MAX` (so that tests can check that path without running 2^32 cycles); the
+    /// next run keeps it whatever its [`RunOptions::writers`].
     pub fn widen_writer_cycles(&mut self) {
-        self.fb.writer_cycle.widen();
+        let n = self.fb.depth.len();
+        self.fb
+            .writers
+            .get_or_insert_with(|| WriterRecord::new(n))
+            .cycle
+            .widen();
     }
 
     /// Unit (statistics slot) names.
@@ -708,20 +716,27 @@ impl<'s> Device<'s> {
 
     /// Runs to completion.
     pub fn run(&mut self, opts: &mut RunOptions) -> Result<DeviceOutput, DeviceError> {
-        // One loop per fast-forward setting: a nap's fast-forward bookkeeping is compiled in
-        // only where a jump reads it.
-        if opts.no_fast_forward {
-            self.run_with::<false>(opts)
-        } else {
-            self.run_with::<true>(opts)
+        if opts.writers && self.fb.writers.is_none() {
+            self.fb.writers = Some(WriterRecord::new(self.fb.depth.len()));
+        }
+        // One loop per fast-forward setting and writer record: a nap's fast-forward
+        // bookkeeping is compiled in only where a jump reads it, the record's stores only
+        // where it is kept.
+        match (opts.no_fast_forward, self.fb.writers.is_some()) {
+            (true, false) => self.run_with::<false, false>(opts),
+            (true, true) => self.run_with::<false, true>(opts),
+            (false, false) => self.run_with::<true, false>(opts),
+            (false, true) => self.run_with::<true, true>(opts),
         }
     }
 
-    /// [`Device::run`] with fast-forward on (`FF`) or off.
-    fn run_with<const FF: bool>(
+    /// [`Device::run`] with fast-forward on (`FF`) or off, keeping the writer record (`W`,
+    /// which `fb.writers` then holds) or not.
+    fn run_with<const FF: bool, const W: bool>(
         &mut self,
         opts: &mut RunOptions,
     ) -> Result<DeviceOutput, DeviceError> {
+        debug_assert_eq!(W, self.fb.writers.is_some());
         let t0 = Instant::now();
         let nu = self.names.len();
         let nl = self.lanes.len();
@@ -805,7 +820,8 @@ impl<'s> Device<'s> {
             // Downstream first, so a slot freed this cycle is refilled next cycle.
             let head0 = cx.sb.head;
             // (The FIFOs it read need no wake-up: their writers tick every cycle.)
-            self.depth.tick(&mut cx, &mut self.pix_fifos, &mut self.fb);
+            self.depth
+                .tick::<W>(&mut cx, &mut self.pix_fifos, &mut self.fb);
             // A retired triangle frees a scoreboard entry that dispatch may be waiting for.
             if cx.sb.head != head0 {
                 front[0] = 0;
@@ -1082,8 +1098,7 @@ impl<'s> Device<'s> {
         Ok(DeviceOutput {
             image,
             depth: std::mem::take(&mut self.fb.depth),
-            writer_lane: std::mem::take(&mut self.fb.writer_lane),
-            writer_cycle: std::mem::take(&mut self.fb.writer_cycle),
+            writers: self.fb.writers.take(),
             stats,
         })
     }

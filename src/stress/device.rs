@@ -124,9 +124,9 @@ pub fn mesh_1m(v: &Variant) -> Measured {
     let peak = status_bytes("VmHWM");
     let mesh_bytes = nv * 48 + nt * 12;
     let screen_bytes = nt * std::mem::size_of::<ScreenTri>() as u64;
-    // Image, depth and the reference's copy (7 B/px each) plus the device's last-writer lane
-    // and cycle per pixel (9 B/px).
-    let fb_bytes = (SIDE as u64 * SIDE as u64) * (7 + 7 + 9);
+    // Image and depth, and the reference's copy (7 B/px each; the run keeps no writer record,
+    // `RunOptions::writers`).
+    let fb_bytes = (SIDE as u64 * SIDE as u64) * (7 + 7);
     let bound = 2 * (mesh_bytes + screen_bytes + fb_bytes) + SLACK_BYTES;
     let mib = |b: u64| g(b as f64 / (1 << 20) as f64);
     let detail = |growth: &str| {
