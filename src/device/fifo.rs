@@ -15,6 +15,10 @@ pub struct Fifo<T: Copy + Default> {
     buf: Box<[T]>,
     mask: usize,
     cap: usize,
+    /// The oldest entry's position; 0 again whenever the FIFO empties, so that a FIFO that
+    /// rarely holds more than a few entries keeps reusing the same cache lines instead of
+    /// walking its whole ring (the pixel path's rings missed the L1 on a quarter of their
+    /// writes before).
     head: usize,
     len: usize,
     /// Σ over cycles before `since` of the end-of-cycle level.
@@ -128,8 +132,12 @@ impl<T: Copy + Default> Fifo<T> {
         debug_assert!(!self.is_empty());
         self.account(now);
         let t = *self.at(self.head);
-        self.head = (self.head + 1) & self.mask;
         self.len -= 1;
+        self.head = if self.len == 0 {
+            0
+        } else {
+            (self.head + 1) & self.mask
+        };
         t
     }
 
@@ -158,6 +166,7 @@ pub struct Pipe<T: Copy + Default> {
     buf: Box<[(u64, T)]>,
     mask: usize,
     cap: usize,
+    /// The head's position; 0 again whenever the pipeline empties (as [`Fifo`]'s).
     head: usize,
     len: usize,
 }
@@ -236,8 +245,12 @@ impl<T: Copy + Default> Pipe<T> {
         slot.0 = ready;
         slot.1 = src.slot(src.head).1;
         self.len += 1;
-        src.head = (src.head + 1) & src.mask;
         src.len -= 1;
+        src.head = if src.len == 0 {
+            0
+        } else {
+            (src.head + 1) & src.mask
+        };
     }
 
     /// The newest token (the one pushed last), to finish it in place; the caller checked
@@ -275,8 +288,12 @@ impl<T: Copy + Default> Pipe<T> {
     pub fn pop(&mut self) -> T {
         debug_assert!(!self.is_empty());
         let t = self.slot(self.head).1;
-        self.head = (self.head + 1) & self.mask;
         self.len -= 1;
+        self.head = if self.len == 0 {
+            0
+        } else {
+            (self.head + 1) & self.mask
+        };
         t
     }
 
