@@ -129,6 +129,57 @@ fn a_run_without_the_writer_record_is_the_same_run() {
 }
 
 #[test]
+fn the_lanes_order_within_a_cycle_changes_nothing_without_shared_lane_units() {
+    // Without a shared lane unit the lanes tick in a fixed order; a run following a pixel
+    // keeps the rotating order (its events are recorded in tick order). Both give the same
+    // run: every statistic but the host's timing, the image and the depth buffer.
+    let (s, sm) = scene("teapot", 128);
+    for dev in ["midline4", "parallel4", "pipelined"] {
+        let d = hw(dev);
+        for (m, z) in [
+            (Method::Adaptive, Normalize::Znorm),
+            (Method::Phong, Normalize::Exact),
+        ] {
+            let c = cfg(m, z);
+            let fixed = run(&s, &sm, &d, &c, true);
+            let rotating = device::run(
+                &s,
+                &sm,
+                &d,
+                &c,
+                &mut RunOptions {
+                    no_fast_forward: true,
+                    writers: true,
+                    debug_pixel: Some((64, 64)),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let (mut a, mut b) = (fixed.stats.clone(), rotating.stats.clone());
+            for st in [&mut a, &mut b] {
+                st.host_seconds = 0.0;
+                st.sim_cycles_per_second = 0.0;
+                st.sim_pixels_per_second = 0.0;
+                st.slowdown = 0.0;
+            }
+            assert!(
+                a.lanes.iter().filter(|l| l.pixels > 0).count() > 1,
+                "{dev}: lanes in use"
+            );
+            assert_eq!(a, b, "{dev} {}: statistics", c.label());
+            assert_eq!(fixed.image, rotating.image, "{dev} {}: image", c.label());
+            assert_eq!(fixed.depth, rotating.depth, "{dev} {}: depth", c.label());
+            assert_eq!(
+                fixed.writers,
+                rotating.writers,
+                "{dev} {}: writers",
+                c.label()
+            );
+        }
+    }
+}
+
+#[test]
 fn busy_stalled_idle_add_up_and_fast_forward_is_identical() {
     let (s, sm) = scene("teapot", 160);
     for dev in ["midline4", "iterative", "parallel4"] {

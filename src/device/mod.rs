@@ -523,6 +523,9 @@ pub struct Device<'s> {
     memos: math::Memos,
     sb: Scoreboard,
     fb: Framebuffer,
+    /// Some lane unit is one instance shared by the lanes (`per_lane: false`), so the lanes'
+    /// order within a cycle is its priority.
+    lanes_share_units: bool,
 }
 
 /// A plane of `n` copies of `v`, every page of it written (so mapped) now.
@@ -585,6 +588,9 @@ impl<'s> Device<'s> {
         let s_zn = shared(u.znorm_node, &mut clock);
         let s_li = shared(u.lighting, &mut clock);
         let s_po = shared(u.pow, &mut clock);
+        let lanes_share_units = [s_ew, s_in, s_no, s_zl, s_zn, s_li, s_po]
+            .iter()
+            .any(Option::is_some);
         let lerp_t = UnitTiming {
             latency: u.znorm_node.latency,
             interval: 1,
@@ -694,6 +700,7 @@ impl<'s> Device<'s> {
                 depth: vec![u32::MAX; n],
                 writers: None,
             },
+            lanes_share_units,
         }
     }
 
@@ -798,6 +805,13 @@ impl<'s> Device<'s> {
         let ntris = self.screen.tris.len();
         // Lane priority for shared units rotates with the cycle: `now % nl`.
         let mut rot = 0usize;
+        // Without a shared lane unit no lane's tick reads what another lane's tick of the same
+        // cycle wrote (the scoreboard's counts commute, the memos hold pure functions of their
+        // keys and replay their counts), so the lanes' order changes nothing and they tick in
+        // a fixed one, whose branch history the predictor learns better (+1.4 % cycles/s,
+        // docs/performance.md). Transfers and the followed pixel's events are recorded in
+        // tick order, so an observed run keeps the rotation.
+        let rotate = self.lanes_share_units || want_transfers || opts.debug_pixel.is_some();
         loop {
             // Done: every triangle fed and every unit drained (the scoreboard empties last).
             if self.next_tri == ntris
@@ -828,7 +842,7 @@ impl<'s> Device<'s> {
             }
             // Rotate lane priority for shared units.
             // (`rot` is `now % nl`, kept by the loop: no division per cycle.)
-            let mut l = rot;
+            let mut l = if rotate { rot } else { 0 };
             for _ in 0..nl {
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
