@@ -699,6 +699,7 @@ impl EdgeWalker {
         let y = c.walk.y;
         let last = y >= c.walk.y_end;
         if lo <= hi {
+            cx.prefetch_pixel(lo, y);
             let d = lo - c.xref;
             c.xref = lo;
             let (pxl, pxr, pd) = if P {

@@ -262,6 +262,33 @@ pub struct Ctx<'a> {
     pub probing: bool,
     /// Transfers this cycle.
     pub transfers: &'a mut Vec<Transfer>,
+    /// The framebuffer's depth and colour planes and its width, for host prefetch hints only
+    /// (never dereferenced: [`Ctx::prefetch_pixel`]).
+    pub fb_hint: (*const u32, *const [u8; 3], usize),
+}
+
+impl Ctx<'_> {
+    /// Asks the host to bring pixel `(x, y)`'s depth and colour into its cache: the walker
+    /// hints each row's first pixel when it emits the row, some tens of cycles before the
+    /// depth unit tests it (+0.8 % cycles/s, docs/performance.md). A hint only: the model
+    /// never reads it.
+    #[inline(always)]
+    pub fn prefetch_pixel(&self, x: i64, y: i64) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let (d, c, w) = self.fb_hint;
+            let i = (y as usize).wrapping_mul(w).wrapping_add(x as usize);
+            // SAFETY: SSE is part of the x86_64 baseline, and a prefetch reads nothing into
+            // the program and cannot fault, whatever the address.
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(d.wrapping_add(i) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(c.wrapping_add(i) as *const i8);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (x, y);
+    }
 }
 
 impl Ctx<'_> {
@@ -801,6 +828,11 @@ impl<'s> Device<'s> {
             transfers: &mut transfers,
             every: opts.tick_every_unit,
             probing,
+            fb_hint: (
+                self.fb.depth.as_ptr(),
+                self.fb.color.as_ptr(),
+                self.fb.width as usize,
+            ),
         };
         let ntris = self.screen.tris.len();
         // Lane priority for shared units rotates with the cycle: `now % nl`.
