@@ -270,7 +270,7 @@ pub struct Ctx<'a> {
 impl Ctx<'_> {
     /// Asks the host to bring pixel `(x, y)`'s depth and colour into its cache: the walker
     /// hints each row's first pixel when it emits the row, some tens of cycles before the
-    /// depth unit tests it (+0.8 % cycles/s, docs/performance.md). A hint only: the model
+    /// depth unit tests it (+0.7 % cycles/s, docs/performance.md). A hint only: the model
     /// never reads it.
     #[inline(always)]
     pub fn prefetch_pixel(&self, x: i64, y: i64) {
@@ -840,7 +840,7 @@ impl<'s> Device<'s> {
         // Without a shared lane unit no lane's tick reads what another lane's tick of the same
         // cycle wrote (the scoreboard's counts commute, the memos hold pure functions of their
         // keys and replay their counts), so the lanes' order changes nothing and they tick in
-        // a fixed one, whose branch history the predictor learns better (+1.4 % cycles/s,
+        // a fixed one, whose branch history the predictor learns better (+1.8 % cycles/s,
         // docs/performance.md). Transfers and the followed pixel's events are recorded in
         // tick order, so an observed run keeps the rotation.
         let rotate = self.lanes_share_units || want_transfers || opts.debug_pixel.is_some();
