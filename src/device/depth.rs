@@ -19,7 +19,7 @@
 //! pipeline registers (`Pipe::regs`) — and its in-flight count is not kept.
 
 use super::fifo::{Fifo, Pipe};
-use super::{Ctx, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
+use super::{Ctx, LoopMode, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
 use crate::shade::setup::TriSetup;
 
 /// Scoreboard entries at most (its masks are u64).
@@ -583,7 +583,7 @@ impl DepthUnit {
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
     #[inline(always)]
-    pub fn tick<const W: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         fifos: &mut [Fifo<Pix>],
@@ -600,7 +600,7 @@ impl DepthUnit {
         if cx.sb.retire() {
             cx.progress();
         }
-        if W && now > u32::MAX as u64 {
+        if M::W && now > u32::MAX as u64 {
             // (One test per tick: a run reaches this only after 2^32 cycles.)
             if let Some(w) = &mut fb.writers {
                 w.cycle.widen();
@@ -642,7 +642,7 @@ impl DepthUnit {
             let below = !(u32::MAX << (rr & 31));
             let mut walk = (nonempty & !below) as u64 | ((nonempty & below) as u64) << 32;
             // Taps and the followed pixel are off in a timed run: one test per cycle.
-            let observing = cx.want_transfers || cx.debug.is_some();
+            let observing = M::OBS && (cx.want_transfers || cx.debug.is_some());
             // The four framebuffer planes cut to one length: one bounds check per write.
             let len = fb.depth.len();
             let width = fb.width as usize;
@@ -651,7 +651,7 @@ impl DepthUnit {
             // `u32::MAX`; the planes not in use are empty).
             let (writer_lane, cycle32, cycle64, narrow): (&mut [u8], &mut [u32], &mut [u64], bool) =
                 match &mut fb.writers {
-                    Some(WriterRecord { lane, cycle }) if W => match cycle {
+                    Some(WriterRecord { lane, cycle }) if M::W => match cycle {
                         WriterCycles::Narrow(v) => (&mut lane[..len], &mut v[..len], &mut [], true),
                         WriterCycles::Wide(v) => (&mut lane[..len], &mut [], &mut v[..len], false),
                     },
@@ -687,7 +687,7 @@ impl DepthUnit {
                 if pass {
                     depth[idx] = z;
                     color[idx] = rgb;
-                    if W {
+                    if M::W {
                         writer_lane[idx] = l as u8;
                         if narrow {
                             cycle32[idx] = now as u32;

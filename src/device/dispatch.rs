@@ -12,7 +12,7 @@
 
 use super::edge_walker::pixel_bounds;
 use super::fifo::Pipe;
-use super::{Ctx, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
+use super::{Ctx, LoopMode, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
 use crate::hw::timing::Dispatch as Policy;
 use crate::shade::setup::TriSetup;
 
@@ -174,7 +174,7 @@ impl Dispatcher {
     /// neighbour wakes it (setup's push, a retirement, a walker's take). `FF` is the loop's
     /// fast-forward.
     #[inline(always)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         input: &mut Pipe<super::setup::SetupTok>,
@@ -182,7 +182,7 @@ impl Dispatcher {
         front: &mut [u64; 4],
         walkers: &mut [[u64; 8]],
     ) {
-        if cx.napping::<FF>(front[0]) {
+        if cx.napping::<M>(front[0]) {
             return;
         }
         let now = cx.now;
@@ -191,12 +191,12 @@ impl Dispatcher {
             let Some(s) = input.ready(now) else {
                 let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<FF>(&mut front[0], w);
+                cx.rest::<M>(&mut front[0], w);
                 return;
             };
             if !cx.sb.can_alloc() {
                 cx.put(&mut self.st, self.stat, ST_ORDER);
-                cx.rest::<FF>(&mut front[0], u64::MAX);
+                cx.rest::<M>(&mut front[0], u64::MAX);
                 return;
             }
             cx.fire(self.stat);
@@ -214,7 +214,7 @@ impl Dispatcher {
             // Nothing can be sent this cycle (the loop below would send nothing).
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {
-                cx.rest::<FF>(&mut front[0], u64::MAX);
+                cx.rest::<M>(&mut front[0], u64::MAX);
             }
             return;
         }
@@ -248,7 +248,7 @@ impl Dispatcher {
         } else {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {
-                cx.rest::<FF>(&mut front[0], u64::MAX);
+                cx.rest::<M>(&mut front[0], u64::MAX);
             }
         }
     }

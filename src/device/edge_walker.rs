@@ -14,7 +14,8 @@
 use super::fifo::{Fifo, Pipe};
 use super::math::Math;
 use super::{
-    Clock, Ctx, Fault, SpanTok, WorkItem, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+    Clock, Ctx, Fault, LoopMode, SpanTok, WorkItem, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL,
+    ST_RESOURCE,
 };
 use crate::shade::plane::Plane;
 use crate::shade::{Class, Normalize};
@@ -489,7 +490,7 @@ impl EdgeWalker {
     /// until its earliest timer (none: until a neighbour wakes it). `FF` is the loop's
     /// fast-forward: only then is a timer reported to the jump. `now` is the cycle.
     #[inline(always)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -501,7 +502,7 @@ impl EdgeWalker {
         debug_assert_eq!(now, cx.now);
         if now < nap[6] {
             // Only a fast-forward jump reads the earliest wake-up.
-            if FF {
+            if M::FF {
                 cx.wake(nap[6]);
             }
             return false;
@@ -512,8 +513,8 @@ impl EdgeWalker {
             let w = clk.next_issue;
             let st = self.taken_state(clk, input);
             cx.put(&mut self.st, self.stat, st);
-            nap[6] = if cx.every { 0 } else { w };
-            if FF {
+            nap[6] = if M::OBS && cx.every { 0 } else { w };
+            if M::FF {
                 cx.wake(w);
             }
             return false;
@@ -521,16 +522,16 @@ impl EdgeWalker {
         if !self.busy {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                nap[6] = if cx.every { 0 } else { u64::MAX };
+                nap[6] = if M::OBS && cx.every { 0 } else { u64::MAX };
                 return false;
             }
         } else if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            nap[6] = if cx.every { 0 } else { u64::MAX };
+            nap[6] = if M::OBS && cx.every { 0 } else { u64::MAX };
             return false;
         }
         let took = !self.busy;
-        self.tick_full(cx, clk, input, m, nap, now);
+        self.tick_full::<M>(cx, clk, input, m, nap, now);
         took
     }
 
@@ -539,7 +540,7 @@ impl EdgeWalker {
     /// issues, so it ticks again next cycle. `clk` is the walker's clock (indexed once, by
     /// the caller).
     #[inline(never)]
-    fn tick_full(
+    fn tick_full<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clk: &mut Clock,
@@ -573,19 +574,19 @@ impl EdgeWalker {
         u.fires += 1;
         cx.moved = true;
         let was_empty = self.out.is_empty();
-        self.emit_row(cx, ready);
+        self.emit_row::<M>(cx, ready);
         // A row that fills the output of a held item, with the walker's own interval over
         // next cycle: that cycle's tick would only find the output full (the sequencer,
         // ticking first, wakes it when it takes from the full pipe). Its state is set now,
         // from next cycle on (the same totals), and the walker naps at once; not under
         // probes, which read every cycle's state.
-        if self.busy & self.out.is_full() & (clk.next_issue <= now + 1) & !cx.probing {
+        if self.busy & self.out.is_full() & (clk.next_issue <= now + 1) & !(M::OBS && cx.probing) {
             let u = &mut cx.units[self.stat & (MAX_UNITS - 1)];
             u.acc[ST_BUSY as usize] += 1;
             u.since = now + 1;
             u.state = ST_OUT_FULL;
             self.st = ST_OUT_FULL;
-            nap[6] = if cx.every { 0 } else { u64::MAX };
+            nap[6] = if M::OBS && cx.every { 0 } else { u64::MAX };
         }
         // The sequencer reads only its input's head: a new head wakes it when it leaves.
         if was_empty && !self.out.is_empty() && ready < nap[5] {
@@ -676,24 +677,24 @@ impl EdgeWalker {
     }
 
     /// Walks one row of the current item, its two per-item flags tested once.
-    fn emit_row(&mut self, cx: &mut Ctx, ready: u64) {
+    fn emit_row<M: LoopMode>(&mut self, cx: &mut Ctx, ready: u64) {
         // The flags vary from item to item (and from lane to lane in the shared code): one
         // test per row, not one per use.
         match (self.cur.wide, self.cur.has_p) {
-            (false, false) => self.emit_row_as::<i64, false>(cx, ready),
-            (false, true) => self.emit_row_as::<i64, true>(cx, ready),
-            (true, false) => self.emit_row_as::<i128, false>(cx, ready),
-            (true, true) => self.emit_row_as::<i128, true>(cx, ready),
+            (false, false) => self.emit_row_as::<M, i64, false>(cx, ready),
+            (false, true) => self.emit_row_as::<M, i64, true>(cx, ready),
+            (true, false) => self.emit_row_as::<M, i128, false>(cx, ready),
+            (true, true) => self.emit_row_as::<M, i128, true>(cx, ready),
         }
     }
 
     /// [`EdgeWalker::emit_row`] for accumulators of width `T` and `P` = `has_p`.
     #[inline(always)]
-    fn emit_row_as<T: Acc, const P: bool>(&mut self, cx: &mut Ctx, ready: u64) {
+    fn emit_row_as<M: LoopMode, T: Acc, const P: bool>(&mut self, cx: &mut Ctx, ready: u64) {
         self.rows += 1;
         let c = &mut self.cur;
         let (mut lo, hi) = c.walk.span();
-        if cx.fault == Some(Fault::EdgeWalkerOffByOne) && lo < hi {
+        if M::OBS && cx.fault == Some(Fault::EdgeWalkerOffByOne) && lo < hi {
             lo += 1;
         }
         let y = c.walk.y;

@@ -16,7 +16,8 @@ use super::fifo::Pipe;
 use super::math::Math;
 use super::normalizer::{Slots, SpanSlot};
 use super::{
-    Clock, Ctx, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE,
+    Clock, Ctx, LoopMode, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL,
+    ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback};
@@ -197,7 +198,7 @@ impl Interp {
     /// loop's fast-forward; `now` is the cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -215,7 +216,7 @@ impl Interp {
         // neighbours only lower it).
         if now < nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
-            if FF {
+            if M::FF {
                 cx.wake(nap[i]);
             }
             return Ok(());
@@ -226,16 +227,16 @@ impl Interp {
             let (st, w) = self.taken_state(clk, input, now);
             let w = w.min(clk.next_issue);
             cx.put(&mut self.st, self.stat, st);
-            cx.rest::<FF>(&mut nap[i], w);
+            cx.rest::<M>(&mut nap[i], w);
             return Ok(());
         }
         if !self.holds() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<FF>(&mut nap[i], u64::MAX);
+                cx.rest::<M>(&mut nap[i], u64::MAX);
                 return Ok(());
             }
-            if !self.start::<FF>(cx, input, m, lane, nap, i, now) {
+            if !self.start::<M>(cx, input, m, lane, nap, i, now) {
                 return Ok(());
             }
             // Taken (the sequencer woken): stream its first pixel.
@@ -247,12 +248,12 @@ impl Interp {
         } else if self.pipe.is_full() {
             // Only the normaliser stage's take from the full pipe changes this.
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<FF>(&mut nap[i], u64::MAX);
+            cx.rest::<M>(&mut nap[i], u64::MAX);
             return Ok(());
         }
         // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
         // path for both, so the span start out of line holds none of it.
-        self.emit(cx, clocks, slots, m, lane, nap, i, now)
+        self.emit::<M>(cx, clocks, slots, m, lane, nap, i, now)
     }
 
     /// Takes a span from the non-empty `input` (if its head is ready): true when it now
@@ -261,7 +262,7 @@ impl Interp {
     /// take wakes the sequencer (slot `i + 1`).
     #[inline(never)]
     #[allow(clippy::too_many_arguments)]
-    fn start<const FF: bool>(
+    fn start<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         input: &mut Pipe<SpanTok>,
@@ -276,7 +277,7 @@ impl Interp {
             head => {
                 let w = head.map_or(u64::MAX, |h| h.0);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<FF>(&mut nap[i], w);
+                cx.rest::<M>(&mut nap[i], w);
                 return false;
             }
         };
@@ -284,7 +285,7 @@ impl Interp {
         nap[i + 1] = 0;
         // The token is read in place (not copied whole).
         let (seq, y, xl, xr, last) = (t.seq, t.y, t.xl, t.xr, t.last);
-        if cx.want_transfers {
+        if M::OBS && cx.want_transfers {
             let t = *t;
             tap_span(cx, &t, lane);
         }
@@ -367,7 +368,7 @@ impl Interp {
     /// the pixel's leaving cycle, and a span slot freed wakes the sequencer (slot `i + 1`).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn emit(
+    fn emit<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -403,7 +404,7 @@ impl Interp {
             nap[i - 1] = ready;
         }
         // Read back from the slot: a pixel that never escapes by reference is built in it.
-        if cx.debug.is_some() {
+        if M::OBS && cx.debug.is_some() {
             debug_pixel(cx, lane, self.pipe.back_mut());
         }
         self.pixels += 1;

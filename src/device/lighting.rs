@@ -11,7 +11,7 @@
 use super::fifo::Pipe;
 use super::math::Math;
 use super::{
-    Clock, Ctx, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
+    Clock, Ctx, LoopMode, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
     ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
@@ -191,7 +191,7 @@ impl PixStage {
     /// `now` is the cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         kind: Kind,
         cx: &mut Ctx,
@@ -207,7 +207,7 @@ impl PixStage {
         debug_assert_eq!(now, cx.now);
         if now < nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
-            if FF {
+            if M::FF {
                 cx.wake(nap[i]);
             }
             return Ok(());
@@ -221,20 +221,20 @@ impl PixStage {
             // Every timer noted lies after `now`: the head's leaving cycle, the interval's end.
             let (own, own_wake) = self.own(now);
             cx.put(&mut self.st, self.stat, own);
-            cx.rest::<FF>(&mut nap[i], r.min(own_wake));
+            cx.rest::<M>(&mut nap[i], r.min(own_wake));
             return Ok(());
         }
         if self.pipe.is_full() {
             let (_, own_wake) = self.own(now);
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<FF>(&mut nap[i], own_wake);
+            cx.rest::<M>(&mut nap[i], own_wake);
             return Ok(());
         }
         let up_full = input.is_full();
         let out_empty = self.pipe.is_empty();
         if flags & kind.need_mask() == 0 {
             // A pixel passing through without the unit: moved slot to slot.
-            if cx.want_transfers {
+            if M::OBS && cx.want_transfers {
                 if let Some((_, h)) = input.head() {
                     self.tap_taken(cx, h, lane);
                 }
@@ -261,14 +261,14 @@ impl PixStage {
                 ST_RESOURCE
             };
             cx.put(&mut self.st, self.stat, s);
-            cx.rest::<FF>(&mut nap[i], w);
+            cx.rest::<M>(&mut nap[i], w);
             return Ok(());
         }
         let ready = clk.issue(now, me);
         if !lerp {
             self.busy_until = clk.next_issue;
         }
-        self.issue(kind, cx, input, m, lane, flags, now, ready)?;
+        self.issue::<M>(kind, cx, input, m, lane, flags, now, ready)?;
         took(nap, i, up_full, out_empty, ready);
         Ok(())
     }
@@ -277,7 +277,7 @@ impl PixStage {
     /// cycle with its result due at `ready`, is computed and moves into the pipeline.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn issue(
+    fn issue<M: LoopMode>(
         &mut self,
         kind: Kind,
         cx: &mut Ctx,
@@ -293,7 +293,7 @@ impl PixStage {
         let Some((_, head)) = input.head() else {
             return Ok(());
         };
-        if cx.want_transfers {
+        if M::OBS && cx.want_transfers {
             self.tap_taken(cx, head, lane);
             let tap = match kind {
                 Kind::Norm => Tap::NormIn,
@@ -328,7 +328,7 @@ impl PixStage {
             }
             Kind::Pow => self.pipe.push_from(ready, input),
         }
-        if cx.debug.is_some() {
+        if M::OBS && cx.debug.is_some() {
             self.debug_event(cx, lane);
         }
         cx.handshake(self.stat, now);

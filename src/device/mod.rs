@@ -224,6 +224,28 @@ pub struct UnitAcc {
     pub fires: u64,
 }
 
+/// A cycle loop's settings, fixed at compile time: each combination is its own loop, so
+/// that a timed run carries none of the tests an observed run needs.
+pub trait LoopMode {
+    /// Fast-forward on: a cycle in which nothing moved jumps to the earliest wake-up.
+    const FF: bool;
+    /// The writer record is kept (`Framebuffer::writers`).
+    const W: bool;
+    /// The run may be observed: probes (transfers, per-cycle views), a followed pixel, every
+    /// unit ticked every cycle, or an injected fault. Without it those fields of [`Ctx`] are
+    /// known to be off, and their tests are not compiled in.
+    const OBS: bool;
+}
+
+/// The [`LoopMode`] of fast-forward `FF`, writer record `W` and observation `OBS`.
+pub struct Loop<const FF: bool, const W: bool, const OBS: bool>;
+
+impl<const FF: bool, const W: bool, const OBS: bool> LoopMode for Loop<FF, W, OBS> {
+    const FF: bool = FF;
+    const W: bool = W;
+    const OBS: bool = OBS;
+}
+
 /// What a unit's tick sees of the rest of the device.
 pub struct Ctx<'a> {
     /// Current cycle.
@@ -343,9 +365,9 @@ impl Ctx<'_> {
     /// (`nap`, its slot of a nap table) until `w`, its earliest timer (after `now`, or never),
     /// which a fast-forward jump (`FF`) also reads. Every unit ticking every cycle never naps.
     #[inline(always)]
-    pub fn rest<const FF: bool>(&mut self, nap: &mut u64, w: u64) {
-        *nap = if self.every { 0 } else { w };
-        if FF {
+    pub fn rest<M: LoopMode>(&mut self, nap: &mut u64, w: u64) {
+        *nap = if M::OBS && self.every { 0 } else { w };
+        if M::FF {
             self.wake(w);
         }
     }
@@ -353,9 +375,9 @@ impl Ctx<'_> {
     /// True when a unit's nap `nap` still holds at `now` (its tick would repeat the last one);
     /// only a fast-forward jump reads the wake-up.
     #[inline(always)]
-    pub fn napping<const FF: bool>(&mut self, nap: u64) -> bool {
+    pub fn napping<M: LoopMode>(&mut self, nap: u64) -> bool {
         if self.now < nap {
-            if FF {
+            if M::FF {
                 self.wake(nap);
             }
             return true;
@@ -756,21 +778,30 @@ impl<'s> Device<'s> {
         // One loop per fast-forward setting and writer record: a nap's fast-forward
         // bookkeeping is compiled in only where a jump reads it, the record's stores only
         // where it is kept.
-        match (opts.no_fast_forward, self.fb.writers.is_some()) {
-            (true, false) => self.run_with::<false, false>(opts),
-            (true, true) => self.run_with::<false, true>(opts),
-            (false, false) => self.run_with::<true, false>(opts),
-            (false, true) => self.run_with::<true, true>(opts),
+        // A run with the record or anything observing it (probes, a followed pixel, every
+        // unit ticked, an injected fault) takes the loop that tests for them; a plain run's
+        // loop has none of those tests compiled in.
+        let observed = !opts.probes.is_empty()
+            || opts.debug_pixel.is_some()
+            || opts.tick_every_unit
+            || opts.fault.is_some();
+        match (opts.no_fast_forward, self.fb.writers.is_some(), observed) {
+            (true, false, false) => self.run_with::<Loop<false, false, false>>(opts),
+            (true, false, true) => self.run_with::<Loop<false, false, true>>(opts),
+            (true, true, _) => self.run_with::<Loop<false, true, true>>(opts),
+            (false, false, false) => self.run_with::<Loop<true, false, false>>(opts),
+            (false, false, true) => self.run_with::<Loop<true, false, true>>(opts),
+            (false, true, _) => self.run_with::<Loop<true, true, true>>(opts),
         }
     }
 
     /// [`Device::run`] with fast-forward on (`FF`) or off, keeping the writer record (`W`,
     /// which `fb.writers` then holds) or not.
-    fn run_with<const FF: bool, const W: bool>(
+    fn run_with<M: LoopMode>(
         &mut self,
         opts: &mut RunOptions,
     ) -> Result<DeviceOutput, DeviceError> {
-        debug_assert_eq!(W, self.fb.writers.is_some());
+        debug_assert_eq!(M::W, self.fb.writers.is_some());
         let t0 = Instant::now();
         let nu = self.names.len();
         let nl = self.lanes.len();
@@ -802,7 +833,7 @@ impl<'s> Device<'s> {
         let mut naps = vec![[0u64; 8]; nl];
         let mut front = [0u64; 4];
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
-        let ff = FF;
+        let ff = M::FF;
         let mut now: u64 = 0;
         let mut last_progress: u64 = 0;
         let mut spec_skipped = 0u64;
@@ -867,7 +898,7 @@ impl<'s> Device<'s> {
             let head0 = cx.sb.head;
             // (The FIFOs it read need no wake-up: their writers tick every cycle.)
             self.depth
-                .tick::<W>(&mut cx, &mut self.pix_fifos, &mut self.fb);
+                .tick::<M>(&mut cx, &mut self.pix_fifos, &mut self.fb);
             // A retired triangle frees a scoreboard entry that dispatch may be waiting for.
             if cx.sb.head != head0 {
                 front[0] = 0;
@@ -893,7 +924,7 @@ impl<'s> Device<'s> {
                                     // The pow stage reads only whether its output is full.
                                     let was_full = pow.is_full();
                                     let p = pow.pop();
-                                    if cx.want_transfers && p.flags & F_POW != 0 {
+                                    if M::OBS && cx.want_transfers && p.flags & F_POW != 0 {
                                         lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                                     }
                                     pf.push(now, p);
@@ -907,13 +938,13 @@ impl<'s> Device<'s> {
                                 _ => nap[0] = lighting::head_at(pow),
                             }
                         }
-                    } else if FF {
+                    } else if M::FF {
                         cx.wake(nap[0]);
                     }
                 }
                 let [s0, s1, s2] = &mut lane.stages;
                 // The stages keep their naps themselves (`PixStage::tick`).
-                s2.tick::<FF>(
+                s2.tick::<M>(
                     Kind::Pow,
                     &mut cx,
                     &mut self.clocks,
@@ -925,7 +956,7 @@ impl<'s> Device<'s> {
                     now,
                 )
                 .map_err(ov)?;
-                s1.tick::<FF>(
+                s1.tick::<M>(
                     Kind::Light,
                     &mut cx,
                     &mut self.clocks,
@@ -938,7 +969,7 @@ impl<'s> Device<'s> {
                 )
                 .map_err(ov)?;
                 let interp = &mut lane.interp;
-                s0.tick::<FF>(
+                s0.tick::<M>(
                     Kind::Norm,
                     &mut cx,
                     &mut self.clocks,
@@ -954,7 +985,7 @@ impl<'s> Device<'s> {
                 // includes the span slots it frees.
                 let seq = &mut lane.seq;
                 interp
-                    .tick::<FF>(
+                    .tick::<M>(
                         &mut cx,
                         &mut self.clocks,
                         &mut seq.out,
@@ -968,7 +999,7 @@ impl<'s> Device<'s> {
                     .map_err(ov)?;
                 let walker = &mut lane.walker;
                 // The sequencer keeps its nap itself (`ZnormSeq::tick`).
-                seq.tick::<FF>(
+                seq.tick::<M>(
                     &mut cx,
                     &mut self.clocks,
                     &mut walker.out,
@@ -979,7 +1010,7 @@ impl<'s> Device<'s> {
                 )
                 .map_err(ov)?;
                 // The walker keeps its nap itself (`EdgeWalker::tick`).
-                if walker.tick::<FF>(
+                if walker.tick::<M>(
                     &mut cx,
                     &mut self.clocks,
                     &mut lane.fifo,
@@ -1004,7 +1035,7 @@ impl<'s> Device<'s> {
                 let mut lf = LaneFifos {
                     lanes: &mut self.lanes,
                 };
-                self.dispatch.tick::<FF>(
+                self.dispatch.tick::<M>(
                     &mut cx,
                     &mut self.setup.pipe,
                     &mut lf,
@@ -1013,7 +1044,7 @@ impl<'s> Device<'s> {
                 );
             }
             self.setup
-                .tick::<FF>(
+                .tick::<M>(
                     &mut cx,
                     &mut self.clocks,
                     &mut self.vlight.pipe,
@@ -1023,7 +1054,7 @@ impl<'s> Device<'s> {
                 )
                 .map_err(ov)?;
             self.vlight
-                .tick::<FF>(&mut cx, &mut self.clocks, &mut self.tri_fifo, &mut front);
+                .tick::<M>(&mut cx, &mut self.clocks, &mut self.tri_fifo, &mut front);
             if self.next_tri < self.screen.tris.len() && !self.tri_fifo.is_full() {
                 self.tri_fifo.push(now, self.next_tri as u32);
                 self.next_tri += 1;
@@ -1042,7 +1073,7 @@ impl<'s> Device<'s> {
                 wake_at - now
             };
             // (The FIFOs count their own occupancy, on change.)
-            if FF && repeat > 1 {
+            if M::FF && repeat > 1 {
                 for lane in self.lanes.iter_mut() {
                     let o = &mut lane.obs;
                     o.active_sum += o.active as u64 * (repeat - 1);
@@ -1050,7 +1081,7 @@ impl<'s> Device<'s> {
             }
             st.cycles += repeat;
             st.skipped += repeat - 1;
-            if probing {
+            if M::OBS && probing {
                 levels[0] = self.tri_fifo.len() as u32;
                 for (k, lane) in self.lanes.iter().enumerate() {
                     levels[1 + k] = lane.fifo.len() as u32;

@@ -20,7 +20,7 @@
 
 use super::fifo::Pipe;
 use super::math::{Math, SpanKey};
-use super::{Clock, Ctx, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
+use super::{Clock, Ctx, LoopMode, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
 use crate::shade::{Class, Normalize};
@@ -172,7 +172,7 @@ impl ZnormSeq {
     /// fast-forward: only then is a timer reported to the jump. `now` is the cycle.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -185,7 +185,7 @@ impl ZnormSeq {
         debug_assert_eq!(now, cx.now);
         if now < nap[5] {
             // Only a fast-forward jump reads the earliest wake-up.
-            if FF {
+            if M::FF {
                 cx.wake(nap[5]);
             }
             return Ok(());
@@ -194,21 +194,21 @@ impl ZnormSeq {
         if self.cur.is_none() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<FF>(&mut nap[5], u64::MAX);
+                cx.rest::<M>(&mut nap[5], u64::MAX);
                 return Ok(());
             }
         } else if now < self.wait {
             // Waiting for a previous result (or the last one) with the next step known.
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<FF>(&mut nap[5], self.wait);
+            cx.rest::<M>(&mut nap[5], self.wait);
             return Ok(());
         }
-        self.tick_full::<FF>(cx, clocks, input, m, lane, nap, now)
+        self.tick_full::<M>(cx, clocks, input, m, lane, nap, now)
     }
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn tick_full<const FF: bool>(
+    fn tick_full<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -225,7 +225,7 @@ impl ZnormSeq {
                 // (The fast path saw a head: it is still on its way.)
                 let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<FF>(&mut nap[5], w);
+                cx.rest::<M>(&mut nap[5], w);
                 return Ok(());
             };
             // Only the fields that decide are read before the token moves.
@@ -234,7 +234,7 @@ impl ZnormSeq {
                 && cx.sb.slot(h.seq).setup.class == Class::Phong;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-                cx.rest::<FF>(&mut nap[5], u64::MAX);
+                cx.rest::<M>(&mut nap[5], u64::MAX);
                 return Ok(());
             }
             cx.fire(self.stat);
@@ -256,7 +256,7 @@ impl ZnormSeq {
             t.slot = ((self.slots.head + self.slots.len) % SLOTS) as u8;
             self.slots.len += 1;
             self.plan_span(cx, m)?;
-            if cx.want_transfers {
+            if M::OBS && cx.want_transfers {
                 let Some(t) = &self.cur else { unreachable!() };
                 let sl = &self.slots.s[t.slot as usize];
                 let (a, b) = (sl.na.map(|c| c as i128), sl.nb.map(|c| c as i128));
@@ -294,7 +294,7 @@ impl ZnormSeq {
             if now < self.dep_ready {
                 // (Moved or not, the nap is the same: the wait.)
                 cx.put(&mut self.st, self.stat, ST_BUSY);
-                cx.rest::<FF>(&mut nap[5], self.dep_ready);
+                cx.rest::<M>(&mut nap[5], self.dep_ready);
                 return Ok(());
             }
             let ph = &mut self.ph;
@@ -313,12 +313,12 @@ impl ZnormSeq {
                 );
                 if fresh {
                     // A move: the wait (`dep_ready`, now) has passed.
-                    if FF {
+                    if M::FF {
                         cx.wake(w);
                     }
                     nap[5] = 0;
                 } else {
-                    cx.rest::<FF>(&mut nap[5], w);
+                    cx.rest::<M>(&mut nap[5], w);
                 }
                 return Ok(());
             }
@@ -345,23 +345,23 @@ impl ZnormSeq {
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
             // Until `wait` the next ticks only wait: neither port is read.
-            nap[5] = if cx.every { 0 } else { self.wait };
+            nap[5] = if M::OBS && cx.every { 0 } else { self.wait };
             return Ok(());
         }
         // (No phase was loaded or taken: phases are never empty.)
         self.wait = self.done_at;
         if now < self.done_at {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<FF>(&mut nap[5], self.done_at);
+            cx.rest::<M>(&mut nap[5], self.done_at);
             return Ok(());
         }
         if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<FF>(&mut nap[5], u64::MAX);
+            cx.rest::<M>(&mut nap[5], u64::MAX);
             return Ok(());
         }
         if let Some(t) = self.cur.take() {
-            if cx.want_transfers {
+            if M::OBS && cx.want_transfers {
                 let v = [t.seq as i128, t.y as i128, t.pxl as i128, t.pxr as i128];
                 cx.tap(super::Tap::ZspanOut, lane, &v);
             }

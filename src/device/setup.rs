@@ -8,7 +8,7 @@
 //!   triangle per interval, result after the latency. Ports `tri_in`, `setup_out` (to dispatch).
 
 use super::fifo::{Fifo, Pipe};
-use super::{Clock, Ctx, Tap, ST_BUSY, ST_IDLE, ST_OUT_FULL};
+use super::{Clock, Ctx, LoopMode, Tap, ST_BUSY, ST_IDLE, ST_OUT_FULL};
 use crate::fixed::OverflowError;
 use crate::scene::screen::ScreenTri;
 use crate::shade::datapath::{Datapath, FastCounts, PixelKernel};
@@ -109,31 +109,31 @@ impl VertexLight {
     /// or until a neighbour wakes it (the host's push, setup's take). `FF` is the loop's
     /// fast-forward.
     #[inline(always)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Fifo<u32>,
         front: &mut [u64; 4],
     ) {
-        if cx.napping::<FF>(front[2]) {
+        if cx.napping::<M>(front[2]) {
             return;
         }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<FF>(&mut front[2], clk.next_issue);
+            cx.rest::<M>(&mut front[2], clk.next_issue);
             return;
         }
         if input.is_empty() {
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            cx.rest::<FF>(&mut front[2], u64::MAX);
+            cx.rest::<M>(&mut front[2], u64::MAX);
             return;
         }
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<FF>(&mut front[2], u64::MAX);
+            cx.rest::<M>(&mut front[2], u64::MAX);
             return;
         }
         let t = input.pop(cx.now);
@@ -213,7 +213,7 @@ impl Setup {
     /// fast-forward.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn tick<const FF: bool>(
+    pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,
         clocks: &mut [Clock],
@@ -222,25 +222,25 @@ impl Setup {
         sub_bits: u32,
         front: &mut [u64; 4],
     ) -> Result<(), OverflowError> {
-        if cx.napping::<FF>(front[1]) {
+        if cx.napping::<M>(front[1]) {
             return Ok(());
         }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<FF>(&mut front[1], clk.next_issue);
+            cx.rest::<M>(&mut front[1], clk.next_issue);
             return Ok(());
         }
         let Some(&i) = input.ready(now) else {
             let w = input.pending(now).unwrap_or(u64::MAX);
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            cx.rest::<FF>(&mut front[1], w);
+            cx.rest::<M>(&mut front[1], w);
             return Ok(());
         };
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<FF>(&mut front[1], u64::MAX);
+            cx.rest::<M>(&mut front[1], u64::MAX);
             return Ok(());
         }
         self.start(cx, clocks, input, i, tris, sub_bits)?;
