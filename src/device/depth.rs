@@ -473,6 +473,10 @@ pub struct DepthUnit {
     /// `in_interval` holds state idle and is free, so a cycle that offers it nothing leaves
     /// it as it is.
     unsettled: u32,
+    /// The lanes whose pixel FIFO holds a fragment (bit `l`): set by the pixel-FIFO writer's
+    /// push ([`DepthUnit::pushed`]), cleared by the pop that empties it. The mask, not the
+    /// FIFOs' lengths, is what a cycle reads.
+    nonempty: u32,
     /// Fragments tested.
     pub tested: u64,
     /// Fragments written (depth passed).
@@ -574,6 +578,7 @@ impl DepthUnit {
             next_retire: u64::MAX,
             rr: 0,
             unsettled: all,
+            nonempty: 0,
             tested: 0,
             writes: 0,
             order_waits: 0,
@@ -608,13 +613,12 @@ impl DepthUnit {
         }
         let n = fifos.len().min(MAX_LANES);
         let fifos = &mut fifos[..n];
-        let mut nonempty: u32 = 0;
-        // An index loop from the last lane, shifting the mask up one lane a step: its trip
-        // count is `n` itself (an iterator over the slice derives it from the pointers with a
-        // division by the FIFO's size) and no step needs a variable shift.
-        for l in (0..n).rev() {
-            nonempty = nonempty << 1 | !fifos[l].is_empty() as u32;
-        }
+        let nonempty = self.nonempty;
+        debug_assert_eq!(
+            nonempty,
+            (0..n).fold(0, |m, l| m | (!fifos[l].is_empty() as u32) << l),
+            "the pixel FIFOs' mask"
+        );
         // The ports past their interval. Only a port that issued within its interval can be
         // inside it (none at interval 1): those are busy this cycle, or free again.
         let mut free = self.all;
@@ -684,6 +688,8 @@ impl DepthUnit {
                     Self::observe(cx, f, l, pass);
                 }
                 fifos[l].pop(now);
+                // (No branch: whether the lane's FIFO emptied follows the pixel stream.)
+                self.nonempty &= !((fifos[l].is_empty() as u32) << l);
                 if pass {
                     depth[idx] = z;
                     color[idx] = rgb;
@@ -733,6 +739,12 @@ impl DepthUnit {
             let pt = &mut self.ports[pi & (MAX_PORTS - 1)];
             cx.put(&mut pt.held, pt.stat, fail);
         }
+    }
+
+    /// Notes the push of a fragment into lane `l`'s pixel FIFO.
+    #[inline(always)]
+    pub fn pushed(&mut self, l: usize) {
+        self.nonempty |= 1 << (l & (MAX_LANES - 1));
     }
 
     /// Retires the writes whose time has come (they leave in issue order) and wakes the

@@ -928,6 +928,7 @@ impl<'s> Device<'s> {
                                         lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                                     }
                                     pf.push(now, p);
+                                    self.depth.pushed(l);
                                     cx.progress();
                                     if was_full {
                                         // The pow stage's output has room again.
