@@ -12,6 +12,7 @@
 //! Unit `interpolator`: latency and interval from the device file; ports `span_in` (from the
 //! sequencer) and `pix_out` (to the normaliser stage).
 
+use super::chain::PixChain;
 use super::fifo::Pipe;
 use super::math::Math;
 use super::normalizer::{Slots, SpanSlot};
@@ -120,8 +121,9 @@ pub struct Interp {
     pub stat: usize,
     /// The state last set (a copy of the statistics' record: a repeat costs one compare).
     st: u8,
-    /// Pixels to the normaliser stage.
-    pub pipe: Pipe<Pix>,
+    /// Registers of its pipeline to the normaliser stage (pipeline 0 of the lane's
+    /// [`PixChain`]).
+    pub regs: usize,
     /// Pixels emitted.
     pub pixels: u64,
     /// Saturations of the consumer-format conversion.
@@ -147,7 +149,7 @@ impl Interp {
             clock,
             stat,
             st: 0,
-            pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
+            regs: Pipe::<Pix>::regs(lat, ii),
             pixels: 0,
             saturations: 0,
         }
@@ -167,7 +169,13 @@ impl Interp {
     /// port's: `busy` in its own interval; with a shared unit taken by another lane, `idle`
     /// without a span to work on, else stalled on the full output or on the resource.
     #[inline]
-    fn taken_state(&self, clk: &Clock, input: &Pipe<SpanTok>, now: u64) -> (u8, u64) {
+    fn taken_state(
+        &self,
+        clk: &Clock,
+        input: &Pipe<SpanTok>,
+        out: &PixChain,
+        now: u64,
+    ) -> (u8, u64) {
         let mut w = u64::MAX;
         if !self.holds() {
             // A span arriving while the port is taken changes `idle` to `stalled_resource`.
@@ -179,7 +187,7 @@ impl Interp {
             ST_BUSY
         } else if !self.holds() && input.ready(now).is_none() {
             ST_IDLE
-        } else if self.pipe.is_full() {
+        } else if out.is_full(0) {
             ST_OUT_FULL
         } else {
             ST_RESOURCE
@@ -204,6 +212,7 @@ impl Interp {
         clocks: &mut [Clock],
         input: &mut Pipe<SpanTok>,
         slots: &mut Slots,
+        out: &mut PixChain,
         m: &mut Math,
         lane: u16,
         nap: &mut [u64; 8],
@@ -224,7 +233,7 @@ impl Interp {
         let clk = &clocks[self.clock];
         if !clk.free(now) {
             // Both timers lie after `now`.
-            let (st, w) = self.taken_state(clk, input, now);
+            let (st, w) = self.taken_state(clk, input, out, now);
             let w = w.min(clk.next_issue);
             cx.put(&mut self.st, self.stat, st);
             cx.rest::<M>(&mut nap[i], w);
@@ -240,12 +249,12 @@ impl Interp {
                 return Ok(());
             }
             // Taken (the sequencer woken): stream its first pixel.
-            if self.pipe.is_full() {
+            if out.is_full(0) {
                 cx.handshake(self.stat, now);
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
                 return Ok(());
             }
-        } else if self.pipe.is_full() {
+        } else if out.is_full(0) {
             // Only the normaliser stage's take from the full pipe changes this.
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             cx.rest::<M>(&mut nap[i], u64::MAX);
@@ -253,7 +262,7 @@ impl Interp {
         }
         // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
         // path for both, so the span start out of line holds none of it.
-        self.emit::<M>(cx, clocks, slots, m, lane, nap, i, now)
+        self.emit::<M>(cx, clocks, slots, out, m, lane, nap, i, now)
     }
 
     /// Takes a span from the non-empty `input` (if its head is ready): true when it now
@@ -373,6 +382,7 @@ impl Interp {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         slots: &mut Slots,
+        out: &mut PixChain,
         m: &mut Math,
         lane: u16,
         nap: &mut [u64; 8],
@@ -382,16 +392,16 @@ impl Interp {
         let ready = clocks[self.clock].issue(now, self.stat as u16);
         // The downstream wake reads the level before the push; it is written after it, so a
         // pixel that fails leaves the nap table as it was.
-        let was_empty = self.pipe.is_empty();
+        let was_empty = out.is_empty(0);
         // Each mode's arm pushes its own pixel and the step follows in the same branch: no
         // merged tail whose fields wait on the stack for the push.
         if self.cur.fast {
-            self.push_fast(slots, m, ready)?;
+            self.push_fast(slots, out, m, ready)?;
             for k in 0..4 {
                 self.v64[k] = self.v64[k].wrapping_add(self.g64[k]);
             }
         } else {
-            self.push_exact(slots, m, ready)?;
+            self.push_exact(slots, out, m, ready)?;
             if self.cur.mode == Mode::Flat {
                 self.vals[0] += self.gx[0];
             } else {
@@ -405,7 +415,7 @@ impl Interp {
         }
         // Read back from the slot: a pixel that never escapes by reference is built in it.
         if M::OBS && cx.debug.is_some() {
-            debug_pixel(cx, lane, self.pipe.back_mut());
+            debug_pixel(cx, lane, out.back_mut(0));
         }
         self.pixels += 1;
         let c = &self.cur;
@@ -429,13 +439,18 @@ impl Interp {
     /// [`Interp::push_exact`] for a proven span: the same values, no clamp and no saturation
     /// (none can occur), the normal rounded only where it is used.
     #[inline(always)]
-    fn push_fast(&mut self, slots: &Slots, m: &mut Math, ready: u64) -> Result<(), OverflowError> {
+    fn push_fast(
+        &mut self,
+        slots: &Slots,
+        pipe: &mut PixChain,
+        m: &mut Math,
+        ready: u64,
+    ) -> Result<(), OverflowError> {
         let Interp {
             cur: c,
             v64: v,
             x,
             flat,
-            pipe,
             ..
         } = self;
         let x = *x;
@@ -478,14 +493,19 @@ impl Interp {
 
     /// Pushes the pixel at `self.x`, leaving at `ready`.
     #[inline(always)]
-    fn push_exact(&mut self, slots: &Slots, m: &mut Math, ready: u64) -> Result<(), OverflowError> {
+    fn push_exact(
+        &mut self,
+        slots: &Slots,
+        pipe: &mut PixChain,
+        m: &mut Math,
+        ready: u64,
+    ) -> Result<(), OverflowError> {
         let Interp {
             cur: c,
             vals: v,
             saturations: sat,
             x,
             flat,
-            pipe,
             ..
         } = self;
         let x = *x;
@@ -526,12 +546,11 @@ impl Interp {
     }
 }
 
-/// Pushes pixel `x` of span `c` into the pipe (the caller checked it has room), built as one
-/// literal in its slot.
+/// Pushes pixel `x` of span `c` into the chain's pipeline 0 (the caller checked it has room).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn put_pix(
-    pipe: &mut Pipe<Pix>,
+    pipe: &mut PixChain,
     ready: u64,
     c: &Cur,
     x: i32,

@@ -8,6 +8,7 @@
 //! interval from the device file; ports `pix_in` (valid/ready from the previous stage) and
 //! `pix_out` (this stage's pipeline, read by the next).
 
+use super::chain::PixChain;
 use super::fifo::Pipe;
 use super::math::Math;
 use super::{
@@ -29,13 +30,6 @@ fn took(nap: &mut [u64; 8], i: usize, up_full: bool, out_empty: bool, ready: u64
     // A select, not a branch: whether the output was empty depends on the pixel stream.
     let wake = if out_empty { ready } else { u64::MAX };
     nap[i - 1] = nap[i - 1].min(wake);
-}
-
-/// The leaving cycle of `pipe`'s head (`u64::MAX` for an empty pipe: never ready), read
-/// through a selected pointer (a cmov and one load, not a branch on the pixel stream).
-#[inline(always)]
-pub fn head_at(pipe: &Pipe<Pix>) -> u64 {
-    *pipe.head().map(|h| &h.0).unwrap_or(&u64::MAX)
 }
 
 /// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).
@@ -100,8 +94,8 @@ pub struct PixStage {
     pub stat: usize,
     /// The state last set (a copy of the statistics' record: a repeat costs one compare).
     st: u8,
-    /// Pixels in this stage.
-    pub pipe: Pipe<Pix>,
+    /// Registers of its pipeline (pipeline [`Kind::pipe`] of the lane's [`PixChain`]).
+    pub regs: usize,
     /// Unit operations issued.
     pub ops: u64,
     /// `next_issue` of `clock` after this stage's last issue on it. Every issuer waits for a
@@ -112,6 +106,16 @@ pub struct PixStage {
 }
 
 impl Kind {
+    /// The stage's own pipeline in its lane's [`PixChain`] (its input is the one before).
+    #[inline(always)]
+    pub const fn pipe(self) -> usize {
+        match self {
+            Kind::Norm => 1,
+            Kind::Light => 2,
+            Kind::Pow => 3,
+        }
+    }
+
     /// The pixel flags that make the stage use its unit.
     #[inline(always)]
     const fn need_mask(self) -> u8 {
@@ -149,7 +153,7 @@ impl PixStage {
             lerp_clock,
             stat,
             st: 0,
-            pipe: Pipe::new(Pipe::<Pix>::regs(lat, ii)),
+            regs: Pipe::<Pix>::regs(lat, ii),
             ops: 0,
             busy_until: 0,
         }
@@ -196,7 +200,7 @@ impl PixStage {
         kind: Kind,
         cx: &mut Ctx,
         clocks: &mut [Clock],
-        input: &mut Pipe<Pix>,
+        chain: &mut PixChain,
         m: &mut Math,
         lane: u16,
         nap: &mut [u64; 8],
@@ -204,6 +208,7 @@ impl PixStage {
         now: u64,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(kind, self.kind);
+        let j = kind.pipe();
         debug_assert_eq!(now, cx.now);
         if now < nap[i] {
             // Only a fast-forward jump reads the earliest wake-up.
@@ -213,8 +218,8 @@ impl PixStage {
             return Ok(());
         }
         // The head's leaving cycle and flags (`u64::MAX` for an empty input: never ready).
-        let (r, flags) = match input.head() {
-            Some(&(r, ref h)) => (r, h.flags),
+        let (r, flags) = match chain.head(j - 1) {
+            Some((r, h)) => (r, h.flags),
             None => (u64::MAX, 0),
         };
         if r > now {
@@ -224,22 +229,22 @@ impl PixStage {
             cx.rest::<M>(&mut nap[i], r.min(own_wake));
             return Ok(());
         }
-        if self.pipe.is_full() {
+        if chain.is_full(j) {
             let (_, own_wake) = self.own(now);
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             cx.rest::<M>(&mut nap[i], own_wake);
             return Ok(());
         }
-        let up_full = input.is_full();
-        let out_empty = self.pipe.is_empty();
+        let up_full = chain.is_full(j - 1);
+        let out_empty = chain.is_empty(j);
         if flags & kind.need_mask() == 0 {
             // A pixel passing through without the unit: moved slot to slot.
             if M::OBS && cx.want_transfers {
-                if let Some((_, h)) = input.head() {
+                if let Some((_, h)) = chain.head(j - 1) {
                     self.tap_taken(cx, h, lane);
                 }
             }
-            self.pipe.push_from(now, input);
+            chain.take(j, now);
             cx.handshake(self.stat, now);
             let (own, _) = self.own(now);
             cx.put(&mut self.st, self.stat, own);
@@ -268,7 +273,7 @@ impl PixStage {
         if !lerp {
             self.busy_until = clk.next_issue;
         }
-        self.issue::<M>(kind, cx, input, m, lane, flags, now, ready)?;
+        self.issue::<M>(kind, cx, chain, m, lane, flags, now, ready)?;
         took(nap, i, up_full, out_empty, ready);
         Ok(())
     }
@@ -281,7 +286,7 @@ impl PixStage {
         &mut self,
         kind: Kind,
         cx: &mut Ctx,
-        input: &mut Pipe<Pix>,
+        chain: &mut PixChain,
         m: &mut Math,
         lane: u16,
         flags: u8,
@@ -289,8 +294,9 @@ impl PixStage {
         ready: u64,
     ) -> Result<(), OverflowError> {
         self.ops += 1;
+        let j = kind.pipe();
         // (The tick checked that the head is there.)
-        let Some((_, head)) = input.head() else {
+        let Some((_, head)) = chain.head(j - 1) else {
             return Ok(());
         };
         if M::OBS && cx.want_transfers {
@@ -302,23 +308,23 @@ impl PixStage {
             };
             tap_pix(cx, tap, head, lane);
         }
-        // The result is computed from the head in place, then the pixel moves slot to slot
-        // and only the changed fields are written (no copy of the whole pixel through the
-        // stack).
+        // The result is computed from the head in place, then the pixel moves to this
+        // stage's pipeline (it keeps its slot of the chain) and only the changed fields are
+        // written.
         match kind {
             Kind::Norm => {
                 if flags & F_EXACT != 0 {
                     let n = m.normalize(head.n, cx.memos)?;
-                    self.pipe.push_from(ready, input);
-                    self.pipe.back_mut().n = n;
+                    chain.take(j, ready);
+                    chain.back_mut(j).n = n;
                 } else {
-                    self.pipe.push_from(ready, input);
+                    chain.take(j, ready);
                 }
             }
             Kind::Light => {
                 let (c, skipped) = m.color(&head.n, cx.fr, cx.memos)?;
-                self.pipe.push_from(ready, input);
-                let p = self.pipe.back_mut();
+                chain.take(j, ready);
+                let p = chain.back_mut(j);
                 p.color = c;
                 if !skipped {
                     p.flags |= F_POW;
@@ -326,10 +332,10 @@ impl PixStage {
                     cx.spec_skipped += 1;
                 }
             }
-            Kind::Pow => self.pipe.push_from(ready, input),
+            Kind::Pow => chain.take(j, ready),
         }
         if M::OBS && cx.debug.is_some() {
-            self.debug_event(cx, lane);
+            self.debug_event(cx, chain, lane);
         }
         cx.handshake(self.stat, now);
         cx.put(&mut self.st, self.stat, ST_BUSY);
@@ -339,8 +345,8 @@ impl PixStage {
     /// The followed pixel's event, if the pixel just issued is it.
     #[cold]
     #[inline(never)]
-    fn debug_event(&mut self, cx: &mut Ctx, lane: u16) {
-        let p = *self.pipe.back_mut();
+    fn debug_event(&mut self, cx: &mut Ctx, chain: &mut PixChain, lane: u16) {
+        let p = *chain.back_mut(self.kind.pipe());
         if cx.debug_hit(p.x, p.y) {
             let name = match self.kind {
                 Kind::Norm => "normalizer",

@@ -19,6 +19,7 @@
 //! [`crate::shade`], by incremental walks; the device never calls the reference renderer.
 //! docs/device.md describes every unit.
 
+pub mod chain;
 pub mod depth;
 pub mod dispatch;
 pub mod edge_walker;
@@ -44,6 +45,7 @@ use crate::shade::datapath::Datapath;
 use crate::shade::frame::Frame;
 use crate::shade::ShadeConfig;
 
+use chain::PixChain;
 use depth::{DepthUnit, Framebuffer, Scoreboard};
 pub use depth::{WriterCycles, WriterRecord};
 use dispatch::Dispatcher;
@@ -51,6 +53,9 @@ use edge_walker::EdgeWalker;
 use fifo::Fifo;
 use interp::Interp;
 use lighting::{Kind, PixStage};
+
+/// The pow stage's pipeline in a lane's [`PixChain`], which the pixel-FIFO writer reads.
+const POW_PIPE: usize = Kind::Pow.pipe();
 use normalizer::ZnormSeq;
 pub use probe::{CycleView, PixelEvent, Probe, Tap, Transfer};
 use setup::{Setup, VertexLight};
@@ -454,6 +459,8 @@ pub struct Lane {
     pub interp: Interp,
     /// Normaliser, lighting and pow stages.
     pub stages: [PixStage; 3],
+    /// The pipelines of the interpolator and the three stages, over one ring of pixels.
+    pub chain: PixChain,
     /// The lane's datapath (its own counters) with its fast kernels.
     pub dp: math::Math,
     /// End-of-cycle activity, kept with the lane (in cache, no index of its own).
@@ -467,8 +474,7 @@ impl Lane {
             || self.seq.active()
             || !self.seq.out.is_empty()
             || self.interp.active()
-            || !self.interp.pipe.is_empty()
-            || self.stages.iter().any(|s| !s.pipe.is_empty())
+            || !self.chain.all_empty()
     }
 }
 
@@ -703,12 +709,15 @@ impl<'s> Device<'s> {
                     u.pow.interval,
                 ),
             ];
+            let chain =
+                PixChain::new([interp.regs, stages[0].regs, stages[1].regs, stages[2].regs]);
             lanes.push(Lane {
                 fifo: Fifo::new(t.fifos.lane as usize),
                 walker,
                 seq,
                 interp,
                 stages,
+                chain,
                 dp: lane_math.clone(),
                 obs: LaneObs::default(),
             });
@@ -916,14 +925,14 @@ impl<'s> Device<'s> {
                 // empty pipe brings it forward); blocked by a full pixel FIFO it tries again
                 // every cycle.
                 {
-                    let pow = &mut lane.stages[2].pipe;
+                    let pow = &mut lane.chain;
                     if now >= nap[0] {
                         if !pf.is_full() {
-                            match pow.head() {
-                                Some(&(r, _)) if r <= now => {
+                            match pow.head(POW_PIPE) {
+                                Some((r, _)) if r <= now => {
                                     // The pow stage reads only whether its output is full.
-                                    let was_full = pow.is_full();
-                                    let p = pow.pop();
+                                    let was_full = pow.is_full(POW_PIPE);
+                                    let p = pow.pop_last();
                                     if M::OBS && cx.want_transfers && p.flags & F_POW != 0 {
                                         lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                                     }
@@ -934,9 +943,9 @@ impl<'s> Device<'s> {
                                         // The pow stage's output has room again.
                                         nap[1] = 0;
                                     }
-                                    nap[0] = lighting::head_at(pow);
+                                    nap[0] = pow.head_at(POW_PIPE);
                                 }
-                                _ => nap[0] = lighting::head_at(pow),
+                                _ => nap[0] = pow.head_at(POW_PIPE),
                             }
                         }
                     } else if M::FF {
@@ -949,7 +958,7 @@ impl<'s> Device<'s> {
                     Kind::Pow,
                     &mut cx,
                     &mut self.clocks,
-                    &mut s1.pipe,
+                    &mut lane.chain,
                     &mut lane.dp,
                     lu,
                     nap,
@@ -961,7 +970,7 @@ impl<'s> Device<'s> {
                     Kind::Light,
                     &mut cx,
                     &mut self.clocks,
-                    &mut s0.pipe,
+                    &mut lane.chain,
                     &mut lane.dp,
                     lu,
                     nap,
@@ -974,7 +983,7 @@ impl<'s> Device<'s> {
                     Kind::Norm,
                     &mut cx,
                     &mut self.clocks,
-                    &mut interp.pipe,
+                    &mut lane.chain,
                     &mut lane.dp,
                     lu,
                     nap,
@@ -991,6 +1000,7 @@ impl<'s> Device<'s> {
                         &mut self.clocks,
                         &mut seq.out,
                         &mut seq.slots,
+                        &mut lane.chain,
                         &mut lane.dp,
                         lu,
                         nap,
