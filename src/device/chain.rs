@@ -110,14 +110,11 @@ impl PixChain {
     }
 
     /// Emits pixel `p` into the interpolator's pipeline (which has room), leaving at `ready`.
-    /// Numbering starts again at 0 whenever the chain is empty, so that a lane between spans
-    /// keeps to the ring's first slots (and cache lines).
+    /// (Numbering on from the last pixel: starting again at 0 whenever the chain empties,
+    /// which keeps a lane to the ring's first slots, measured no faster: A/B 0.998.)
     #[inline(always)]
     pub fn push(&mut self, ready: u64, p: Pix) {
         debug_assert!(!self.is_full(0));
-        if self.all_empty() {
-            self.b = [0; PIPES + 1];
-        }
         let s = self.slot(self.b[0]);
         // SAFETY: as in `head`.
         unsafe {
