@@ -180,7 +180,6 @@ impl Dispatcher {
         input: &mut Pipe<super::setup::SetupTok>,
         lanes: &mut super::LaneFifos,
         front: &mut [u64; 4],
-        walkers: &mut [[u64; 8]],
     ) {
         if cx.napping::<M>(front[0]) {
             return;
@@ -242,9 +241,7 @@ impl Dispatcher {
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
             front[0] = 0;
-            for w in walkers.iter_mut() {
-                w[6] = 0;
-            }
+            lanes.wake_walkers();
         } else {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {

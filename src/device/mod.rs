@@ -465,6 +465,10 @@ pub struct Lane {
     pub dp: math::Math,
     /// End-of-cycle activity, kept with the lane (in cache, no index of its own).
     obs: LaneObs,
+    /// The lane units' naps, by slot: pixel-FIFO writer (0), pow, lighting, normaliser,
+    /// interpolator, sequencer, edge walker (6; slot 7 is spare), downstream to upstream;
+    /// kept with the lane (no index of its own).
+    nap: [u64; 8],
 }
 
 impl Lane {
@@ -720,6 +724,7 @@ impl<'s> Device<'s> {
                 chain,
                 dp: lane_math.clone(),
                 obs: LaneObs::default(),
+                nap: [0; 8],
             });
             pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
@@ -836,10 +841,10 @@ impl<'s> Device<'s> {
         for p in opts.probes.iter_mut() {
             p.start(&self.names, &fifo_names, nl);
         }
-        // Per lane: pixel-FIFO writer (slot 0), pow, lighting, normaliser,
-        // interpolator, sequencer, edge walker (downstream to upstream; slot 7 is spare);
-        // then dispatch, setup, vertex lighting.
-        let mut naps = vec![[0u64; 8]; nl];
+        // The naps: per lane (`Lane::nap`), then dispatch, setup and vertex lighting (`front`).
+        for lane in self.lanes.iter_mut() {
+            lane.nap = [0; 8];
+        }
         let mut front = [0u64; 4];
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
         let ff = M::FF;
@@ -918,7 +923,7 @@ impl<'s> Device<'s> {
             for _ in 0..nl {
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
-                let nap = &mut naps[l];
+                let nap = &mut lane.nap;
                 let pf = &mut self.pix_fifos[l];
                 // The pixel-FIFO writer naps in slot 0 until the pow stage's head leaves (its
                 // leaving cycle, `u64::MAX` for an empty pipe: the pow stage's push into its
@@ -1046,13 +1051,8 @@ impl<'s> Device<'s> {
                 let mut lf = LaneFifos {
                     lanes: &mut self.lanes,
                 };
-                self.dispatch.tick::<M>(
-                    &mut cx,
-                    &mut self.setup.pipe,
-                    &mut lf,
-                    &mut front,
-                    &mut naps,
-                );
+                self.dispatch
+                    .tick::<M>(&mut cx, &mut self.setup.pipe, &mut lf, &mut front);
             }
             self.setup
                 .tick::<M>(
@@ -1220,5 +1220,12 @@ impl LaneFifos<'_> {
     /// Lane `l`'s item FIFO.
     pub fn fifo(&mut self, l: usize) -> &mut Fifo<WorkItem> {
         &mut self.lanes[l].fifo
+    }
+
+    /// Ends every edge walker's nap (a send changes their input FIFOs' levels).
+    pub fn wake_walkers(&mut self) {
+        for lane in self.lanes.iter_mut() {
+            lane.nap[6] = 0;
+        }
     }
 }
