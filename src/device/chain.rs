@@ -1,23 +1,28 @@
-//! The pipelines of a lane's per-pixel stages as one ring of pixels.
+//! The pipelines of a lane's per-pixel stages and its pixel FIFO as one ring of pixels.
 //!
-//! A lane's pixels pass in order through four pipelines: the interpolator's (0), then the
-//! normaliser stage's (1), the lighting stage's (2) and the pow stage's (3), read by the
-//! pixel-FIFO writer. Every pixel passes through every one of them (a stage that does not
-//! need its unit still holds the pixel a cycle), so at any time pipeline `j` holds a run of
-//! consecutive pixels, older than pipeline `j − 1`'s. The chain numbers the pixels as the
-//! interpolator emits them and keeps the four runs' bounds: a pixel stays in its slot of the
-//! ring from the interpolator to the writer, and a stage's take moves only a bound and the
-//! pixel's leaving cycle, not the pixel.
+//! A lane's pixels pass in order through four pipelines, the interpolator's (0), the
+//! normaliser stage's (1), the lighting stage's (2) and the pow stage's (3), and then the
+//! lane's pixel FIFO (4), which the pixel-FIFO writer fills from the pow stage and the depth
+//! unit empties. Every pixel passes through every one of them (a stage that does not need its
+//! unit still holds the pixel a cycle), so at any time each holds a run of consecutive pixels,
+//! older than the one before's. The chain numbers the pixels as the interpolator emits them
+//! and keeps the five runs' bounds: a pixel stays in its slot of the ring from the
+//! interpolator to the depth test, and a take moves only a bound and the pixel's leaving
+//! cycle, not the pixel.
 //!
-//! Each pipeline keeps its own capacity (its registers, `Pipe::regs` of its unit's timing),
-//! so the model is the four pipelines'; the ring holds all of them at once.
+//! Each keeps its own capacity (a pipeline's registers, `Pipe::regs` of its unit's timing; the
+//! FIFO's depth), so the model is theirs; the ring holds all of them at once. The FIFO counts
+//! its occupancy as `Fifo` does.
 
 use super::Pix;
 
-/// Pipelines in a chain: the interpolator's and the three stages'.
-pub const PIPES: usize = 4;
+/// Runs in a chain: the interpolator's and the three stages' pipelines, and the pixel FIFO.
+pub const PIPES: usize = 5;
 
-/// The four pipelines of a lane's pixel stages over one ring of pixels.
+/// The pixel FIFO's run in a chain.
+pub const FIFO: usize = PIPES - 1;
+
+/// A lane's four pixel pipelines and its pixel FIFO over one ring of pixels.
 #[derive(Debug, Clone)]
 pub struct PixChain {
     /// Bounds: pipeline `j` holds the pixels numbered `b[j + 1]..b[j]` (oldest first), so
@@ -31,10 +36,15 @@ pub struct PixChain {
     /// Each pixel's leaving cycle from the pipeline that holds it.
     ready: Box<[u64]>,
     mask: usize,
+    /// The FIFO's occupancy: the sum of its level over the cycles before `since`, and its
+    /// largest level.
+    occ: u64,
+    since: u64,
+    max: u32,
 }
 
 impl PixChain {
-    /// Four empty pipelines of capacities `cap` (each at least 1).
+    /// Four empty pipelines and an empty FIFO of capacities `cap` (each at least 1).
     pub fn new(cap: [usize; PIPES]) -> PixChain {
         let cap = cap.map(|c| c.max(1));
         let size = cap.iter().sum::<usize>().next_power_of_two();
@@ -44,6 +54,9 @@ impl PixChain {
             pix: vec![Pix::default(); size].into_boxed_slice(),
             ready: vec![0; size].into_boxed_slice(),
             mask: size - 1,
+            occ: 0,
+            since: 0,
+            max: 0,
         }
     }
 
@@ -65,10 +78,10 @@ impl PixChain {
         self.len(j) == self.cap[j]
     }
 
-    /// True when no pipeline holds a pixel.
+    /// True when no pipeline holds a pixel (the FIFO may).
     #[inline(always)]
-    pub fn all_empty(&self) -> bool {
-        self.b[0] == self.b[PIPES]
+    pub fn pipes_empty(&self) -> bool {
+        self.b[0] == self.b[FIFO]
     }
 
     /// Pipeline `j`'s capacity.
@@ -91,6 +104,14 @@ impl PixChain {
             // SAFETY: `slot` masks by the rings' common power-of-two length.
             unsafe { Some((*self.ready.get_unchecked(s), self.pix.get_unchecked(s))) }
         }
+    }
+
+    /// Pipeline `j`'s oldest pixel (it holds one).
+    #[inline(always)]
+    pub fn front(&self, j: usize) -> &Pix {
+        debug_assert!(!self.is_empty(j));
+        // SAFETY: as in `head`.
+        unsafe { self.pix.get_unchecked(self.slot(self.b[j + 1])) }
     }
 
     /// The leaving cycle of pipeline `j`'s oldest pixel (`u64::MAX` when empty: never
@@ -135,14 +156,37 @@ impl PixChain {
         self.b[j] += 1;
     }
 
-    /// Removes the last pipeline's oldest pixel (there is one) and returns it.
+    /// Adds the FIFO's level since its last change to its occupancy, as of cycle `now`.
     #[inline(always)]
-    pub fn pop_last(&mut self) -> Pix {
-        debug_assert!(!self.is_empty(PIPES - 1));
-        let s = self.slot(self.b[PIPES]);
+    fn account(&mut self, now: u64) {
+        self.occ += self.len(FIFO) as u64 * (now - self.since);
+        self.since = now;
+    }
+
+    /// Moves the pow stage's oldest pixel (there is one, and the FIFO has room) into the
+    /// FIFO at cycle `now`.
+    #[inline(always)]
+    pub fn to_fifo(&mut self, now: u64) {
+        self.account(now);
+        self.take(FIFO, now);
+        self.max = self.max.max(self.len(FIFO) as u32);
+    }
+
+    /// Removes the FIFO's oldest pixel (there is one) at cycle `now`.
+    #[inline(always)]
+    pub fn pop_fifo(&mut self, now: u64) {
+        debug_assert!(!self.is_empty(FIFO));
+        self.account(now);
         self.b[PIPES] += 1;
-        // SAFETY: as in `head`.
-        unsafe { *self.pix.get_unchecked(s) }
+    }
+
+    /// The FIFO's occupancy up to cycle `end`: the sum of its level over the cycles, and its
+    /// largest level.
+    pub fn fifo_occupancy(&self, end: u64) -> (u64, u32) {
+        (
+            self.occ + self.len(FIFO) as u64 * (end - self.since),
+            self.max,
+        )
     }
 }
 
@@ -159,8 +203,8 @@ mod tests {
 
     #[test]
     fn pixels_move_through_the_pipelines_in_order_within_their_capacities() {
-        let mut c = PixChain::new([2, 1, 3, 1]);
-        assert!(c.all_empty() && c.head(0).is_none() && c.head_at(3) == u64::MAX);
+        let mut c = PixChain::new([2, 1, 3, 1, 2]);
+        assert!(c.pipes_empty() && c.head(0).is_none() && c.head_at(3) == u64::MAX);
         for round in 0..5u32 {
             c.push(10, pix(round * 10));
             c.push(11, pix(round * 10 + 1));
@@ -174,28 +218,56 @@ mod tests {
             c.take(2, 31);
             c.take(3, 40);
             assert!(c.is_full(3) && c.len(2) == 1);
-            assert_eq!(
-                c.head(2).map(|(r, p)| (r, p.x, p.y)),
-                Some((31, round * 10 + 1, 7))
-            );
-            assert_eq!(c.pop_last().x, round * 10);
+            let head = c.head(2).map(|(r, p)| (r, p.x, p.y));
+            assert_eq!(head, Some((31, round * 10 + 1, 7)));
+            let t = 100 * round as u64;
+            c.to_fifo(t + 50);
+            assert_eq!(c.head(FIFO).map(|(_, p)| p.x), Some(round * 10));
             c.take(3, 41);
             assert_eq!(c.head_at(3), 41);
-            assert_eq!(c.pop_last().x, round * 10 + 1);
-            assert!(c.all_empty());
+            c.to_fifo(t + 51);
+            assert!(c.pipes_empty() && c.is_full(FIFO));
+            c.pop_fifo(t + 52);
+            let head = c.head(FIFO).map(|(_, p)| (p.x, p.y));
+            assert_eq!(head, Some((round * 10 + 1, 7)));
+            c.pop_fifo(t + 54);
+            assert!(c.is_empty(FIFO));
         }
+        // Each round: one pixel over 50..51, two over 51..52, one over 52..54.
+        assert_eq!(c.fifo_occupancy(600), (5 * (1 + 2 + 2), 2));
     }
 
     #[test]
-    fn numbering_wraps_around_the_ring_while_the_chain_is_never_empty() {
-        let mut c = PixChain::new([1, 1, 1, 1]);
+    fn fifo_occupancy_counts_end_of_cycle_levels() {
+        let mut c = PixChain::new([4, 4, 4, 4, 4]);
+        for _ in 0..3 {
+            c.push(0, pix(0));
+            c.take(1, 0);
+            c.take(2, 0);
+            c.take(3, 0);
+        }
+        // The sequence of `fifo::tests::fifo_occupancy_counts_end_of_cycle_levels`.
+        c.to_fifo(2);
+        c.to_fifo(5);
+        c.pop_fifo(6);
+        c.pop_fifo(6);
+        c.to_fifo(6);
+        c.pop_fifo(8);
+        assert_eq!(c.fifo_occupancy(10), (1 + 1 + 1 + 2 + 1 + 1, 2));
+    }
+
+    #[test]
+    fn numbering_wraps_around_the_ring() {
+        let mut c = PixChain::new([1, 1, 1, 1, 1]);
         c.push(0, pix(0));
         for x in 1..40u32 {
             c.take(1, 0);
             c.take(2, 0);
             c.take(3, 0);
+            c.to_fifo(x as u64);
             c.push(0, pix(x));
-            assert_eq!(c.pop_last().x, x - 1);
+            assert_eq!(c.head(FIFO).map(|(_, p)| p.x), Some(x - 1));
+            c.pop_fifo(x as u64);
         }
     }
 }

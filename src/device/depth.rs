@@ -18,8 +18,9 @@
 //! cycle's issue, so a port holds at most ⌈latency / interval⌉ writes — fewer than its
 //! pipeline registers (`Pipe::regs`) — and its in-flight count is not kept.
 
-use super::fifo::{Fifo, Pipe};
-use super::{Ctx, LoopMode, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
+use super::chain::FIFO;
+use super::fifo::Pipe;
+use super::{Ctx, Lane, LoopMode, Pix, ST_BUSY, ST_IDLE, ST_ORDER};
 use crate::shade::setup::TriSetup;
 
 /// Scoreboard entries at most (its masks are u64).
@@ -588,12 +589,7 @@ impl DepthUnit {
 
     /// One cycle: retire finished writes, then issue up to one fragment per free port.
     #[inline(always)]
-    pub fn tick<M: LoopMode>(
-        &mut self,
-        cx: &mut Ctx,
-        fifos: &mut [Fifo<Pix>],
-        fb: &mut Framebuffer,
-    ) {
+    pub fn tick<M: LoopMode>(&mut self, cx: &mut Ctx, lanes: &mut [Lane], fb: &mut Framebuffer) {
         let now = cx.now;
         // Every port's retirements, then the scoreboard, then issue (as the SPEC orders them).
         if now >= self.next_retire {
@@ -611,12 +607,12 @@ impl DepthUnit {
                 w.cycle.widen();
             }
         }
-        let n = fifos.len().min(MAX_LANES);
-        let fifos = &mut fifos[..n];
+        let n = lanes.len().min(MAX_LANES);
+        let lanes = &mut lanes[..n];
         let nonempty = self.nonempty;
         debug_assert_eq!(
             nonempty,
-            (0..n).fold(0, |m, l| m | (!fifos[l].is_empty() as u32) << l),
+            (0..n).fold(0, |m, l| m | (!lanes[l].chain.is_empty(FIFO) as u32) << l),
             "the pixel FIFOs' mask"
         );
         // The ports past their interval. Only a port that issued within its interval can be
@@ -667,7 +663,8 @@ impl DepthUnit {
             while walk != 0 && free != 0 {
                 let l = walk.trailing_zeros() as usize & (MAX_LANES - 1);
                 walk &= walk - 1;
-                let f = fifos[l].front();
+                let chain = &mut lanes[l].chain;
+                let f = chain.front(FIFO);
                 // No older triangle meeting the head triangle's box is left (the common case).
                 if cx.sb.has_older(f.seq)
                     && order_blocked(cx.sb, &mut self.memo[l & (MAX_LANES - 1)], f)
@@ -687,9 +684,9 @@ impl DepthUnit {
                 if observing {
                     Self::observe(cx, f, l, pass);
                 }
-                fifos[l].pop(now);
+                chain.pop_fifo(now);
                 // (No branch: whether the lane's FIFO emptied follows the pixel stream.)
-                self.nonempty &= !((fifos[l].is_empty() as u32) << l);
+                self.nonempty &= !((chain.is_empty(FIFO) as u32) << l);
                 if pass {
                     depth[idx] = z;
                     color[idx] = rgb;

@@ -45,7 +45,7 @@ use crate::shade::datapath::Datapath;
 use crate::shade::frame::Frame;
 use crate::shade::ShadeConfig;
 
-use chain::PixChain;
+use chain::{PixChain, FIFO};
 use depth::{DepthUnit, Framebuffer, Scoreboard};
 pub use depth::{WriterCycles, WriterRecord};
 use dispatch::Dispatcher;
@@ -478,7 +478,7 @@ impl Lane {
             || self.seq.active()
             || !self.seq.out.is_empty()
             || self.interp.active()
-            || !self.chain.all_empty()
+            || !self.chain.pipes_empty()
     }
 }
 
@@ -577,7 +577,6 @@ pub struct Device<'s> {
     setup: Setup,
     dispatch: Dispatcher,
     lanes: Vec<Lane>,
-    pix_fifos: Vec<Fifo<Pix>>,
     depth: DepthUnit,
     memos: math::Memos,
     sb: Scoreboard,
@@ -658,7 +657,6 @@ impl<'s> Device<'s> {
         let lane_math = math::Math::new(dp.clone(), &fr);
         let memos = math::Memos::new(&lane_math, &fr);
         let mut lanes = Vec::new();
-        let mut pix_fifos = Vec::new();
         for l in 0..t.lanes {
             let mut pick = |s: Option<usize>, ut: UnitTiming| s.unwrap_or_else(|| clock(ut));
             let ew = pick(s_ew, u.edge_walker);
@@ -713,8 +711,13 @@ impl<'s> Device<'s> {
                     u.pow.interval,
                 ),
             ];
-            let chain =
-                PixChain::new([interp.regs, stages[0].regs, stages[1].regs, stages[2].regs]);
+            let chain = PixChain::new([
+                interp.regs,
+                stages[0].regs,
+                stages[1].regs,
+                stages[2].regs,
+                t.fifos.pixel as usize,
+            ]);
             lanes.push(Lane {
                 fifo: Fifo::new(t.fifos.lane as usize),
                 walker,
@@ -726,7 +729,6 @@ impl<'s> Device<'s> {
                 obs: LaneObs::default(),
                 nap: [0; 8],
             });
-            pix_fifos.push(Fifo::new(t.fifos.pixel as usize));
         }
         let mut ps = Vec::new();
         for p in 0..t.write_ports {
@@ -753,7 +755,6 @@ impl<'s> Device<'s> {
             setup,
             dispatch,
             lanes,
-            pix_fifos,
             depth,
             memos,
             sb: Scoreboard::new(SCOREBOARD, blank),
@@ -911,8 +912,7 @@ impl<'s> Device<'s> {
             // Downstream first, so a slot freed this cycle is refilled next cycle.
             let head0 = cx.sb.head;
             // (The FIFOs it read need no wake-up: their writers tick every cycle.)
-            self.depth
-                .tick::<M>(&mut cx, &mut self.pix_fifos, &mut self.fb);
+            self.depth.tick::<M>(&mut cx, &mut self.lanes, &mut self.fb);
             // A retired triangle frees a scoreboard entry that dispatch may be waiting for.
             if cx.sb.head != head0 {
                 front[0] = 0;
@@ -924,7 +924,6 @@ impl<'s> Device<'s> {
                 let lane = &mut self.lanes[l];
                 let lu = l as u16;
                 let nap = &mut lane.nap;
-                let pf = &mut self.pix_fifos[l];
                 // The pixel-FIFO writer naps in slot 0 until the pow stage's head leaves (its
                 // leaving cycle, `u64::MAX` for an empty pipe: the pow stage's push into its
                 // empty pipe brings it forward); blocked by a full pixel FIFO it tries again
@@ -932,16 +931,16 @@ impl<'s> Device<'s> {
                 {
                     let pow = &mut lane.chain;
                     if now >= nap[0] {
-                        if !pf.is_full() {
+                        if !pow.is_full(FIFO) {
                             match pow.head(POW_PIPE) {
-                                Some((r, _)) if r <= now => {
-                                    // The pow stage reads only whether its output is full.
-                                    let was_full = pow.is_full(POW_PIPE);
-                                    let p = pow.pop_last();
+                                Some((r, p)) if r <= now => {
                                     if M::OBS && cx.want_transfers && p.flags & F_POW != 0 {
+                                        let p = *p;
                                         lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
                                     }
-                                    pf.push(now, p);
+                                    // The pow stage reads only whether its output is full.
+                                    let was_full = pow.is_full(POW_PIPE);
+                                    pow.to_fifo(now);
                                     self.depth.pushed(l);
                                     cx.progress();
                                     if was_full {
@@ -1096,7 +1095,7 @@ impl<'s> Device<'s> {
                 levels[0] = self.tri_fifo.len() as u32;
                 for (k, lane) in self.lanes.iter().enumerate() {
                     levels[1 + k] = lane.fifo.len() as u32;
-                    levels[1 + nl + k] = self.pix_fifos[k].len() as u32;
+                    levels[1 + nl + k] = lane.chain.len(FIFO) as u32;
                     lane_active[k] = lane.obs.active;
                 }
                 let stamp = now + 1;
@@ -1159,7 +1158,7 @@ impl<'s> Device<'s> {
         for (k, lane) in self.lanes.iter().enumerate() {
             st.lane_active[k] = lane.obs.active_sum;
             (st.occ_sum[1 + k], st.occ_max[1 + k]) = self.lanes[k].fifo.occupancy(now);
-            (st.occ_sum[1 + nl + k], st.occ_max[1 + nl + k]) = self.pix_fifos[k].occupancy(now);
+            (st.occ_sum[1 + nl + k], st.occ_max[1 + nl + k]) = lane.chain.fifo_occupancy(now);
         }
         for lane in &mut self.lanes {
             lane.dp.flush();

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::probe::{CycleView, Probe};
-use super::{Device, N_STATES};
+use super::{chain, Device, N_STATES};
 use crate::fixed::Counters;
 
 /// Accumulates per-unit state counts, handshakes and FIFO occupancy.
@@ -290,7 +290,7 @@ pub(super) fn collect(
     let names = d.fifo_names();
     let mut depths = vec![d.tri_fifo.cap() as u32];
     depths.extend(d.lanes.iter().map(|l| l.fifo.cap() as u32));
-    depths.extend(d.pix_fifos.iter().map(|f| f.cap() as u32));
+    depths.extend(d.lanes.iter().map(|l| l.chain.cap(chain::FIFO) as u32));
     let fifos = names
         .iter()
         .enumerate()
