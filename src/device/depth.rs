@@ -81,6 +81,10 @@ pub struct Scoreboard {
     pub tail: u32,
     /// Sum over cycles of entries in use (occupancy).
     pub max_used: u32,
+    /// Some entry may have finished since the last [`Scoreboard::retire`] (set by every
+    /// change that can finish one: a write retired, an item done, the last item sent), so a
+    /// cycle without one skips the head's test.
+    check: bool,
 }
 
 impl Scoreboard {
@@ -107,6 +111,7 @@ impl Scoreboard {
             head: 0,
             tail: 0,
             max_used: 0,
+            check: false,
         }
     }
 
@@ -117,6 +122,27 @@ impl Scoreboard {
     }
 
     /// Entry of `seq`, mutable.
+    /// One write of triangle `seq` has left its port.
+    #[inline(always)]
+    pub fn frag_done(&mut self, seq: u32) {
+        self.slot_mut(seq).frags -= 1;
+        self.check = true;
+    }
+
+    /// One item of triangle `seq` is done (its last span taken or its last pixel emitted).
+    #[inline(always)]
+    pub fn item_done(&mut self, seq: u32) {
+        self.slot_mut(seq).items -= 1;
+        self.check = true;
+    }
+
+    /// Every item of triangle `seq` has been sent.
+    #[inline(always)]
+    pub fn all_sent(&mut self, seq: u32) {
+        self.slot_mut(seq).dispatched = true;
+        self.check = true;
+    }
+
     #[inline]
     pub fn slot_mut(&mut self, seq: u32) -> &mut SbSlot {
         &mut self.slots[seq as usize & self.mask & (SB_MAX - 1)]
@@ -181,7 +207,12 @@ impl Scoreboard {
 
     /// Retires finished triangles from the head; true if any retired.
     pub fn retire(&mut self) -> bool {
-        // Most cycles retire nothing: one test, then the loop.
+        // Finishing is final and only the calls below finish an entry, so without one since
+        // the last retirement test the head is as it was.
+        if !self.check {
+            return false;
+        }
+        self.check = false;
         if !(self.head < self.tail && self.slot(self.head).finished()) {
             return false;
         }
@@ -520,7 +551,10 @@ impl Flights {
             self.len < self.buf.len(),
             "the ring holds every port's registers"
         );
-        self.buf[(self.head + self.len) & mask] = Flight { ready, seq };
+        // SAFETY: masked by the ring's power-of-two length.
+        unsafe {
+            *self.buf.get_unchecked_mut((self.head + self.len) & mask) = Flight { ready, seq }
+        };
         self.len += 1;
     }
 }
@@ -756,16 +790,18 @@ impl DepthUnit {
         // reads as never ready (`u64::MAX`), so the loop's one exit test also ends it at an
         // empty ring; each write counts itself off (no branch on a change of triangle).
         loop {
-            let e = q.buf[q.head];
+            // SAFETY: `head` is kept masked by the ring's power-of-two length.
+            let e = unsafe { *q.buf.get_unchecked(q.head) };
             if e.ready > now {
                 self.next_retire = e.ready;
                 cx.wake(e.ready);
                 break;
             }
-            q.buf[q.head].ready = u64::MAX;
+            // SAFETY: as above.
+            unsafe { q.buf.get_unchecked_mut(q.head).ready = u64::MAX };
             q.head = (q.head + 1) & mask;
             q.len -= 1;
-            cx.sb.slot_mut(e.seq).frags -= 1;
+            cx.sb.frag_done(e.seq);
         }
         cx.progress();
     }

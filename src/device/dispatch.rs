@@ -155,10 +155,9 @@ impl Dispatcher {
                 }
             }
         }
-        let slot = cx.sb.slot_mut(self.seq);
-        slot.items = self.items.len() as u32;
+        cx.sb.slot_mut(self.seq).items = self.items.len() as u32;
         if self.items.is_empty() {
-            slot.dispatched = true;
+            cx.sb.all_sent(self.seq);
             cx.put(&mut self.st, self.stat, ST_BUSY);
             return true;
         }
@@ -235,7 +234,7 @@ impl Dispatcher {
             }
         }
         if self.next >= self.items.len() {
-            cx.sb.slot_mut(self.seq).dispatched = true;
+            cx.sb.all_sent(self.seq);
         }
         if sent {
             cx.progress();

@@ -303,7 +303,7 @@ impl Interp {
             cx.handshake(self.stat, now);
             // An item's empty last row: the item is done.
             if last {
-                cx.sb.slot_mut(seq).items -= 1;
+                cx.sb.item_done(seq);
             }
             cx.put(&mut self.st, self.stat, ST_IDLE);
             return false;
@@ -430,7 +430,7 @@ impl Interp {
                 nap[i + 1] = 0;
             }
             if c.last {
-                cx.sb.slot_mut(c.seq).items -= 1;
+                cx.sb.item_done(c.seq);
             }
         }
         Ok(())
