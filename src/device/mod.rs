@@ -917,132 +917,148 @@ impl<'s> Device<'s> {
             if cx.sb.head != head0 {
                 front[0] = 0;
             }
-            // Rotate lane priority for shared units.
-            // (`rot` is `now % nl`, kept by the loop: no division per cycle.)
-            let mut l = if rotate { rot } else { 0 };
-            for _ in 0..nl {
-                let lane = &mut self.lanes[l];
-                let lu = l as u16;
-                let nap = &mut lane.nap;
-                // The pixel-FIFO writer naps in slot 0 until the pow stage's head leaves (its
-                // leaving cycle, `u64::MAX` for an empty pipe: the pow stage's push into its
-                // empty pipe brings it forward); blocked by a full pixel FIFO it tries again
-                // every cycle.
-                {
-                    let pow = &mut lane.chain;
-                    if now >= nap[0] {
-                        if !pow.is_full(FIFO) {
-                            match pow.head(POW_PIPE) {
-                                Some((r, p)) if r <= now => {
-                                    if M::OBS && cx.want_transfers && p.flags & F_POW != 0 {
-                                        let p = *p;
-                                        lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
+            // One lane's units, downstream first (`l`: its number, `lane`: it).
+            macro_rules! lane_tick {
+                ($l:ident, $lane:ident) => {{
+                    let l: usize = $l;
+                    let lane: &mut Lane = $lane;
+                    let lu = l as u16;
+                    let nap = &mut lane.nap;
+                    // The pixel-FIFO writer naps in slot 0 until the pow stage's head leaves (its
+                    // leaving cycle, `u64::MAX` for an empty pipe: the pow stage's push into its
+                    // empty pipe brings it forward); blocked by a full pixel FIFO it tries again
+                    // every cycle.
+                    {
+                        let pow = &mut lane.chain;
+                        if now >= nap[0] {
+                            if !pow.is_full(FIFO) {
+                                match pow.head(POW_PIPE) {
+                                    Some((r, p)) if r <= now => {
+                                        if M::OBS && cx.want_transfers && p.flags & F_POW != 0 {
+                                            let p = *p;
+                                            lighting::tap_pix(&mut cx, Tap::PowOut, &p, lu);
+                                        }
+                                        // The pow stage reads only whether its output is full.
+                                        let was_full = pow.is_full(POW_PIPE);
+                                        pow.to_fifo(now);
+                                        self.depth.pushed(l);
+                                        cx.progress();
+                                        if was_full {
+                                            // The pow stage's output has room again.
+                                            nap[1] = 0;
+                                        }
+                                        nap[0] = pow.head_at(POW_PIPE);
                                     }
-                                    // The pow stage reads only whether its output is full.
-                                    let was_full = pow.is_full(POW_PIPE);
-                                    pow.to_fifo(now);
-                                    self.depth.pushed(l);
-                                    cx.progress();
-                                    if was_full {
-                                        // The pow stage's output has room again.
-                                        nap[1] = 0;
-                                    }
-                                    nap[0] = pow.head_at(POW_PIPE);
+                                    _ => nap[0] = pow.head_at(POW_PIPE),
                                 }
-                                _ => nap[0] = pow.head_at(POW_PIPE),
                             }
+                        } else if M::FF {
+                            cx.wake(nap[0]);
                         }
-                    } else if M::FF {
-                        cx.wake(nap[0]);
                     }
-                }
-                let [s0, s1, s2] = &mut lane.stages;
-                // The stages keep their naps themselves (`PixStage::tick`).
-                s2.tick::<M>(
-                    Kind::Pow,
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut lane.chain,
-                    &mut lane.dp,
-                    lu,
-                    nap,
-                    1,
-                    now,
-                )
-                .map_err(ov)?;
-                s1.tick::<M>(
-                    Kind::Light,
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut lane.chain,
-                    &mut lane.dp,
-                    lu,
-                    nap,
-                    2,
-                    now,
-                )
-                .map_err(ov)?;
-                let interp = &mut lane.interp;
-                s0.tick::<M>(
-                    Kind::Norm,
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut lane.chain,
-                    &mut lane.dp,
-                    lu,
-                    nap,
-                    3,
-                    now,
-                )
-                .map_err(ov)?;
-                // The interpolator keeps its nap itself (`Interp::tick`); its input side
-                // includes the span slots it frees.
-                let seq = &mut lane.seq;
-                interp
-                    .tick::<M>(
+                    let [s0, s1, s2] = &mut lane.stages;
+                    // The stages keep their naps themselves (`PixStage::tick`).
+                    s2.tick::<M>(
+                        Kind::Pow,
                         &mut cx,
                         &mut self.clocks,
-                        &mut seq.out,
-                        &mut seq.slots,
                         &mut lane.chain,
                         &mut lane.dp,
                         lu,
                         nap,
-                        4,
+                        1,
                         now,
                     )
                     .map_err(ov)?;
-                let walker = &mut lane.walker;
-                // The sequencer keeps its nap itself (`ZnormSeq::tick`).
-                seq.tick::<M>(
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut walker.out,
-                    &mut lane.dp,
-                    lu,
-                    nap,
-                    now,
-                )
-                .map_err(ov)?;
-                // The walker keeps its nap itself (`EdgeWalker::tick`).
-                if walker.tick::<M>(
-                    &mut cx,
-                    &mut self.clocks,
-                    &mut lane.fifo,
-                    &lane.dp,
-                    nap,
-                    now,
-                ) {
-                    // An item entry freed: dispatch may send again.
-                    front[0] = 0;
+                    s1.tick::<M>(
+                        Kind::Light,
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut lane.chain,
+                        &mut lane.dp,
+                        lu,
+                        nap,
+                        2,
+                        now,
+                    )
+                    .map_err(ov)?;
+                    let interp = &mut lane.interp;
+                    s0.tick::<M>(
+                        Kind::Norm,
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut lane.chain,
+                        &mut lane.dp,
+                        lu,
+                        nap,
+                        3,
+                        now,
+                    )
+                    .map_err(ov)?;
+                    // The interpolator keeps its nap itself (`Interp::tick`); its input side
+                    // includes the span slots it frees.
+                    let seq = &mut lane.seq;
+                    interp
+                        .tick::<M>(
+                            &mut cx,
+                            &mut self.clocks,
+                            &mut seq.out,
+                            &mut seq.slots,
+                            &mut lane.chain,
+                            &mut lane.dp,
+                            lu,
+                            nap,
+                            4,
+                            now,
+                        )
+                        .map_err(ov)?;
+                    let walker = &mut lane.walker;
+                    // The sequencer keeps its nap itself (`ZnormSeq::tick`).
+                    seq.tick::<M>(
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut walker.out,
+                        &mut lane.dp,
+                        lu,
+                        nap,
+                        now,
+                    )
+                    .map_err(ov)?;
+                    // The walker keeps its nap itself (`EdgeWalker::tick`).
+                    if walker.tick::<M>(
+                        &mut cx,
+                        &mut self.clocks,
+                        &mut lane.fifo,
+                        &lane.dp,
+                        nap,
+                        now,
+                    ) {
+                        // An item entry freed: dispatch may send again.
+                        front[0] = 0;
+                    }
+                    // Nothing else touches this lane's units this cycle, so its activity is final
+                    // here, where the lane is in cache.
+                    let active = lane.active();
+                    let o = &mut lane.obs;
+                    o.active = active;
+                    o.active_sum += o.active as u64;
+                }};
+            }
+            if rotate {
+                // Lane priority for shared units rotates with the cycle (`rot` is `now % nl`,
+                // kept by the loop: no division per cycle).
+                let mut l = rot;
+                for _ in 0..nl {
+                    let lane = &mut self.lanes[l];
+                    lane_tick!(l, lane);
+                    l = if l + 1 == nl { 0 } else { l + 1 };
                 }
-                // Nothing else touches this lane's units this cycle, so its activity is final
-                // here, where the lane is in cache.
-                let active = lane.active();
-                let o = &mut lane.obs;
-                o.active = active;
-                o.active_sum += o.active as u64;
-                l = if l + 1 == nl { 0 } else { l + 1 };
+            } else {
+                // The fixed order by an iterator: the index loop with its wrap costs about 19
+                // instructions a lane more (docs/performance.md).
+                for (l, lane) in self.lanes.iter_mut().enumerate() {
+                    lane_tick!(l, lane);
+                }
             }
             // The front units keep their naps themselves (`Dispatcher::tick`, `Setup::tick`,
             // `VertexLight::tick`); dispatch's send wakes the lanes' edge walkers.
