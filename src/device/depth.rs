@@ -735,7 +735,8 @@ impl DepthUnit {
                 }
                 self.writes += pass as u64;
                 self.inflight.push(now + self.lat as u64, seq);
-                cx.fire(pt.stat);
+                // A port issues at most once a cycle and owns its statistics slot.
+                cx.handshake(pt.stat, now);
                 cx.put(&mut pt.held, pt.stat, ST_BUSY);
             }
             if last != n {
