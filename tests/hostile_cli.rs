@@ -15,7 +15,7 @@ const MEM_LIMIT_KB: u64 = 3 << 20;
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
+        .join("tests/data")
         .join(rel)
 }
 

@@ -83,7 +83,7 @@ fn check(bytes: &[u8], fmt: MeshFormat, what: &str) -> bool {
 
 #[test]
 fn invalid_files_are_refused_without_panic() {
-    for (p, fmt) in mesh_files(&data("../shared/data/models/invalid")) {
+    for (p, fmt) in mesh_files(&data("tests/data/models/invalid")) {
         let bytes = std::fs::read(&p).expect("readable");
         assert!(
             !check(&bytes, fmt, &p.display().to_string()),
@@ -110,7 +110,7 @@ fn truncations_and_bit_flips_of_every_model() {
     let mut total = 0usize;
     let mut accepted = 0usize;
     let t0 = Instant::now();
-    for (p, fmt) in mesh_files(&data("../shared/data/models")) {
+    for (p, fmt) in mesh_files(&data("tests/data/models")) {
         let bytes = std::fs::read(&p).expect("readable");
         let name = p.file_name().expect("name").to_string_lossy().into_owned();
         for i in 0..TRUNCATIONS {

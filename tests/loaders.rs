@@ -1,5 +1,5 @@
-//! Every model in ../shared/data/models loads with pinned counts and warnings; every file in
-//! ../shared/data/models/invalid is refused with a message naming it; normals are sane.
+//! Every model in tests/data/models loads with pinned counts and warnings; every file in
+//! tests/data/models/invalid is refused with a message naming it; normals are sane.
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +9,7 @@ use shadesim::scene::normals::{compute_normals, sanitize_normals, NormalWeightin
 use shadesim::scene::Mesh;
 
 fn models() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/models")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/models")
 }
 
 fn files_in(dir: &Path) -> Vec<PathBuf> {

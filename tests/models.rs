@@ -1,4 +1,4 @@
-//! Every real model in ../shared/data/models loads as a scene and renders with the ideal and the
+//! Every real model in tests/data/models loads as a scene and renders with the ideal and the
 //! reference models; every invalid file is refused with its name in the message.
 
 use shadesim::hw::Functional;
@@ -8,7 +8,7 @@ use shadesim::scene::screen::{project, ProjectConfig};
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
 fn models_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/models")
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/models")
 }
 
 #[test]

@@ -568,10 +568,7 @@ fn primitive_generators_match_their_names() {
 }
 
 fn model(name: &str) -> String {
-    format!(
-        "{}/../shared/data/models/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    )
+    format!("{}/tests/data/models/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]
@@ -587,7 +584,7 @@ fn mesh_files_resolve_with_the_default_look() {
     }
     // A scene file naming a mesh relative to itself, with computed normals.
     let d = tmp_dir("meshref");
-    let rel = format!("{}/../shared/data/models", env!("CARGO_MANIFEST_DIR"));
+    let rel = format!("{}/tests/data/models", env!("CARGO_MANIFEST_DIR"));
     let p = write(
         &d,
         "wuson.json",

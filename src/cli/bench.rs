@@ -13,7 +13,7 @@ use shadesim::scene::Scene;
 /// Arguments of `bench`.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Add 1920×1080, the torus, a real model from ../shared/data/models and every shipped device.
+    /// Add 1920×1080, the torus, a real model from tests/data/models and every shipped device.
     #[arg(long)]
     full: bool,
     /// Print the report as JSON instead of the table.
@@ -34,7 +34,7 @@ pub struct BenchArgs {
 }
 
 /// The real model `--full` adds, looked up beside the crate and beside the working directory.
-pub const FULL_MODEL: &str = "../shared/data/models/WusonOBJ.obj";
+pub const FULL_MODEL: &str = "tests/data/models/WusonOBJ.obj";
 
 fn find_model() -> Option<String> {
     let here = Path::new(FULL_MODEL);
