@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod device;
 pub mod fixed;
+pub mod geom;
 pub mod hw;
 pub mod metrics;
 pub mod raster;

@@ -78,17 +78,8 @@ pub struct Machine {
 impl Machine {
     /// Describes this machine.
     pub fn this() -> Machine {
-        let cpu = std::fs::read_to_string("/proc/cpuinfo")
-            .ok()
-            .and_then(|t| {
-                t.lines()
-                    .find(|l| l.starts_with("model name"))
-                    .and_then(|l| l.split_once(':'))
-                    .map(|(_, v)| v.trim().to_string())
-            })
-            .unwrap_or_else(|| "unknown".into());
         Machine {
-            cpu,
+            cpu: crate::util::cpu_model(),
             cores: std::thread::available_parallelism()
                 .map(|n| n.get())
                 .unwrap_or(1),
@@ -338,14 +329,7 @@ pub fn screen_for(scene: &Scene, dev: &DeviceFile) -> ScreenMesh {
 
 /// FNV-1a over the pixels: compares device and reference images without keeping both.
 pub fn image_hash(img: &Image) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in &img.pixels {
-        for b in p {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    h
+    crate::util::fnv1a64(img.pixels.as_flattened())
 }
 
 /// What a bench measures of one device run.

@@ -196,18 +196,12 @@ pub fn header(plan: &SweepPlan) -> String {
     json!({
         "shadesim_sweep": SWEEP_SCHEMA,
         "hw": plan.base_name,
-        "base_fnv": format!("{:016x}", fnv(plan.base.to_string().as_bytes())),
+        "base_fnv": format!("{:016x}", crate::util::fnv1a64(plan.base.to_string().as_bytes())),
         "scene": plan.scene_name,
         "method": plan.cfg.label(),
         "params": params,
     })
     .to_string()
-}
-
-fn fnv(b: &[u8]) -> u64 {
-    b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
-        (h ^ u64::from(x)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
 }
 
 /// The result of one grid point (one JSONL line).

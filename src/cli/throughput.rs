@@ -250,20 +250,6 @@ struct DeviceThroughputJson {
     cpu_model: String,
 }
 
-/// The first `model name` of /proc/cpuinfo, or "unknown".
-fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .filter_map(|l| l.split_once(':'))
-                .find(|(k, _)| k.trim() == "model name")
-                .map(|(_, v)| v.trim().to_string())
-        })
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "unknown".to_string())
-}
-
 /// One device run, timed end to end (`Device::new` included).
 fn time_device(
     scene: &shadesim::scene::Scene,
@@ -416,7 +402,7 @@ fn run_device(
         cores: std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
-        cpu_model: cpu_model(),
+        cpu_model: shadesim::util::cpu_model(),
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&j)?);

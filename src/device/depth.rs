@@ -310,7 +310,7 @@ fn edge_functions(v: &[(i64, i64); 3], bits: u32) -> [[i64; 3]; 3] {
         .enumerate()
     {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let top_left = super::top_left(dx, dy);
+        let top_left = crate::geom::is_top_left(dx, dy);
         out[k] = [
             -dy * one,
             dx * one,
@@ -332,7 +332,7 @@ fn sep_edges(v: &[(i64, i64); 3]) -> [[i64; 3]; 3] {
         .enumerate()
     {
         let (dx, dy) = (q.0 - p.0, q.1 - p.1);
-        let top_left = super::top_left(dx, dy);
+        let top_left = crate::geom::is_top_left(dx, dy);
         out[k] = [-dy, dx, dy * p.0 - dx * p.1 - !top_left as i64];
     }
     out

@@ -51,7 +51,7 @@ impl EdgeDda {
         let one = 1i64 << bits;
         let half = one >> 1;
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let top_left = super::top_left(dx, dy);
+        let top_left = is_top_left(dx, dy);
         let bias = top_left as i64 - 1;
         let cy = py * one + half;
         let c = dx * (cy - a.1) - dy * (half - a.0) + bias;
@@ -137,41 +137,8 @@ impl EdgeDda {
 
 /// `(floor(n / d), n mod d)` for `d > 0`: one unsigned division.
 ///
-/// For `n < 0`, `!n = −n − 1 ≥ 0` and `floor(n / d) = !floor(!n / d)`, with remainder
-/// `d − 1 − (!n mod d)`: the dividend is never negative, so the compiler's 32-bit division
-/// path (taken when both operands fit 32 bits) does not hinge on the dividend's sign, which
-/// follows no pattern a predictor could learn.
-#[inline(always)]
-fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
-    // `d > 0` already: the clamp (no change) lets the compiler drop the check for a zero
-    // divisor.
-    let d = d.max(1);
-    let s = n >> 63;
-    let (t, du) = ((n ^ s) as u64, d as u64);
-    let (q, r) = ((t / du) as i64, (t % du) as i64);
-    (q ^ s, (r ^ s) + (d & s))
-}
-
-/// Pixel bounding box of a triangle clipped to the viewport: (x_lo, x_hi, y_lo, y_hi),
-/// inclusive; empty when lo > hi.
-pub fn pixel_bounds(v: &[(i64, i64); 3], bits: u32, w: u32, h: u32) -> (i64, i64, i64, i64) {
-    let one = 1i64 << bits;
-    let half = one >> 1;
-    let (min_y, max_y) = (
-        v[0].1.min(v[1].1).min(v[2].1),
-        v[0].1.max(v[1].1).max(v[2].1),
-    );
-    let (min_x, max_x) = (
-        v[0].0.min(v[1].0).min(v[2].0),
-        v[0].0.max(v[1].0).max(v[2].0),
-    );
-    // Floor division by 2^bits is the arithmetic shift.
-    let y0 = ((min_y - half + one - 1) >> bits).max(0);
-    let y1 = ((max_y - half) >> bits).min(h as i64 - 1);
-    let x0 = ((min_x - half + one - 1) >> bits).max(0);
-    let x1 = ((max_x - half) >> bits).min(w as i64 - 1);
-    (x0, x1, y0, y1)
-}
+pub use crate::geom::pixel_bounds;
+use crate::geom::{floor_div_rem, is_top_left};
 
 /// The three edges of a triangle walked row by row.
 #[derive(Debug, Clone, Copy, Default)]

@@ -1236,23 +1236,7 @@ mod tests {
         (dp, fr)
     }
 
-    /// Deterministic xorshift generator.
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-        fn unit(&mut self) -> f64 {
-            (self.next() >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn range(&mut self, lo: i64, hi: i64) -> i64 {
-            lo + (self.next() % (hi - lo + 1) as u64) as i64
-        }
-    }
+    use crate::util::SplitMix64 as Rng;
 
     /// Normals in the normal format: near-unit ones (the common case, with repeats so that
     /// the memo tables hit), arbitrary in-format ones and the format's extremes.
@@ -1589,7 +1573,7 @@ mod tests {
                 vals.push(i64::MIN as i128 - 1);
                 vals.push(i128::MAX >> 2);
                 for _ in 0..20_000 {
-                    let v = (rng.next() as i64 >> rng.range(0, 63)) as i128;
+                    let v = (rng.next_u64() as i64 >> rng.range(0, 63)) as i128;
                     vals.push(v);
                     vals.push(v << rng.range(0, 40));
                 }

@@ -61,14 +61,6 @@ pub use probe::{CycleView, PixelEvent, Probe, Tap, Transfer};
 use setup::{Setup, VertexLight};
 pub use stats::{DeviceStats, StatsJson};
 
-/// True when the edge with direction `(dx, dy)` owns the pixel centres on its line: the
-/// top-left rule of `raster::coverage::is_top_left`, written without branches (the device
-/// does not depend on `raster`).
-#[inline(always)]
-pub(crate) fn top_left(dx: i64, dy: i64) -> bool {
-    (dy < 0) | ((dy == 0) & (dx > 0))
-}
-
 /// Unit state: nothing to do.
 pub const ST_IDLE: u8 = 0;
 /// Unit state: working (issued this cycle or occupied by an iterative operation).

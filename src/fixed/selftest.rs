@@ -205,23 +205,12 @@ pub struct UnitReport {
     pub params: String,
 }
 
-/// SplitMix64: a tiny seeded generator (deterministic on every machine).
-struct Rng(u64);
+use crate::util::SplitMix64 as Rng;
 
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// A uniform raw value of `f`.
-    fn raw(&mut self, f: Format) -> i64 {
-        let span = (f.max_raw() - f.min_raw()) as u64 + 1;
-        f.min_raw() + (self.next() % span) as i64
-    }
+/// A uniform raw value of `f`.
+fn raw(rng: &mut Rng, f: Format) -> i64 {
+    let span = (f.max_raw() - f.min_raw()) as u64 + 1;
+    f.min_raw() + (rng.next_u64() % span) as i64
 }
 
 /// Error accumulator for one unit.
@@ -337,7 +326,7 @@ fn for_inputs1(fmt: Format, opts: &SelftestOptions, salt: u64, mut f: impl FnMut
     } else {
         let mut rng = Rng(opts.seed ^ salt);
         for _ in 0..opts.samples {
-            f(rng.raw(fmt));
+            f(raw(&mut rng, fmt));
         }
         false
     }
@@ -363,8 +352,8 @@ fn for_inputs2(
     } else {
         let mut rng = Rng(opts.seed ^ salt);
         for _ in 0..opts.samples {
-            let x = rng.raw(a);
-            f(x, rng.raw(b));
+            let x = raw(&mut rng, a);
+            f(x, raw(&mut rng, b));
         }
         false
     }
@@ -676,8 +665,8 @@ pub fn selftest(f: &UnitFormats, opts: &SelftestOptions) -> Result<Vec<UnitRepor
         let mut acc = Acc::new(false);
         let mut rng = Rng(opts.seed ^ 12);
         for _ in 0..opts.samples {
-            let x = [rng.raw(a), rng.raw(a), rng.raw(a)];
-            let y = [rng.raw(b), rng.raw(b), rng.raw(b)];
+            let x = [raw(&mut rng, a), raw(&mut rng, a), raw(&mut rng, a)];
+            let y = [raw(&mut rng, b), raw(&mut rng, b), raw(&mut rng, b)];
             let before = u.counters().saturations;
             let q = u.dot(x, y).unwrap_or(0);
             let sat = u.counters().saturations != before;

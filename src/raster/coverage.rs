@@ -15,24 +15,8 @@
 //! This is the definition every renderer shares; the device's incremental edge walker is a
 //! different algorithm that must reproduce it (tested).
 
-/// True when the edge with direction `(dx, dy)` owns the pixel centres lying on it.
-#[inline]
-pub fn is_top_left(dx: i64, dy: i64) -> bool {
-    dy < 0 || (dy == 0 && dx > 0)
-}
-
-/// Twice the signed area of a triangle in sub-pixel units squared.
-#[inline]
-pub fn area2(v: &[(i64, i64); 3]) -> i64 {
-    (v[1].0 - v[0].0) * (v[2].1 - v[0].1) - (v[2].0 - v[0].0) * (v[1].1 - v[0].1)
-}
-
-/// Floor division for a positive divisor.
-#[inline]
-fn div_floor(a: i64, b: i64) -> i64 {
-    debug_assert!(b > 0);
-    a.div_euclid(b)
-}
+pub use crate::geom::{area2, is_top_left};
+use crate::geom::{floor_div as div_floor, pixel_bounds};
 
 /// Calls `row(y, x_begin, x_end)` for every row with covered pixels, `x_end` exclusive, rows
 /// top to bottom, clipped to the `width × height` viewport.
@@ -49,19 +33,7 @@ pub fn for_each_span(
     debug_assert!(area2(v) > 0 && sub_bits >= 1);
     let one = 1i64 << sub_bits;
     let half = one >> 1;
-    let (min_y, max_y) = (
-        v[0].1.min(v[1].1).min(v[2].1),
-        v[0].1.max(v[1].1).max(v[2].1),
-    );
-    let (min_x, max_x) = (
-        v[0].0.min(v[1].0).min(v[2].0),
-        v[0].0.max(v[1].0).max(v[2].0),
-    );
-    // Pixel rows whose centre lies in [min_y, max_y]: centre = py·one + half.
-    let py0 = div_floor(min_y - half + one - 1, one).max(0);
-    let py1 = div_floor(max_y - half, one).min(height as i64 - 1);
-    let px_lo = div_floor(min_x - half + one - 1, one).max(0);
-    let px_hi = div_floor(max_x - half, one).min(width as i64 - 1);
+    let (px_lo, px_hi, py0, py1) = pixel_bounds(v, sub_bits, width, height);
     if py0 > py1 || px_lo > px_hi {
         return;
     }

@@ -29,7 +29,7 @@ pub struct TriGeom {
 impl TriGeom {
     /// Geometry of a snapped triangle (caller guarantees `area2 > 0`).
     pub fn new(v: [(i64, i64); 3], sub_bits: u32) -> TriGeom {
-        let area2 = crate::raster::coverage::area2(&v);
+        let area2 = crate::geom::area2(&v);
         let anchor = (v[0].0 >> sub_bits, v[0].1 >> sub_bits);
         TriGeom {
             v,
@@ -142,17 +142,6 @@ impl Plane {
     #[inline]
     pub fn eval_i64(&self, anchor: (i64, i64), x: i64, y: i64) -> i64 {
         self.a0 + self.gx * (x - anchor.0) + self.gy * (y - anchor.1)
-    }
-}
-
-/// `(floor(n / d), n mod d)` for `d > 0`, one i64 division.
-#[inline(always)]
-fn floor_div_rem(n: i64, d: i64) -> (i64, i64) {
-    let (q, rem) = (n / d, n % d);
-    if rem < 0 {
-        (q - 1, rem + d)
-    } else {
-        (q, rem)
     }
 }
 
@@ -273,7 +262,7 @@ impl PlaneSetup {
         let mut inexact = 0u64;
         // `low`: what the full quotient adds to `q` (its parity decides a HalfEven tie).
         let mut div = |n: i64, low: i64| {
-            let (q, rem) = floor_div_rem(n, d);
+            let (q, rem) = crate::geom::floor_div_rem(n, d);
             inexact += (rem != 0) as u64;
             q + (2 * rem + rk + (low.wrapping_add(q) & odd) > d) as i64
         };

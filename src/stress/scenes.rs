@@ -14,7 +14,7 @@ use crate::shade::{Method, Normalize};
 
 use super::bounds::{e_exact, exact_valid, NMSE_MAX};
 use super::probe::{check_screen, probe_ideal};
-use super::util::{cfg, compare, g, image_cfgs, look_scene, screen_of, Rng};
+use super::util::{cfg, compare, g, image_cfgs, look_scene, normal_near_z, screen_of, Rng};
 use super::{Measured, Variant};
 
 /// Largest snapped coordinate the functional section allows, in sub-pixel units.
@@ -159,7 +159,7 @@ pub fn zero_normals(v: &Variant) -> Measured {
     let mut tested = 0u64;
     for i in 0..20_000 {
         let len = 1.0 / 16.0 + (2.0 - 1.0 / 16.0) * (i as f64 + rng.unit()) / 20_000.0;
-        let d = rng.normal_near_z(180.0);
+        let d = normal_near_z(&mut rng, 180.0);
         let raw = [d.x, d.y, d.z].map(|c| fnm.from_f64(c * len, f.rounding.input).0);
         let rl = (raw.iter().map(|&c| fnm.to_f64(c).powi(2)).sum::<f64>()).sqrt();
         if !exact_valid(f, rl) {

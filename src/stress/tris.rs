@@ -18,7 +18,9 @@ use crate::shade::setup::{setup, SetupCounters};
 use crate::shade::{Method, Normalize};
 
 use super::bounds::NMSE_MAX;
-use super::util::{cfg, compare, g, image_cfgs, look_scene, mesh, screen_of, tri, Rng};
+use super::util::{
+    cfg, compare, g, image_cfgs, look_scene, mesh, normal_near_z, screen_of, tri, Rng,
+};
 use super::{Measured, Variant};
 
 /// `(A0, gx, gy)` of the plane through `a`, exactly in i128 (the formula of `Plane::setup`).
@@ -202,7 +204,7 @@ pub fn subpixel(v: &Variant) -> Measured {
             )
         };
         let vv = [vtx(&mut rng), vtx(&mut rng), vtx(&mut rng)];
-        let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
+        let n = [0, 1, 2].map(|_| normal_near_z(&mut rng, 30.0));
         let z = [0, 1, 2].map(|_| rng.unit());
         tris.extend(tri(vv, z, n, i as u32));
     }
@@ -230,7 +232,7 @@ fn sliver_mesh(f: &Functional, w: u32, h: u32, count: u32, max_len: f64, seed: u
             p(x0 + len * c, y0 + len * sn),
             p(x0 + 0.5 * len * c - ht * sn, y0 + 0.5 * len * sn + ht * c),
         ];
-        let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
+        let n = [0, 1, 2].map(|_| normal_near_z(&mut rng, 30.0));
         // Disjoint depth bands: no two slivers cross in depth, so f64 and fixed point agree
         // on visibility.
         let z = [0, 1, 2].map(|_| (i as f64 + 0.5 * rng.unit()) / count as f64);
@@ -303,7 +305,7 @@ pub fn giant(v: &Variant) -> Measured {
     for i in 0..8u32 {
         let r = |rng: &mut Rng| rng.range(-m, m);
         let vv = [(r(&mut rng), -m), (m, r(&mut rng)), (r(&mut rng), m)];
-        let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
+        let n = [0, 1, 2].map(|_| normal_near_z(&mut rng, 30.0));
         let z = [0, 1, 2].map(|_| (i as f64 + 0.5 * rng.unit()) / 8.0);
         tris.extend(tri(vv, z, n, i));
     }

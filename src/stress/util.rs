@@ -15,37 +15,15 @@ use crate::shade::datapath::Datapath;
 use crate::shade::frame::Frame;
 use crate::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
-/// SplitMix64: a tiny seeded generator, identical on every machine.
-#[derive(Debug, Clone)]
-pub struct Rng(pub u64);
+/// The crate's seeded generator under the stress tests' name.
+pub use crate::util::SplitMix64 as Rng;
 
-impl Rng {
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * crate::fixed::pow2(-53)
-    }
-
-    /// Uniform integer in [lo, hi].
-    pub fn range(&mut self, lo: i64, hi: i64) -> i64 {
-        lo + (self.next_u64() % ((hi - lo) as u64 + 1)) as i64
-    }
-
-    /// A unit vector within `max_deg` degrees of +z (IEEE and libm only).
-    pub fn normal_near_z(&mut self, max_deg: f64) -> DVec3 {
-        let t = self.unit() * max_deg.to_radians();
-        let p = self.unit() * std::f64::consts::TAU;
-        let (st, ct) = (libm::sin(t), libm::cos(t));
-        DVec3::new(st * libm::cos(p), st * libm::sin(p), ct)
-    }
+/// A unit vector within `max_deg` degrees of +z (IEEE and libm only).
+pub fn normal_near_z(rng: &mut Rng, max_deg: f64) -> DVec3 {
+    let t = rng.unit() * max_deg.to_radians();
+    let p = rng.unit() * std::f64::consts::TAU;
+    let (st, ct) = (libm::sin(t), libm::cos(t));
+    DVec3::new(st * libm::cos(p), st * libm::sin(p), ct)
 }
 
 /// A scene with the default look (light, material, intensities) at `w × h`, for screen meshes

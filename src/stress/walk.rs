@@ -18,7 +18,7 @@ use crate::shade::plane::Plane;
 use crate::shade::setup::{setup, SetupCounters};
 use crate::shade::{Class, Method, Normalize, ShadeConfig};
 
-use super::util::{cfg, look_scene, mesh, tri, Rng};
+use super::util::{cfg, look_scene, mesh, normal_near_z, tri, Rng};
 use super::{Measured, Variant};
 
 /// An edge-walker's view of one plane: the value at (x, y), moved one pixel at a time.
@@ -220,7 +220,7 @@ pub fn slivers(f: &Functional) -> ScreenMesh {
             ),
             (rng.range(0, 64 * one), y0 + one * (1 + i) + 3),
         ];
-        let n = [0, 1, 2].map(|_| rng.normal_near_z(30.0));
+        let n = [0, 1, 2].map(|_| normal_near_z(&mut rng, 30.0));
         let z = [0, 1, 2].map(|_| rng.unit());
         tris.extend(tri(v, z, n, i as u32));
     }

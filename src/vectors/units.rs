@@ -120,7 +120,7 @@ pub fn generate_units(
     ];
     for _ in 0..RANDOM_CASES {
         let mut v = [0; 3].map(|_| (rng.range(0, 64 * one), rng.range(0, 64 * one)));
-        let a2 = crate::raster::coverage::area2(&v);
+        let a2 = crate::geom::area2(&v);
         if a2 == 0 {
             continue;
         }
