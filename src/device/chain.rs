@@ -14,6 +14,7 @@
 //! FIFO's depth), so the model is theirs; the ring holds all of them at once. The FIFO counts
 //! its occupancy as `Fifo` does.
 
+use super::ring::Ring;
 use super::Pix;
 
 /// Runs in a chain: the interpolator's and the three stages' pipelines, and the pixel FIFO.
@@ -32,10 +33,9 @@ pub struct PixChain {
     /// Each pipeline's capacity.
     cap: [usize; PIPES],
     /// Pixels by number (modulo the ring's power-of-two length).
-    pix: Box<[Pix]>,
-    /// Each pixel's leaving cycle from the pipeline that holds it.
-    ready: Box<[u64]>,
-    mask: usize,
+    pix: Ring<Pix>,
+    /// Each pixel's leaving cycle from the pipeline that holds it (as long a ring as `pix`).
+    ready: Ring<u64>,
     /// The FIFO's occupancy: the sum of its level over the cycles before `since`, and its
     /// largest level.
     occ: u64,
@@ -47,13 +47,12 @@ impl PixChain {
     /// Four empty pipelines and an empty FIFO of capacities `cap` (each at least 1).
     pub fn new(cap: [usize; PIPES]) -> PixChain {
         let cap = cap.map(|c| c.max(1));
-        let size = cap.iter().sum::<usize>().next_power_of_two();
+        let size = cap.iter().sum::<usize>();
         PixChain {
             b: [0; PIPES + 1],
             cap,
-            pix: vec![Pix::default(); size].into_boxed_slice(),
-            ready: vec![0; size].into_boxed_slice(),
-            mask: size - 1,
+            pix: Ring::new(size, Pix::default()),
+            ready: Ring::new(size, 0),
             occ: 0,
             since: 0,
             max: 0,
@@ -89,20 +88,14 @@ impl PixChain {
         self.cap[j]
     }
 
-    #[inline(always)]
-    fn slot(&self, id: usize) -> usize {
-        id & self.mask
-    }
-
     /// Pipeline `j`'s oldest pixel with its leaving cycle.
     #[inline(always)]
     pub fn head(&self, j: usize) -> Option<(u64, &Pix)> {
         if self.is_empty(j) {
             None
         } else {
-            let s = self.slot(self.b[j + 1]);
-            // SAFETY: `slot` masks by the rings' common power-of-two length.
-            unsafe { Some((*self.ready.get_unchecked(s), self.pix.get_unchecked(s))) }
+            let s = self.b[j + 1];
+            Some((*self.ready.at(s), self.pix.at(s)))
         }
     }
 
@@ -110,8 +103,7 @@ impl PixChain {
     #[inline(always)]
     pub fn front(&self, j: usize) -> &Pix {
         debug_assert!(!self.is_empty(j));
-        // SAFETY: as in `head`.
-        unsafe { self.pix.get_unchecked(self.slot(self.b[j + 1])) }
+        self.pix.at(self.b[j + 1])
     }
 
     /// The leaving cycle of pipeline `j`'s oldest pixel (`u64::MAX` when empty: never
@@ -125,9 +117,7 @@ impl PixChain {
     #[inline(always)]
     pub fn back_mut(&mut self, j: usize) -> &mut Pix {
         debug_assert!(!self.is_empty(j));
-        let s = self.slot(self.b[j].wrapping_sub(1));
-        // SAFETY: as in `head`.
-        unsafe { self.pix.get_unchecked_mut(s) }
+        self.pix.at_mut(self.b[j].wrapping_sub(1))
     }
 
     /// Emits pixel `p` into the interpolator's pipeline (which has room), leaving at `ready`.
@@ -136,12 +126,9 @@ impl PixChain {
     #[inline(always)]
     pub fn push(&mut self, ready: u64, p: Pix) {
         debug_assert!(!self.is_full(0));
-        let s = self.slot(self.b[0]);
-        // SAFETY: as in `head`.
-        unsafe {
-            *self.pix.get_unchecked_mut(s) = p;
-            *self.ready.get_unchecked_mut(s) = ready;
-        }
+        let s = self.b[0];
+        *self.pix.at_mut(s) = p;
+        *self.ready.at_mut(s) = ready;
         self.b[0] += 1;
     }
 
@@ -150,9 +137,7 @@ impl PixChain {
     #[inline(always)]
     pub fn take(&mut self, j: usize, ready: u64) {
         debug_assert!(j >= 1 && !self.is_empty(j - 1) && !self.is_full(j));
-        let s = self.slot(self.b[j]);
-        // SAFETY: as in `head`.
-        unsafe { *self.ready.get_unchecked_mut(s) = ready };
+        *self.ready.at_mut(self.b[j]) = ready;
         self.b[j] += 1;
     }
 

@@ -1,5 +1,7 @@
 //! Bounded FIFOs and in-order pipelines, preallocated so that a cycle step never allocates.
 
+use super::ring::Ring;
+
 /// A bounded first-in first-out queue of `Copy` tokens (a hardware FIFO of `cap` entries).
 ///
 /// It keeps its own occupancy statistics, on change only: a push or pop at cycle `now` first
@@ -9,11 +11,8 @@
 /// level after a push is that cycle's final level and the maximum is taken there.
 #[derive(Debug, Clone)]
 pub struct Fifo<T: Copy + Default> {
-    /// A ring whose size is a power of two ≥ `cap`, so an index wraps with one AND (no
-    /// compare and branch). Its length is `mask + 1` from [`Fifo::new`] on (never resized),
-    /// so a masked index is in bounds by construction ([`Fifo::at`]).
-    buf: Box<[T]>,
-    mask: usize,
+    /// At least `cap` slots.
+    buf: Ring<T>,
     cap: usize,
     /// The oldest entry's position; 0 again whenever the FIFO empties, so that a FIFO that
     /// rarely holds more than a few entries keeps reusing the same cache lines instead of
@@ -33,10 +32,8 @@ impl<T: Copy + Default> Fifo<T> {
     /// An empty FIFO of `cap` ≥ 1 entries.
     pub fn new(cap: usize) -> Fifo<T> {
         let cap = cap.max(1);
-        let size = cap.next_power_of_two();
         Fifo {
-            buf: vec![T::default(); size].into_boxed_slice(),
-            mask: size - 1,
+            buf: Ring::new(cap, T::default()),
             cap,
             head: 0,
             len: 0,
@@ -46,23 +43,16 @@ impl<T: Copy + Default> Fifo<T> {
         }
     }
 
-    /// The entry at ring position `i & mask` (every index wraps here, so none is out of range).
+    /// The entry at ring position `i` (wrapped).
     #[inline(always)]
     fn at(&self, i: usize) -> &T {
-        let i = i & self.mask;
-        debug_assert!(i < self.buf.len());
-        // SAFETY: `buf.len() == mask + 1` (set in `new`, the box is never replaced or
-        // resized), so `i & mask < buf.len()`.
-        unsafe { self.buf.get_unchecked(i) }
+        self.buf.at(i)
     }
 
-    /// The entry at ring position `i & mask`, mutable.
+    /// The entry at ring position `i` (wrapped), mutable.
     #[inline(always)]
     fn at_mut(&mut self, i: usize) -> &mut T {
-        let i = i & self.mask;
-        debug_assert!(i < self.buf.len());
-        // SAFETY: as in `at`.
-        unsafe { self.buf.get_unchecked_mut(i) }
+        self.buf.at_mut(i)
     }
 
     /// Counts the level held since the last change up to cycle `now` (exclusive).
@@ -136,7 +126,7 @@ impl<T: Copy + Default> Fifo<T> {
         self.head = if self.len == 0 {
             0
         } else {
-            (self.head + 1) & self.mask
+            self.buf.wrap(self.head + 1)
         };
         t
     }
@@ -159,12 +149,9 @@ impl<T: Copy + Default> Fifo<T> {
 /// consumer fills the pipeline and then back-pressures the producer.
 #[derive(Debug, Clone)]
 pub struct Pipe<T: Copy + Default> {
-    /// A ring of (leaving cycle, token) whose size is a power of two ≥ `cap`, so an index
-    /// wraps with one AND (every token moves through a pipeline: this is the hot ring). Its
-    /// length is `mask + 1` from [`Pipe::new`] on (never resized), so a masked index is in
-    /// bounds by construction and [`Pipe::slot`] reads it without a bounds check.
-    buf: Box<[(u64, T)]>,
-    mask: usize,
+    /// (leaving cycle, token), at least `cap` slots (every token moves through a pipeline:
+    /// this is the hot ring).
+    buf: Ring<(u64, T)>,
     cap: usize,
     /// The head's position; 0 again whenever the pipeline empties (as [`Fifo`]'s).
     head: usize,
@@ -175,33 +162,24 @@ impl<T: Copy + Default> Pipe<T> {
     /// A pipeline holding at most `cap` tokens in flight.
     pub fn new(cap: usize) -> Pipe<T> {
         let cap = cap.max(1);
-        let size = cap.next_power_of_two();
         Pipe {
-            buf: vec![(0, T::default()); size].into_boxed_slice(),
-            mask: size - 1,
+            buf: Ring::new(cap, (0, T::default())),
             cap,
             head: 0,
             len: 0,
         }
     }
 
-    /// The slot at ring position `i & mask` (every index wraps here, so none is out of range).
+    /// The slot at ring position `i` (wrapped).
     #[inline(always)]
     fn slot(&self, i: usize) -> &(u64, T) {
-        let i = i & self.mask;
-        debug_assert!(i < self.buf.len());
-        // SAFETY: `buf.len() == mask + 1` (set in `new`, the box is never replaced or
-        // resized), so `i & mask < buf.len()`.
-        unsafe { self.buf.get_unchecked(i) }
+        self.buf.at(i)
     }
 
-    /// The slot at ring position `i & mask`, mutable.
+    /// The slot at ring position `i` (wrapped), mutable.
     #[inline(always)]
     fn slot_mut(&mut self, i: usize) -> &mut (u64, T) {
-        let i = i & self.mask;
-        debug_assert!(i < self.buf.len());
-        // SAFETY: as in `slot`.
-        unsafe { self.buf.get_unchecked_mut(i) }
+        self.buf.at_mut(i)
     }
 
     /// Pipeline registers for latency `lat` and interval `ii`: enough to keep it streaming.
@@ -249,7 +227,7 @@ impl<T: Copy + Default> Pipe<T> {
         src.head = if src.len == 0 {
             0
         } else {
-            (src.head + 1) & src.mask
+            src.buf.wrap(src.head + 1)
         };
     }
 
@@ -292,7 +270,7 @@ impl<T: Copy + Default> Pipe<T> {
         self.head = if self.len == 0 {
             0
         } else {
-            (self.head + 1) & self.mask
+            self.buf.wrap(self.head + 1)
         };
         t
     }

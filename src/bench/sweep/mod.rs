@@ -22,7 +22,7 @@ use std::time::Instant;
 use serde::Serialize;
 use serde_json::{json, Value};
 
-use super::{screen_for, BenchError};
+use crate::bench::{screen_for, BenchError};
 use crate::device::{self, RunOptions};
 use crate::hw::DeviceFile;
 use crate::metrics::{self, Image};
@@ -600,7 +600,7 @@ fn label(v: &Value) -> String {
 /// The sweep figure: throughput (pixels/cycle) against each parameter, one line per value
 /// combination of the others; for functional sweeps, NMSE against each parameter too.
 pub fn sweep_figure(plan: &SweepPlan, rows: &[Value]) -> super::plot::Figure {
-    use super::plot::*;
+    use crate::bench::plot::*;
     let functional = plan.params.iter().any(Param::functional);
     let has_method_ideal = method_ideal(&plan.cfg).is_some();
     let nmse_field = if has_method_ideal {
@@ -734,43 +734,4 @@ fn short_metric(m: &str) -> &str {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn params_parse_with_shorthand_and_types() {
-        let p = parse_param("lanes=1,2,4").expect("valid");
-        assert_eq!(p.path, "timing.lanes");
-        assert_eq!(p.values, vec![json!(1), json!(2), json!(4)]);
-        let f = parse_param("functional.formats.normal=s1.12,s1.16").expect("valid");
-        assert!(f.functional());
-        assert_eq!(f.values[0], json!("s1.12"));
-        assert!(parse_param("lanes").is_err());
-        assert_eq!(
-            parse_param("fifos.pixel=2").expect("ok").path,
-            "timing.fifos.pixel"
-        );
-        assert_eq!(
-            parse_param("znorm.target_lsb=0.5").expect("ok").path,
-            "functional.znorm.target_lsb"
-        );
-        assert!(parse_param("a..b=1").is_err());
-    }
-
-    #[test]
-    fn a_misspelt_field_is_refused_by_name() {
-        let base: Value =
-            serde_json::from_str(include_str!("../../hw/baseline.json")).expect("json");
-        let (scene, _) = crate::scene::file::resolve("cube").expect("built in");
-        let plan = SweepPlan {
-            base,
-            base_name: "hw/baseline.json".into(),
-            scene,
-            scene_name: "cube".into(),
-            cfg: ShadeConfig::default(),
-            params: vec![parse_param("timing.lanez=1,2").expect("syntax")],
-        };
-        let e = grid(&plan).err().expect("refused").to_string();
-        assert!(e.contains("lanez"), "{e}");
-    }
-}
+mod tests;
