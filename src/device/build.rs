@@ -135,7 +135,7 @@ impl<'s> Device<'s> {
                 chain,
                 dp: lane_math.clone(),
                 obs: LaneObs::default(),
-                nap: [0; 8],
+                nap: LaneNaps::default(),
             });
         }
         let mut ps = Vec::new();

@@ -12,6 +12,7 @@
 
 use super::edge_walker::pixel_bounds;
 use super::fifo::Pipe;
+use super::nap::FrontNaps;
 use super::{Ctx, LoopMode, WorkItem, ST_BUSY, ST_IDLE, ST_ORDER, ST_OUT_FULL};
 use crate::hw::timing::Dispatch as Policy;
 use crate::shade::setup::TriSetup;
@@ -164,11 +165,11 @@ impl Dispatcher {
         false
     }
 
-    /// One cycle of the unit in slot 0 of the front nap table `front` (the loop's nap rule,
+    /// One cycle of the unit napping in `front.dispatch` (the loop's nap rule,
     /// docs/device.md "Naps"): unless its nap holds, take a set-up triangle from `input` when
     /// none is being sent and a scoreboard entry is free, then send items to the lanes with
-    /// room. A take clears its own nap and setup's (slot 1: its pipe has room again); a send
-    /// clears its own and every lane's edge walker's (slot 6 of `walkers`, which read the item
+    /// room. A take clears its own nap and setup's (`front.setup`: its pipe has room again); a send
+    /// clears its own and every lane's edge walker's (`LaneUnit::Walker`, which read the item
     /// FIFOs); a tick that moved nothing naps until the head's leaving cycle, or until a
     /// neighbour wakes it (setup's push, a retirement, a walker's take). `FF` is the loop's
     /// fast-forward.
@@ -178,9 +179,9 @@ impl Dispatcher {
         cx: &mut Ctx,
         input: &mut Pipe<super::setup::SetupTok>,
         lanes: &mut super::LaneFifos,
-        front: &mut [u64; 4],
+        front: &mut FrontNaps,
     ) {
-        if cx.napping::<M>(front[0]) {
+        if cx.napping::<M>(front.dispatch) {
             return;
         }
         let now = cx.now;
@@ -189,19 +190,19 @@ impl Dispatcher {
             let Some(s) = input.ready(now) else {
                 let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<M>(&mut front[0], w);
+                cx.rest::<M>(&mut front.dispatch, w);
                 return;
             };
             if !cx.sb.can_alloc() {
                 cx.put(&mut self.st, self.stat, ST_ORDER);
-                cx.rest::<M>(&mut front[0], u64::MAX);
+                cx.rest::<M>(&mut front.dispatch, u64::MAX);
                 return;
             }
             cx.fire(self.stat);
             let empty = self.begin(cx, &s.0);
             input.pop();
-            front[0] = 0;
-            front[1] = 0;
+            front.dispatch = 0;
+            front.setup = 0;
             if empty {
                 return;
             }
@@ -212,7 +213,7 @@ impl Dispatcher {
             // Nothing can be sent this cycle (the loop below would send nothing).
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {
-                cx.rest::<M>(&mut front[0], u64::MAX);
+                cx.rest::<M>(&mut front.dispatch, u64::MAX);
             }
             return;
         }
@@ -239,12 +240,12 @@ impl Dispatcher {
         if sent {
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            front[0] = 0;
+            front.dispatch = 0;
             lanes.wake_walkers();
         } else {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
             if !took {
-                cx.rest::<M>(&mut front[0], u64::MAX);
+                cx.rest::<M>(&mut front.dispatch, u64::MAX);
             }
         }
     }

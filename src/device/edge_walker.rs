@@ -13,6 +13,7 @@
 
 use super::fifo::{Fifo, Pipe};
 use super::math::Math;
+use super::nap::{LaneNaps, LaneUnit};
 use super::{
     Clock, Ctx, Fault, LoopMode, SpanTok, WorkItem, MAX_UNITS, ST_BUSY, ST_IDLE, ST_OUT_FULL,
     ST_RESOURCE,
@@ -445,14 +446,14 @@ impl EdgeWalker {
         self.busy
     }
 
-    /// One cycle of the walker in slot 6 of its lane's nap table `nap` (the nap rule of
+    /// One cycle of the walker napping in `nap[LaneUnit::Walker]` (the nap rule of
     /// docs/device.md "Naps", applied with what only the walker knows): unless its nap holds,
     /// start an item from `input` or walk one row of the current one. True when it took an
     /// item (dispatch, which reads whether the FIFO is full, may send again). A tick that
-    /// takes or issues ticks again next cycle (slot 7, upstream, is spare: nothing to wake),
+    /// takes or issues ticks again next cycle (nothing upstream to wake),
     /// unless its row filled the output of a held item (then it naps at once, the next
     /// cycle's `out_full` state set ahead where no probe reads the states per cycle);
-    /// a row pushed into an empty output brings the sequencer's nap (slot 5, which reads only
+    /// a row pushed into an empty output brings the sequencer's nap (`LaneUnit::Seq`, which reads only
     /// its input's head) forward to the row's leaving cycle. A tick that does neither naps
     /// until its earliest timer (none: until a neighbour wakes it). `FF` is the loop's
     /// fast-forward: only then is a timer reported to the jump. `now` is the cycle.
@@ -463,14 +464,14 @@ impl EdgeWalker {
         clocks: &mut [Clock],
         input: &mut Fifo<WorkItem>,
         m: &Math,
-        nap: &mut [u64; 8],
+        nap: &mut LaneNaps,
         now: u64,
     ) -> bool {
         debug_assert_eq!(now, cx.now);
-        if now < nap[6] {
+        if now < nap[LaneUnit::Walker] {
             // Only a fast-forward jump reads the earliest wake-up.
             if M::FF {
-                cx.wake(nap[6]);
+                cx.wake(nap[LaneUnit::Walker]);
             }
             return false;
         }
@@ -480,7 +481,7 @@ impl EdgeWalker {
             let w = clk.next_issue;
             let st = self.taken_state(clk, input);
             cx.put(&mut self.st, self.stat, st);
-            nap[6] = if M::OBS && cx.every { 0 } else { w };
+            nap[LaneUnit::Walker] = if M::OBS && cx.every { 0 } else { w };
             if M::FF {
                 cx.wake(w);
             }
@@ -489,12 +490,12 @@ impl EdgeWalker {
         if !self.busy {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                nap[6] = if M::OBS && cx.every { 0 } else { u64::MAX };
+                nap[LaneUnit::Walker] = if M::OBS && cx.every { 0 } else { u64::MAX };
                 return false;
             }
         } else if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            nap[6] = if M::OBS && cx.every { 0 } else { u64::MAX };
+            nap[LaneUnit::Walker] = if M::OBS && cx.every { 0 } else { u64::MAX };
             return false;
         }
         let took = !self.busy;
@@ -513,10 +514,10 @@ impl EdgeWalker {
         clk: &mut Clock,
         input: &mut Fifo<WorkItem>,
         m: &Math,
-        nap: &mut [u64; 8],
+        nap: &mut LaneNaps,
         now: u64,
     ) {
-        nap[6] = 0;
+        nap[LaneUnit::Walker] = 0;
         if !self.busy {
             self.start(cx, m, input.front());
             input.pop(now);
@@ -553,11 +554,11 @@ impl EdgeWalker {
             u.since = now + 1;
             u.state = ST_OUT_FULL;
             self.st = ST_OUT_FULL;
-            nap[6] = if M::OBS && cx.every { 0 } else { u64::MAX };
+            nap[LaneUnit::Walker] = if M::OBS && cx.every { 0 } else { u64::MAX };
         }
         // The sequencer reads only its input's head: a new head wakes it when it leaves.
-        if was_empty && !self.out.is_empty() && ready < nap[5] {
-            nap[5] = ready;
+        if was_empty && !self.out.is_empty() && ready < nap[LaneUnit::Seq] {
+            nap[LaneUnit::Seq] = ready;
         }
     }
 

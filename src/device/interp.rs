@@ -15,6 +15,7 @@
 use super::chain::PixChain;
 use super::fifo::Pipe;
 use super::math::Math;
+use super::nap::{LaneNaps, LaneUnit};
 use super::normalizer::{Slots, SpanSlot};
 use super::{
     Clock, Ctx, LoopMode, Pix, SpanTok, F_EXACT, F_LERP, F_LIGHT, ST_BUSY, ST_IDLE, ST_OUT_FULL,
@@ -195,13 +196,13 @@ impl Interp {
         (st, w)
     }
 
-    /// One cycle of the interpolator in slot `i` of its lane's nap table `nap` (the nap
+    /// One cycle of the interpolator in its slot of its lane's nap table `nap` (the nap
     /// rule of docs/device.md "Naps", applied with what only the interpolator knows): unless its
     /// nap holds, take a span from `input` if it holds none and emit the next pixel. Every
     /// change of its port levels comes with a handshake, so a tick that moved ticks again next
     /// cycle (its nap, which let it tick, is already ≤ `now`); a take from `input` (or a span
     /// slot freed) wakes the sequencer (slot `i + 1`, which also reads the slots) and a pixel
-    /// pushed into an empty output brings the normaliser stage's nap (slot `i − 1`) forward to
+    /// pushed into an empty output brings the normaliser stage's nap (`LaneUnit::Norm`) forward to
     /// its leaving cycle; a tick that moved nothing naps until its earliest timer. `FF` is the
     /// loop's fast-forward; `now` is the cycle (`cx.now`, held in a register by the loop).
     #[inline(always)]
@@ -215,18 +216,17 @@ impl Interp {
         out: &mut PixChain,
         m: &mut Math,
         lane: u16,
-        nap: &mut [u64; 8],
-        i: usize,
+        nap: &mut LaneNaps,
         now: u64,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(now, cx.now);
         // A tick that moved leaves its own nap as it is: being awake, it is ≤ `now`, so the
         // next cycle ticks again, as the macro's nap of 0 says (nobody reads it otherwise;
         // neighbours only lower it).
-        if now < nap[i] {
+        if now < nap[LaneUnit::Interp] {
             // Only a fast-forward jump reads the earliest wake-up.
             if M::FF {
-                cx.wake(nap[i]);
+                cx.wake(nap[LaneUnit::Interp]);
             }
             return Ok(());
         }
@@ -236,16 +236,16 @@ impl Interp {
             let (st, w) = self.taken_state(clk, input, out, now);
             let w = w.min(clk.next_issue);
             cx.put(&mut self.st, self.stat, st);
-            cx.rest::<M>(&mut nap[i], w);
+            cx.rest::<M>(&mut nap[LaneUnit::Interp], w);
             return Ok(());
         }
         if !self.holds() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<M>(&mut nap[i], u64::MAX);
+                cx.rest::<M>(&mut nap[LaneUnit::Interp], u64::MAX);
                 return Ok(());
             }
-            if !self.start::<M>(cx, input, m, lane, nap, i, now) {
+            if !self.start::<M>(cx, input, m, lane, nap, now) {
                 return Ok(());
             }
             // Taken (the sequencer woken): stream its first pixel.
@@ -257,12 +257,12 @@ impl Interp {
         } else if out.is_full(0) {
             // Only the normaliser stage's take from the full pipe changes this.
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<M>(&mut nap[i], u64::MAX);
+            cx.rest::<M>(&mut nap[LaneUnit::Interp], u64::MAX);
             return Ok(());
         }
         // Streaming a span (or the first pixel of the one just taken): one copy of the pixel
         // path for both, so the span start out of line holds none of it.
-        self.emit::<M>(cx, clocks, slots, out, m, lane, nap, i, now)
+        self.emit::<M>(cx, clocks, slots, out, m, lane, nap, now)
     }
 
     /// Takes a span from the non-empty `input` (if its head is ready): true when it now
@@ -277,8 +277,7 @@ impl Interp {
         input: &mut Pipe<SpanTok>,
         m: &Math,
         lane: u16,
-        nap: &mut [u64; 8],
-        i: usize,
+        nap: &mut LaneNaps,
         now: u64,
     ) -> bool {
         let t = match input.head() {
@@ -286,12 +285,12 @@ impl Interp {
             head => {
                 let w = head.map_or(u64::MAX, |h| h.0);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<M>(&mut nap[i], w);
+                cx.rest::<M>(&mut nap[LaneUnit::Interp], w);
                 return false;
             }
         };
         // (Its own nap needs no clearing after a move: see `tick`.)
-        nap[i + 1] = 0;
+        nap[LaneUnit::Seq] = 0;
         // The token is read in place (not copied whole).
         let (seq, y, xl, xr, last) = (t.seq, t.y, t.xl, t.xr, t.last);
         if M::OBS && cx.want_transfers {
@@ -373,7 +372,7 @@ impl Interp {
 
     /// Issues the current pixel at `now` (the port is free and the pipeline has room), the
     /// tick's one handshake (with the span's take, if it took one): a push into the empty pipe
-    /// brings the normaliser stage's nap (slot `i − 1`, which reads only the head) forward to
+    /// brings the normaliser stage's nap (`LaneUnit::Norm`, which reads only the head) forward to
     /// the pixel's leaving cycle, and a span slot freed wakes the sequencer (slot `i + 1`).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -385,8 +384,7 @@ impl Interp {
         out: &mut PixChain,
         m: &mut Math,
         lane: u16,
-        nap: &mut [u64; 8],
-        i: usize,
+        nap: &mut LaneNaps,
         now: u64,
     ) -> Result<(), OverflowError> {
         let ready = clocks[self.clock].issue(now, self.stat as u16);
@@ -410,8 +408,8 @@ impl Interp {
                 }
             }
         }
-        if was_empty && ready < nap[i - 1] {
-            nap[i - 1] = ready;
+        if was_empty && ready < nap[LaneUnit::Norm] {
+            nap[LaneUnit::Norm] = ready;
         }
         // Read back from the slot: a pixel that never escapes by reference is built in it.
         if M::OBS && cx.debug.is_some() {
@@ -427,7 +425,7 @@ impl Interp {
         if self.x > c.xr_work {
             if c.mode == Mode::PhongZnorm {
                 slots.free();
-                nap[i + 1] = 0;
+                nap[LaneUnit::Seq] = 0;
             }
             if c.last {
                 cx.sb.item_done(c.seq);

@@ -11,25 +11,26 @@
 use super::chain::PixChain;
 use super::fifo::Pipe;
 use super::math::Math;
+use super::nap::{LaneNaps, LaneUnit};
 use super::{
     Clock, Ctx, LoopMode, Pix, Tap, F_EXACT, F_LERP, F_LIGHT, F_POW, ST_BUSY, ST_IDLE, ST_OUT_FULL,
     ST_RESOURCE,
 };
 use crate::fixed::OverflowError;
 
-/// A take by the stage in slot `i` that moved a pixel due at `ready` into its output: it
+/// A take by the stage in nap slot `i` that moved a pixel due at `ready` into its output: it
 /// ticks again next cycle, the upstream stage reads only whether its output is full and the
-/// downstream reader (a stage, or the pixel-FIFO writer in slot 0) only its input's head, so
+/// downstream reader (a stage, or the pixel-FIFO writer, `LaneUnit::Writer`) only its input's head, so
 /// a push into an empty output brings the reader's nap forward to `ready`.
 #[inline(always)]
-fn took(nap: &mut [u64; 8], i: usize, up_full: bool, out_empty: bool, ready: u64) {
+fn took(nap: &mut LaneNaps, i: LaneUnit, up_full: bool, out_empty: bool, ready: u64) {
     nap[i] = 0;
     if up_full {
-        nap[i + 1] = 0;
+        nap[i.up()] = 0;
     }
     // A select, not a branch: whether the output was empty depends on the pixel stream.
     let wake = if out_empty { ready } else { u64::MAX };
-    nap[i - 1] = nap[i - 1].min(wake);
+    nap[i.down()] = nap[i.down()].min(wake);
 }
 
 /// Records pixel `p` at boundary `tap` with that boundary's fields ([`Tap::fields`]).
@@ -106,6 +107,16 @@ pub struct PixStage {
 }
 
 impl Kind {
+    /// The stage's slot in its lane's nap table.
+    #[inline(always)]
+    pub const fn nap_slot(self) -> LaneUnit {
+        match self {
+            Kind::Norm => LaneUnit::Norm,
+            Kind::Light => LaneUnit::Light,
+            Kind::Pow => LaneUnit::Pow,
+        }
+    }
+
     /// The stage's own pipeline in its lane's [`PixChain`] (its input is the one before).
     #[inline(always)]
     pub const fn pipe(self) -> usize {
@@ -182,12 +193,12 @@ impl PixStage {
         }
     }
 
-    /// One cycle of the stage in slot `i` of its lane's nap table `nap` (the nap rule
+    /// One cycle of the stage napping in `nap[kind.nap_slot()]` (the nap rule
     /// of docs/device.md "Naps", applied with what only the stage knows): unless its nap holds,
     /// take the head of `input` if it is ready and this stage can accept it. The stage's port
     /// levels change only by a take, which is also its only move, so a take clears its own
-    /// nap, wakes the upstream stage (slot `i + 1`) only from a full input and brings the
-    /// downstream reader's nap (slot `i − 1`: for the pow stage in slot 1, the pixel-FIFO
+    /// nap, wakes the upstream stage (`i.up()`) only from a full input and brings the
+    /// downstream reader's nap (`i.down()`: for the pow stage, the pixel-FIFO
     /// writer's) forward to the new head's leaving cycle only if its output was empty; a
     /// tick without a take naps until its earliest timer. `kind` is this stage's
     /// [`PixStage::kind`], given by the call site as a constant so that each inlined tick
@@ -203,11 +214,11 @@ impl PixStage {
         chain: &mut PixChain,
         m: &mut Math,
         lane: u16,
-        nap: &mut [u64; 8],
-        i: usize,
+        nap: &mut LaneNaps,
         now: u64,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(kind, self.kind);
+        let i = kind.nap_slot();
         let j = kind.pipe();
         debug_assert_eq!(now, cx.now);
         if now < nap[i] {

@@ -29,6 +29,7 @@ pub mod fifo;
 pub mod interp;
 pub mod lighting;
 pub mod math;
+pub mod nap;
 pub mod normalizer;
 pub mod probe;
 pub mod ring;
@@ -61,6 +62,7 @@ use lighting::{Kind, PixStage};
 /// The pow stage's pipeline in a lane's [`PixChain`], which the pixel-FIFO writer reads.
 const POW_PIPE: usize = Kind::Pow.pipe();
 pub use clock::{Clock, Ctx, Loop, LoopMode, UnitAcc, MAX_UNITS};
+use nap::{LaneNaps, LaneUnit};
 use normalizer::ZnormSeq;
 pub use probe::{CycleView, PixelEvent, Probe, Tap, Transfer};
 use setup::{Setup, VertexLight};
@@ -180,10 +182,8 @@ pub struct Lane {
     pub dp: math::Math,
     /// End-of-cycle activity, kept with the lane (in cache, no index of its own).
     obs: LaneObs,
-    /// The lane units' naps, by slot: pixel-FIFO writer (0), pow, lighting, normaliser,
-    /// interpolator, sequencer, edge walker (6; slot 7 is spare), downstream to upstream;
-    /// kept with the lane (no index of its own).
-    nap: [u64; 8],
+    /// The lane units' naps, kept with the lane (no index of its own).
+    nap: LaneNaps,
 }
 
 impl Lane {
@@ -333,7 +333,7 @@ impl LaneFifos<'_> {
     /// Ends every edge walker's nap (a send changes their input FIFOs' levels).
     pub fn wake_walkers(&mut self) {
         for lane in self.lanes.iter_mut() {
-            lane.nap[6] = 0;
+            lane.nap[LaneUnit::Walker] = 0;
         }
     }
 }

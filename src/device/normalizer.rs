@@ -20,6 +20,7 @@
 
 use super::fifo::Pipe;
 use super::math::{Math, SpanKey};
+use super::nap::{LaneNaps, LaneUnit};
 use super::{Clock, Ctx, LoopMode, SpanTok, ST_BUSY, ST_IDLE, ST_OUT_FULL, ST_RESOURCE};
 use crate::fixed::OverflowError;
 use crate::shade::znorm::{self, Fallback, ZPlan, MAX_LEVELS};
@@ -160,11 +161,11 @@ impl ZnormSeq {
         self.cur.is_some()
     }
 
-    /// One cycle of the sequencer in slot 5 of its lane's nap table `nap` (the nap rule
+    /// One cycle of the sequencer napping in `nap[LaneUnit::Seq]` (the nap rule
     /// of docs/device.md "Naps", applied with what only the sequencer knows): unless its nap
     /// holds, take a span from `input` (the walker's pipe) or step the held one. A take
-    /// changes both ports: it wakes the walker (slot 6), which reads only whether its output
-    /// is full, only from a full `input`, and clears the interpolator's nap (slot 4: it also
+    /// changes both ports: it wakes the walker (`LaneUnit::Walker`), which reads only whether its output
+    /// is full, only from a full `input`, and clears the interpolator's nap (`LaneUnit::Interp`: it also
     /// reads the span slots). A span's output changes the output port only: the interpolator
     /// wakes. A tick that moved naps until `wait` while a span is held (a step's successor
     /// reads neither port before then), else not at all; one that moved nothing naps until
@@ -179,14 +180,14 @@ impl ZnormSeq {
         input: &mut Pipe<SpanTok>,
         m: &mut Math,
         lane: u16,
-        nap: &mut [u64; 8],
+        nap: &mut LaneNaps,
         now: u64,
     ) -> Result<(), OverflowError> {
         debug_assert_eq!(now, cx.now);
-        if now < nap[5] {
+        if now < nap[LaneUnit::Seq] {
             // Only a fast-forward jump reads the earliest wake-up.
             if M::FF {
-                cx.wake(nap[5]);
+                cx.wake(nap[LaneUnit::Seq]);
             }
             return Ok(());
         }
@@ -194,13 +195,13 @@ impl ZnormSeq {
         if self.cur.is_none() {
             if input.is_empty() {
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<M>(&mut nap[5], u64::MAX);
+                cx.rest::<M>(&mut nap[LaneUnit::Seq], u64::MAX);
                 return Ok(());
             }
         } else if now < self.wait {
             // Waiting for a previous result (or the last one) with the next step known.
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<M>(&mut nap[5], self.wait);
+            cx.rest::<M>(&mut nap[LaneUnit::Seq], self.wait);
             return Ok(());
         }
         self.tick_full::<M>(cx, clocks, input, m, lane, nap, now)
@@ -215,7 +216,7 @@ impl ZnormSeq {
         input: &mut Pipe<SpanTok>,
         m: &mut Math,
         lane: u16,
-        nap: &mut [u64; 8],
+        nap: &mut LaneNaps,
         now: u64,
     ) -> Result<(), OverflowError> {
         // A take or a phase load this tick (a move, so a stall that follows naps not at all).
@@ -225,7 +226,7 @@ impl ZnormSeq {
                 // (The fast path saw a head: it is still on its way.)
                 let w = input.pending(now).unwrap_or(u64::MAX);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                cx.rest::<M>(&mut nap[5], w);
+                cx.rest::<M>(&mut nap[LaneUnit::Seq], w);
                 return Ok(());
             };
             // Only the fields that decide are read before the token moves.
@@ -234,21 +235,21 @@ impl ZnormSeq {
                 && cx.sb.slot(h.seq).setup.class == Class::Phong;
             if self.out.is_full() || (needs && self.slots.len == SLOTS) {
                 cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-                cx.rest::<M>(&mut nap[5], u64::MAX);
+                cx.rest::<M>(&mut nap[LaneUnit::Seq], u64::MAX);
                 return Ok(());
             }
             cx.fire(self.stat);
             // The take: the walker sees it only from a full pipe; the interpolator sees the
             // output token or the slot taken.
             if input.is_full() {
-                nap[6] = 0;
+                nap[LaneUnit::Walker] = 0;
             }
-            nap[4] = 0;
+            nap[LaneUnit::Interp] = 0;
             if !needs {
                 // Slot to slot: the token is not copied through the stack.
                 self.out.push_from(now, input);
                 cx.put(&mut self.st, self.stat, ST_IDLE);
-                nap[5] = 0;
+                nap[LaneUnit::Seq] = 0;
                 return Ok(());
             }
             // Popped straight into the held place (no copy through the stack).
@@ -294,7 +295,7 @@ impl ZnormSeq {
             if now < self.dep_ready {
                 // (Moved or not, the nap is the same: the wait.)
                 cx.put(&mut self.st, self.stat, ST_BUSY);
-                cx.rest::<M>(&mut nap[5], self.dep_ready);
+                cx.rest::<M>(&mut nap[LaneUnit::Seq], self.dep_ready);
                 return Ok(());
             }
             let ph = &mut self.ph;
@@ -316,9 +317,9 @@ impl ZnormSeq {
                     if M::FF {
                         cx.wake(w);
                     }
-                    nap[5] = 0;
+                    nap[LaneUnit::Seq] = 0;
                 } else {
-                    cx.rest::<M>(&mut nap[5], w);
+                    cx.rest::<M>(&mut nap[LaneUnit::Seq], w);
                 }
                 return Ok(());
             }
@@ -345,19 +346,19 @@ impl ZnormSeq {
             cx.progress();
             cx.put(&mut self.st, self.stat, ST_BUSY);
             // Until `wait` the next ticks only wait: neither port is read.
-            nap[5] = if M::OBS && cx.every { 0 } else { self.wait };
+            nap[LaneUnit::Seq] = if M::OBS && cx.every { 0 } else { self.wait };
             return Ok(());
         }
         // (No phase was loaded or taken: phases are never empty.)
         self.wait = self.done_at;
         if now < self.done_at {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<M>(&mut nap[5], self.done_at);
+            cx.rest::<M>(&mut nap[LaneUnit::Seq], self.done_at);
             return Ok(());
         }
         if self.out.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<M>(&mut nap[5], u64::MAX);
+            cx.rest::<M>(&mut nap[LaneUnit::Seq], u64::MAX);
             return Ok(());
         }
         if let Some(t) = self.cur.take() {
@@ -368,10 +369,10 @@ impl ZnormSeq {
             self.out.push(now, t);
             cx.progress();
             // The interpolator sees the new token.
-            nap[4] = 0;
+            nap[LaneUnit::Interp] = 0;
         }
         cx.put(&mut self.st, self.stat, ST_BUSY);
-        nap[5] = 0;
+        nap[LaneUnit::Seq] = 0;
         Ok(())
     }
 

@@ -1,5 +1,6 @@
 //! The cycle loop: every unit ticked in the documented order until the last write.
 
+use super::nap::FrontNaps;
 use super::*;
 
 impl Device<'_> {
@@ -62,9 +63,9 @@ impl Device<'_> {
         }
         // The naps: per lane (`Lane::nap`), then dispatch, setup and vertex lighting (`front`).
         for lane in self.lanes.iter_mut() {
-            lane.nap = [0; 8];
+            lane.nap = LaneNaps::default();
         }
-        let mut front = [0u64; 4];
+        let mut front = FrontNaps::default();
         let watchdog = opts.watchdog.unwrap_or(self.dev.timing.watchdog_cycles);
         let ff = M::FF;
         let mut now: u64 = 0;
@@ -133,7 +134,7 @@ impl Device<'_> {
             self.depth.tick::<M>(&mut cx, &mut self.lanes, &mut self.fb);
             // A retired triangle frees a scoreboard entry that dispatch may be waiting for.
             if cx.sb.head != head0 {
-                front[0] = 0;
+                front.dispatch = 0;
             }
             // One lane's units, downstream first (`l`: its number, `lane`: it).
             macro_rules! lane_tick {
@@ -142,13 +143,13 @@ impl Device<'_> {
                     let lane: &mut Lane = $lane;
                     let lu = l as u16;
                     let nap = &mut lane.nap;
-                    // The pixel-FIFO writer naps in slot 0 until the pow stage's head leaves (its
+                    // The pixel-FIFO writer naps in `LaneUnit::Writer` until the pow stage's head leaves (its
                     // leaving cycle, `u64::MAX` for an empty pipe: the pow stage's push into its
                     // empty pipe brings it forward); blocked by a full pixel FIFO it tries again
                     // every cycle.
                     {
                         let pow = &mut lane.chain;
-                        if now >= nap[0] {
+                        if now >= nap[LaneUnit::Writer] {
                             if !pow.is_full(FIFO) {
                                 match pow.head(POW_PIPE) {
                                     Some((r, p)) if r <= now => {
@@ -163,15 +164,15 @@ impl Device<'_> {
                                         cx.progress();
                                         if was_full {
                                             // The pow stage's output has room again.
-                                            nap[1] = 0;
+                                            nap[LaneUnit::Pow] = 0;
                                         }
-                                        nap[0] = pow.head_at(POW_PIPE);
+                                        nap[LaneUnit::Writer] = pow.head_at(POW_PIPE);
                                     }
-                                    _ => nap[0] = pow.head_at(POW_PIPE),
+                                    _ => nap[LaneUnit::Writer] = pow.head_at(POW_PIPE),
                                 }
                             }
                         } else if M::FF {
-                            cx.wake(nap[0]);
+                            cx.wake(nap[LaneUnit::Writer]);
                         }
                     }
                     let [s0, s1, s2] = &mut lane.stages;
@@ -184,7 +185,6 @@ impl Device<'_> {
                         &mut lane.dp,
                         lu,
                         nap,
-                        1,
                         now,
                     )
                     .map_err(ov)?;
@@ -196,7 +196,6 @@ impl Device<'_> {
                         &mut lane.dp,
                         lu,
                         nap,
-                        2,
                         now,
                     )
                     .map_err(ov)?;
@@ -209,7 +208,6 @@ impl Device<'_> {
                         &mut lane.dp,
                         lu,
                         nap,
-                        3,
                         now,
                     )
                     .map_err(ov)?;
@@ -226,7 +224,6 @@ impl Device<'_> {
                             &mut lane.dp,
                             lu,
                             nap,
-                            4,
                             now,
                         )
                         .map_err(ov)?;
@@ -252,7 +249,7 @@ impl Device<'_> {
                         now,
                     ) {
                         // An item entry freed: dispatch may send again.
-                        front[0] = 0;
+                        front.dispatch = 0;
                     }
                     // Nothing else touches this lane's units this cycle, so its activity is final
                     // here, where the lane is in cache.
@@ -303,7 +300,7 @@ impl Device<'_> {
                 self.tri_fifo.push(now, self.next_tri as u32);
                 self.next_tri += 1;
                 cx.progress();
-                front[2] = 0;
+                front.vlight = 0;
             }
             let moved = cx.moved;
             let wake_at = cx.wake_at;

@@ -8,6 +8,7 @@
 //!   triangle per interval, result after the latency. Ports `tri_in`, `setup_out` (to dispatch).
 
 use super::fifo::{Fifo, Pipe};
+use super::nap::FrontNaps;
 use super::{Clock, Ctx, LoopMode, Tap, ST_BUSY, ST_IDLE, ST_OUT_FULL};
 use crate::fixed::OverflowError;
 use crate::scene::screen::ScreenTri;
@@ -102,10 +103,10 @@ impl VertexLight {
         }
     }
 
-    /// One cycle of the unit in slot 2 of the front nap table `front` (the loop's nap rule,
+    /// One cycle of the unit napping in `front.vlight` (the loop's nap rule,
     /// docs/device.md "Naps"): unless its nap holds, take a triangle from `input` when the
     /// unit's clock is free and its pipe has room. A take clears its own nap and setup's
-    /// (slot 1, which reads this pipe); a tick without one naps until its clock's next issue,
+    /// (`front.setup`, which reads this pipe); a tick without one naps until its clock's next issue,
     /// or until a neighbour wakes it (the host's push, setup's take). `FF` is the loop's
     /// fast-forward.
     #[inline(always)]
@@ -114,26 +115,26 @@ impl VertexLight {
         cx: &mut Ctx,
         clocks: &mut [Clock],
         input: &mut Fifo<u32>,
-        front: &mut [u64; 4],
+        front: &mut FrontNaps,
     ) {
-        if cx.napping::<M>(front[2]) {
+        if cx.napping::<M>(front.vlight) {
             return;
         }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<M>(&mut front[2], clk.next_issue);
+            cx.rest::<M>(&mut front.vlight, clk.next_issue);
             return;
         }
         if input.is_empty() {
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            cx.rest::<M>(&mut front[2], u64::MAX);
+            cx.rest::<M>(&mut front.vlight, u64::MAX);
             return;
         }
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<M>(&mut front[2], u64::MAX);
+            cx.rest::<M>(&mut front.vlight, u64::MAX);
             return;
         }
         let t = input.pop(cx.now);
@@ -144,8 +145,8 @@ impl VertexLight {
         };
         cx.fire(self.stat);
         // (The host, upstream, ticks after every unit and never naps.)
-        front[2] = 0;
-        front[1] = 0;
+        front.vlight = 0;
+        front.setup = 0;
         if ops == 0 {
             self.pipe.push(now, t);
             cx.put(&mut self.st, self.stat, ST_IDLE);
@@ -204,10 +205,10 @@ impl Setup {
         self.memo.flush(&mut self.dp);
     }
 
-    /// One cycle of the unit in slot 1 of the front nap table `front` (the loop's nap rule,
+    /// One cycle of the unit napping in `front.setup` (the loop's nap rule,
     /// docs/device.md "Naps"): unless its nap holds, set up the triangle at the head of
     /// `input` when it is ready, the unit's clock is free and its pipe has room. A take clears
-    /// its own nap, vertex lighting's (slot 2: its pipe has room again) and dispatch's (slot 0:
+    /// its own nap, vertex lighting's (`front.vlight`: its pipe has room again) and dispatch's (`front.dispatch`:
     /// this pipe changed); a tick without one naps until its earliest timer (its clock's next
     /// issue, the head's leaving cycle), or until a neighbour wakes it. `FF` is the loop's
     /// fast-forward.
@@ -220,33 +221,33 @@ impl Setup {
         input: &mut Pipe<u32>,
         tris: &[ScreenTri],
         sub_bits: u32,
-        front: &mut [u64; 4],
+        front: &mut FrontNaps,
     ) -> Result<(), OverflowError> {
-        if cx.napping::<M>(front[1]) {
+        if cx.napping::<M>(front.setup) {
             return Ok(());
         }
         let now = cx.now;
         let clk = &mut clocks[self.clock];
         if !clk.free(now) {
             cx.put(&mut self.st, self.stat, ST_BUSY);
-            cx.rest::<M>(&mut front[1], clk.next_issue);
+            cx.rest::<M>(&mut front.setup, clk.next_issue);
             return Ok(());
         }
         let Some(&i) = input.ready(now) else {
             let w = input.pending(now).unwrap_or(u64::MAX);
             cx.put(&mut self.st, self.stat, ST_IDLE);
-            cx.rest::<M>(&mut front[1], w);
+            cx.rest::<M>(&mut front.setup, w);
             return Ok(());
         };
         if self.pipe.is_full() {
             cx.put(&mut self.st, self.stat, ST_OUT_FULL);
-            cx.rest::<M>(&mut front[1], u64::MAX);
+            cx.rest::<M>(&mut front.setup, u64::MAX);
             return Ok(());
         }
         self.start(cx, clocks, input, i, tris, sub_bits)?;
-        front[0] = 0;
-        front[1] = 0;
-        front[2] = 0;
+        front.dispatch = 0;
+        front.setup = 0;
+        front.vlight = 0;
         Ok(())
     }
 
