@@ -270,7 +270,6 @@ impl Interp {
     /// is done (nothing ready: a nap until the head leaves; or an empty span consumed). A
     /// take wakes the sequencer (slot `i + 1`).
     #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
     fn start<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,

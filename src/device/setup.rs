@@ -213,7 +213,6 @@ impl Setup {
     /// issue, the head's leaving cycle), or until a neighbour wakes it. `FF` is the loop's
     /// fast-forward.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub fn tick<M: LoopMode>(
         &mut self,
         cx: &mut Ctx,

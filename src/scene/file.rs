@@ -6,6 +6,7 @@ use super::load::{self, LoadError};
 use super::normals::{self, NormalWeighting};
 use super::primitives::Primitive;
 use super::teapot;
+use super::unit;
 use super::{Camera, Material, Mesh, Projection, Scene, SpecularModel};
 use glam::DVec3;
 use serde::Deserialize;
@@ -176,15 +177,6 @@ pub const DEFAULT_VIEW_DIR: [f64; 3] = [0.5, 0.45, 1.0];
 pub const DEFAULT_FOV_Y_DEG: f64 = 30.0;
 /// How much room an automatic camera leaves around the bounding sphere.
 const FRAME_MARGIN: f64 = 1.04;
-
-fn unit(v: DVec3) -> DVec3 {
-    let l2 = v.dot(v);
-    if l2 > 0.0 && l2.is_finite() {
-        v / l2.sqrt()
-    } else {
-        DVec3::ZERO
-    }
-}
 
 fn finite3(field: &str, v: [f64; 3]) -> Result<DVec3, String> {
     if v.iter().all(|c| c.is_finite()) {

@@ -21,6 +21,17 @@ pub use mesh::Mesh;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+/// `v` scaled to unit length (IEEE `sqrt`: the same bits on every machine), or zero for a
+/// zero or non-finite `v`.
+pub(crate) fn unit(v: DVec3) -> DVec3 {
+    let l2 = v.dot(v);
+    if l2 > 0.0 && l2.is_finite() {
+        v / l2.sqrt()
+    } else {
+        DVec3::ZERO
+    }
+}
+
 /// How the specular term is formed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]

@@ -6,6 +6,7 @@
 //! files reject out-of-range levels instead.
 
 use super::teapot;
+use super::unit;
 use super::Mesh;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -107,15 +108,6 @@ impl Primitive {
 fn clamp_level(p: Primitive, level: u32) -> u32 {
     let (lo, hi) = p.level_range();
     level.clamp(lo, hi)
-}
-
-fn unit(v: DVec3) -> DVec3 {
-    let l2 = v.dot(v);
-    if l2 > 0.0 && l2.is_finite() {
-        v / l2.sqrt()
-    } else {
-        DVec3::ZERO
-    }
 }
 
 /// The Utah teapot at `level` (see [`teapot::teapot`]).

@@ -5,6 +5,7 @@
 //! perspective camera, comes from the `libm` crate), so the snapped output is bit-identical on
 //! every machine. The conventions, step by step, are in docs/scene.md.
 
+use super::unit;
 use super::{Camera, Projection, Scene};
 use glam::DVec3;
 
@@ -135,15 +136,6 @@ impl View {
     pub fn dir(&self, d: DVec3) -> DVec3 {
         let [r, u, f] = self.basis;
         DVec3::new(r.dot(d), u.dot(d), -f.dot(d))
-    }
-}
-
-fn unit(v: DVec3) -> DVec3 {
-    let l2 = v.dot(v);
-    if l2 > 0.0 && l2.is_finite() {
-        v / l2.sqrt()
-    } else {
-        DVec3::ZERO
     }
 }
 

@@ -5,6 +5,7 @@
 //! rotated by −90° about x, (x, y, z) → (x, z, −y), a proper rotation that keeps the winding.
 //! Only IEEE + − × ÷ √ are used, so the mesh is bit-identical on every machine.
 
+use super::unit;
 use super::Mesh;
 use glam::DVec3;
 
@@ -108,15 +109,6 @@ fn combine(p: &Patch, wu: &[f64; 4], wv: &[f64; 4]) -> DVec3 {
         acc += r * wu[i];
     }
     acc
-}
-
-fn unit(v: DVec3) -> DVec3 {
-    let l2 = v.dot(v);
-    if l2 > 0.0 && l2.is_finite() {
-        v / l2.sqrt()
-    } else {
-        DVec3::ZERO
-    }
 }
 
 /// The unit normal along ∂P/∂u × ∂P/∂v of `p` at (u, v), robust at collapsed rows and columns.

@@ -210,7 +210,6 @@ impl Math {
     /// right parent of the one before, so it stays in registers, and the unit's constants
     /// are loaded once per span.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub fn span_nodes(
         &mut self,
         nodes: &mut [[i64; 3]],
