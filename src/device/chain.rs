@@ -151,7 +151,7 @@ impl PixChain {
     /// Moves the pow stage's oldest pixel (there is one, and the FIFO has room) into the
     /// FIFO at cycle `now`.
     #[inline(always)]
-    pub fn to_fifo(&mut self, now: u64) {
+    pub fn enter_fifo(&mut self, now: u64) {
         self.account(now);
         self.take(FIFO, now);
         self.max = self.max.max(self.len(FIFO) as u32);
@@ -206,11 +206,11 @@ mod tests {
             let head = c.head(2).map(|(r, p)| (r, p.x, p.y));
             assert_eq!(head, Some((31, round * 10 + 1, 7)));
             let t = 100 * round as u64;
-            c.to_fifo(t + 50);
+            c.enter_fifo(t + 50);
             assert_eq!(c.head(FIFO).map(|(_, p)| p.x), Some(round * 10));
             c.take(3, 41);
             assert_eq!(c.head_at(3), 41);
-            c.to_fifo(t + 51);
+            c.enter_fifo(t + 51);
             assert!(c.pipes_empty() && c.is_full(FIFO));
             c.pop_fifo(t + 52);
             let head = c.head(FIFO).map(|(_, p)| (p.x, p.y));
@@ -232,11 +232,11 @@ mod tests {
             c.take(3, 0);
         }
         // The sequence of `fifo::tests::fifo_occupancy_counts_end_of_cycle_levels`.
-        c.to_fifo(2);
-        c.to_fifo(5);
+        c.enter_fifo(2);
+        c.enter_fifo(5);
         c.pop_fifo(6);
         c.pop_fifo(6);
-        c.to_fifo(6);
+        c.enter_fifo(6);
         c.pop_fifo(8);
         assert_eq!(c.fifo_occupancy(10), (1 + 1 + 1 + 2 + 1 + 1, 2));
     }
@@ -249,7 +249,7 @@ mod tests {
             c.take(1, 0);
             c.take(2, 0);
             c.take(3, 0);
-            c.to_fifo(x as u64);
+            c.enter_fifo(x as u64);
             c.push(0, pix(x));
             assert_eq!(c.head(FIFO).map(|(_, p)| p.x), Some(x - 1));
             c.pop_fifo(x as u64);

@@ -20,22 +20,22 @@
 //! docs/device.md describes every unit.
 
 mod build;
-pub mod chain;
+pub(crate) mod chain;
 mod clock;
-pub mod depth;
+pub(crate) mod depth;
 pub mod dispatch;
 pub mod edge_walker;
-pub mod fifo;
-pub mod interp;
-pub mod lighting;
-pub mod math;
-pub mod nap;
-pub mod normalizer;
+pub(crate) mod fifo;
+pub(crate) mod interp;
+pub(crate) mod lighting;
+pub(crate) mod math;
+pub(crate) mod nap;
+pub(crate) mod normalizer;
 pub mod probe;
-pub mod ring;
+pub(crate) mod ring;
 mod run;
-pub mod setup;
-pub mod stats;
+pub(crate) mod setup;
+pub(crate) mod stats;
 pub mod vcd;
 
 use std::time::Instant;

@@ -159,7 +159,7 @@ impl Device<'_> {
                                         }
                                         // The pow stage reads only whether its output is full.
                                         let was_full = pow.is_full(POW_PIPE);
-                                        pow.to_fifo(now);
+                                        pow.enter_fifo(now);
                                         self.depth.pushed(l);
                                         cx.progress();
                                         if was_full {

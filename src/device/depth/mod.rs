@@ -30,8 +30,8 @@ mod scoreboard;
 mod tests;
 
 pub use framebuffer::{Framebuffer, WriterCycles, WriterRecord};
+pub use scoreboard::Scoreboard;
 use scoreboard::*;
-pub use scoreboard::{SbSlot, Scoreboard};
 
 /// Lanes the arbiter can serve (its lane masks are u32).
 const MAX_LANES: usize = 32;
