@@ -37,6 +37,8 @@ enum Cmd {
     Throughput(cli::throughput::ThroughputArgs),
     /// Numerical stress suite and bit-width search (docs/stress.md).
     Stress(cli::stress::StressArgs),
+    /// The viewer: a local web page with two panes side by side and the device's activity.
+    Serve(cli::serve::ServeArgs),
     /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
     Vectors(cli::vectors::VectorsArgs),
 }
@@ -63,6 +65,7 @@ fn main() {
         Cmd::Throughput(a) => cli::throughput::run(&a),
         Cmd::Stress(a) => cli::stress::run(&a),
         Cmd::Vectors(a) => cli::vectors::run(&a),
+        Cmd::Serve(a) => cli::serve::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -6,6 +6,7 @@ pub mod compare;
 pub mod render;
 pub mod reproduce;
 pub mod scenes;
+pub mod serve;
 pub mod simulate;
 pub mod stress;
 pub mod sweep;

@@ -123,8 +123,18 @@ fn render_device(
         "device {}: {} cycles, {:.3} pixels/cycle, {:.1} frames/s at {} MHz (shadesim simulate for the full statistics)",
         dev.name, d.cycles, d.pixels_per_cycle, d.frames_per_second, d.clock_mhz
     );
+    let stats = device_render_stats(d, screen);
+    Ok((out.image, stats))
+}
+
+/// The device's statistics in the form of a renderer's (triangles per class, fragments, skipped
+/// work), so `render` and the viewer report every model alike.
+pub fn device_render_stats(
+    d: &shadesim::device::DeviceStats,
+    screen: &shadesim::scene::screen::ScreenMesh,
+) -> RenderStats {
     let t = &d.triangles;
-    let stats = RenderStats {
+    RenderStats {
         triangles: shadesim::raster::TriangleCounts {
             input: t.input,
             culled_backface: t.culled_backface,
@@ -140,8 +150,7 @@ fn render_device(
         specular_skipped: d.specular_skipped,
         saturations: d.saturations,
         ..RenderStats::default()
-    };
-    Ok((out.image, stats))
+    }
 }
 
 /// Prints the human summary of a render.

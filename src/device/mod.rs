@@ -31,6 +31,7 @@ pub mod normalizer;
 pub mod probe;
 pub mod setup;
 pub mod stats;
+pub mod timeline;
 pub mod vcd;
 
 use std::time::Instant;
