@@ -625,6 +625,17 @@ impl State {
     /// The render of `job`: from the cache, shared with an identical request in flight, or
     /// made now.
     pub fn rendered(&self, job: &Job) -> Result<Arc<Rendered>, ApiError> {
+        loop {
+            match self.rendered_once(job) {
+                // The render this request waited on was dropped for a newer request of
+                // another sequence number; if this one is not stale, it renders itself.
+                Err(e) if e.status == 409 && !self.superseded(job) => continue,
+                r => return r,
+            }
+        }
+    }
+
+    fn rendered_once(&self, job: &Job) -> Result<Arc<Rendered>, ApiError> {
         let (slot, owner) = {
             let mut c = lock(&self.cache);
             match c.map.get(&job.key) {
@@ -874,13 +885,7 @@ fn timeline_json(t: &TimelineProbe) -> Value {
             for b in &t.bins {
                 let s = b[u];
                 let total: u64 = s.iter().sum();
-                let pm = |x: u64| {
-                    if total == 0 {
-                        0
-                    } else {
-                        (x * 1000 + total / 2) / total
-                    }
-                };
+                let pm = |x: u64| (x * 1000 + total / 2).checked_div(total).unwrap_or(0);
                 busy.push(pm(s[device::ST_BUSY as usize]));
                 let st = s[device::ST_OUT_FULL as usize]
                     + s[device::ST_RESOURCE as usize]

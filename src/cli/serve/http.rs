@@ -160,14 +160,15 @@ fn read_request(s: &mut TcpStream, buf: &mut Vec<u8>, lim: &Limits) -> Result<Re
         Some(Instant::now() + lim.request_timeout)
     };
     let head_len = loop {
-        if let Some(n) = find_head_end(buf) {
-            break n;
-        }
-        if buf.len() > lim.header_bytes {
+        let end = find_head_end(buf);
+        if end.unwrap_or(buf.len()) > lim.header_bytes {
             return Err(ReadError::Status(
                 431,
                 format!("the request's headers exceed {} bytes", lim.header_bytes),
             ));
+        }
+        if let Some(n) = end {
+            break n;
         }
         let wait = match deadline {
             None => lim.idle_timeout,
