@@ -674,8 +674,8 @@ fn page_in_headless_chromium() {
     assert_ne!(first["b"]["hash"], moved["b"]["hash"], "pane B changed");
     assert_ne!(first["nmse"], moved["nmse"], "the NMSE changed");
 
-    // The benchmark: slider change → new image at 512×512, Gouraud (A) and Phong (B), teapot,
-    // reference model.
+    // The benchmark: slider change → new image at 512×512 on the teapot, reference model,
+    // Gouraud then Phong, both panes the same (so one render serves both).
     set_value(
         &mut cdp,
         "#pane-A select[data-k=model]",
@@ -684,32 +684,28 @@ fn page_in_headless_chromium() {
     );
     set_value(
         &mut cdp,
-        "#pane-A select[data-k=method]",
-        "gouraud",
-        "change",
-    );
-    set_value(&mut cdp, "#pane-B select[data-k=method]", "phong", "change");
-    set_value(
-        &mut cdp,
         "#pane-B select[data-k=normalize]",
         "exact",
         "change",
     );
-    cdp.settle();
-    let (mut ga, mut pb) = (Vec::new(), Vec::new());
-    for n in [30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40] {
-        set_value(&mut cdp, "#s-n", &n.to_string(), "input");
+    for method in ["gouraud", "phong"] {
+        set_value(&mut cdp, "#pane-A select[data-k=method]", method, "change");
+        set_value(&mut cdp, "#pane-B select[data-k=method]", method, "change");
         cdp.settle();
-        let l = cdp.eval("[viewer.panes.A.latency_ms, viewer.panes.B.latency_ms]");
-        ga.push(l[0].as_f64().unwrap());
-        pb.push(l[1].as_f64().unwrap());
+        let (mut lat, mut server) = (Vec::new(), Vec::new());
+        for n in 30..41 {
+            set_value(&mut cdp, "#s-n", &n.to_string(), "input");
+            cdp.settle();
+            let l = cdp.eval("[viewer.panes.A.latency_ms, viewer.panes.A.stats.render_seconds]");
+            lat.push(l[0].as_f64().unwrap());
+            server.push(l[1].as_f64().unwrap() * 1000.0);
+        }
+        eprintln!(
+            "viewer latency, slider change to new image, teapot 512x512, reference {method}: median {:.0} ms (render {:.0} ms of it), 11 changes",
+            median(lat),
+            median(server)
+        );
     }
-    eprintln!(
-        "viewer latency, slider change to new image, teapot 512x512, reference model: Gouraud median {:.0} ms, Phong median {:.0} ms (both panes at once, {} changes)",
-        median(ga),
-        median(pb),
-        11
-    );
 
     // Pane B on the device: its statistics and the activity timeline appear.
     set_value(

@@ -301,14 +301,14 @@ function timeline(p, t) {
   const whole = el('button', { type: 'button', text: 'whole run' });
   head.append(zoomIn, zoomOut, whole);
   wrap.append(head);
-  const rowH = 9;
-  const labelW = 130;
-  const w = 560;
+  const rowH = 12;
+  const labelW = 120;
+  const w = 600;
   const c = el('canvas', { width: labelW + w, height: t.units.length * rowH + 14, class: 'tl' });
   const g = c.getContext('2d');
   g.fillStyle = '#111';
   g.fillRect(0, 0, c.width, c.height);
-  g.font = '8px sans-serif';
+  g.font = '10px sans-serif';
   t.units.forEach((u, r) => {
     const y = r * rowH;
     g.fillStyle = '#bbb';
