@@ -428,13 +428,12 @@ fn load_hostile_uploads_and_foreign_origins() {
 // ---- headless Chromium over the DevTools protocol ----
 
 fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
     for name in ["chromium", "chromium-browser", "google-chrome"] {
-        if let Ok(out) = Command::new("which").arg(name).output() {
-            if out.status.success() {
-                let p = String::from_utf8_lossy(&out.stdout).trim().to_string();
-                if !p.is_empty() {
-                    return Some(PathBuf::from(p));
-                }
+        for dir in std::env::split_paths(&path) {
+            let p = dir.join(name);
+            if p.is_file() {
+                return Some(p);
             }
         }
     }
@@ -674,6 +673,59 @@ fn page_in_headless_chromium() {
     assert_ne!(first["b"]["hash"], moved["b"]["hash"], "pane B changed");
     assert_ne!(first["nmse"], moved["nmse"], "the NMSE changed");
 
+    // Drag the model: both panes turn.
+    let img = cdp.eval(
+        "(() => { const r = document.querySelector('#pane-A img.render').getBoundingClientRect(); return [r.x + r.width / 2, r.y + r.height / 2]; })()",
+    );
+    let (x, y) = (img[0].as_f64().unwrap(), img[1].as_f64().unwrap());
+    let mouse = |cdp: &mut Cdp, kind: &str, x: f64, buttons: u32| {
+        cdp.call(
+            "Input.dispatchMouseEvent",
+            json!({"type": kind, "x": x, "y": y, "button": "left", "buttons": buttons, "clickCount": 1}),
+        );
+    };
+    mouse(&mut cdp, "mousePressed", x, 1);
+    for i in 1..=6 {
+        mouse(&mut cdp, "mouseMoved", x + 10.0 * i as f64, 1);
+    }
+    mouse(&mut cdp, "mouseReleased", x + 60.0, 0);
+    cdp.settle();
+    let turned = cdp.eval(PIXELS_JS);
+    assert_ne!(
+        turned["a"]["hash"], moved["a"]["hash"],
+        "dragging turns pane A"
+    );
+    assert_ne!(
+        turned["b"]["hash"], moved["b"]["hash"],
+        "and pane B with it"
+    );
+    assert!(
+        cdp.eval("viewer.panes.A.query.includes('rotate=30.0')") == json!(true),
+        "{}",
+        cdp.eval("viewer.panes.A.query")
+    );
+
+    // Turning on its own, then the pause.
+    let before = cdp.eval("viewer.settled").as_u64().unwrap();
+    cdp.eval("document.querySelector('#turn').click()");
+    cdp.wait(
+        &format!("viewer.settled >= {} + 3", before),
+        "three frames of the turning model",
+    );
+    cdp.eval("document.querySelector('#turn').click()");
+    cdp.settle();
+    let paused = cdp.eval("viewer.settled");
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(
+        cdp.eval("viewer.settled"),
+        paused,
+        "the pause stops the turning"
+    );
+    assert_eq!(
+        cdp.eval("document.querySelector('#turn').textContent"),
+        json!("turn on its own")
+    );
+
     // The benchmark: slider change → new image at 512×512 on the teapot, reference model,
     // Gouraud then Phong, both panes the same (so one render serves both).
     set_value(
@@ -809,7 +861,12 @@ fn page_in_headless_chromium() {
     let errors = cdp.eval("viewer.errors");
     assert_eq!(errors, json!([]), "no pane or comparison failed");
 
-    let _ = cdp.call("Browser.close", json!({}));
+    // Ask the browser to close (no answer awaited: it may close the socket first).
+    let _ = cdp.ws.send(tungstenite::Message::Text(
+        json!({"id": 0, "method": "Browser.close", "params": {}})
+            .to_string()
+            .into(),
+    ));
     let t0 = Instant::now();
     while child.try_wait().ok().flatten().is_none() && t0.elapsed() < Duration::from_secs(10) {
         std::thread::sleep(Duration::from_millis(50));
