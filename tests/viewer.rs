@@ -397,6 +397,20 @@ fn load_hostile_uploads_and_foreign_origins() {
     s.read_exact(&mut head).unwrap();
     assert_eq!(&head, b"HTTP/1.1 413");
 
+    // The page's assets come from the binary and name no other site (no CDN).
+    for path in ["/", "/app.js", "/style.css"] {
+        let r = get(&addr, path);
+        assert_eq!(r.status, 200, "{path}");
+        let text = String::from_utf8_lossy(&r.body).to_string();
+        assert!(
+            !text.contains("http:") && !text.contains("https:") && !text.contains("//cdn"),
+            "{path}"
+        );
+    }
+    assert!(get(&addr, "/")
+        .header("content-security-policy")
+        .is_some_and(|c| c.contains("default-src 'none'")));
+
     // The server still answers, and the valid uploads render.
     let scenes = get(&addr, "/api/scenes");
     assert_eq!(scenes.status, 200);
