@@ -242,6 +242,21 @@ fn enc(s: &str) -> String {
 fn load_hostile_uploads_and_foreign_origins() {
     let srv = Server::start();
     let addr = srv.addr.clone();
+    // A client that starts a request and never finishes it is answered 408 and dropped.
+    let slow = {
+        let addr = addr.clone();
+        std::thread::spawn(move || {
+            let mut s = TcpStream::connect(&addr).unwrap();
+            s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+            write!(s, "GET / HTTP/1.1\r\nHost: {addr}\r\n").unwrap();
+            let t0 = Instant::now();
+            let mut head = [0u8; 12];
+            s.read_exact(&mut head).unwrap();
+            assert_eq!(&head, b"HTTP/1.1 408");
+            let waited = t0.elapsed().as_secs_f64();
+            assert!((15.0..40.0).contains(&waited), "timed out after {waited} s");
+        })
+    };
     // Several clients at once, each with its own seeded stream of valid renders.
     let threads: Vec<_> = (0..4u64)
         .map(|t| {
@@ -437,6 +452,7 @@ fn load_hostile_uploads_and_foreign_origins() {
     assert!(c["verdict"].is_string());
     let d = get(&addr, &format!("/api/diff?a={a}&b={b}"));
     assert_eq!(d.header("content-type"), Some("image/png"));
+    slow.join().expect("the slow client");
 }
 
 // ---- headless Chromium over the DevTools protocol ----
