@@ -4,13 +4,16 @@
 //! - this module: the method set, the equal-cost baseline (Gouraud on a 4× finer mesh), host
 //!   timings (medians of repeats with their spread), the machine, and `bench` itself;
 //! - [`plot`]: hand-written SVG and PNG figures (Pareto plots, sweep plots);
-//! - [`sweep`]: a grid of device-file parameters over all cores, streamed to a resumable JSONL;
+//! - [`sweep`]: a grid of scenes, methods and device-file parameters over all cores, streamed to
+//!   a resumable JSONL;
+//! - [`jobs`]: the same sweep cut into chunks for Slurm or GNU parallel, merged byte for byte;
 //! - [`claims`]: `reproduce`, the thesis's three claims with a verdict each.
 //!
 //! Host times are measured one run at a time (nothing else of ours running), device runs spread
 //! over all cores: cycles are deterministic, so parallelism cannot change them.
 
 pub mod claims;
+pub mod jobs;
 pub mod plot;
 pub mod sweep;
 

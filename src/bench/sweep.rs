@@ -5,6 +5,11 @@
 //! base file with those fields replaced, re-validated by [`DeviceFile::parse`] (so a misspelt
 //! field is an error naming it) before anything runs. The first parameter is the outermost loop.
 //!
+//! Scenes and methods are axes too, outside the device parameters (scene outermost, then method):
+//! an axis with several values adds `scene` / `method` to every point's key and a column to the
+//! CSV; with one value it is a constant of the sweep named in the header only, so a one-scene,
+//! one-method sweep is written exactly as before the axes existed.
+//!
 //! The JSONL holds a header line and one line per point, in grid order, keyed by the point's
 //! parameter values. Workers take points in grid order; the writer buffers results that finish
 //! early, so the file is always a prefix of the grid. No line holds a host time, so the file is
@@ -14,6 +19,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
@@ -126,21 +132,76 @@ pub struct SweepPlan {
     pub base: Value,
     /// How the base file was named (for messages and the header).
     pub base_name: String,
-    /// Scene.
-    pub scene: Scene,
-    /// Scene as named on the command line.
-    pub scene_name: String,
-    /// Method.
-    pub cfg: ShadeConfig,
+    /// Scenes (the outermost axis), each with its name as given on the command line.
+    pub scenes: Vec<(String, Scene)>,
+    /// Methods (the next axis).
+    pub cfgs: Vec<ShadeConfig>,
     /// Parameters, outermost first.
     pub params: Vec<Param>,
 }
 
-/// A validated grid: each point's values and device file.
+impl SweepPlan {
+    /// A plan of one scene and one method.
+    pub fn single(
+        base: Value,
+        base_name: String,
+        scene_name: String,
+        scene: Scene,
+        cfg: ShadeConfig,
+        params: Vec<Param>,
+    ) -> Self {
+        Self {
+            base,
+            base_name,
+            scenes: vec![(scene_name, scene)],
+            cfgs: vec![cfg],
+            params,
+        }
+    }
+
+    /// True when a point's pixels can differ from another's: a functional parameter, or
+    /// several methods.
+    pub fn functional(&self) -> bool {
+        self.params.iter().any(Param::functional) || self.cfgs.len() > 1
+    }
+
+    /// Every axis with its key name and values, outermost first: `scene` and `method` when
+    /// they have several values, then the parameters.
+    pub fn axes(&self) -> Vec<(String, Vec<Value>)> {
+        let mut v = Vec::new();
+        if self.scenes.len() > 1 {
+            let names = self.scenes.iter().map(|(n, _)| json!(n)).collect();
+            v.push(("scene".to_string(), names));
+        }
+        if self.cfgs.len() > 1 {
+            let names = self.cfgs.iter().map(|c| json!(c.label())).collect();
+            v.push(("method".to_string(), names));
+        }
+        v.extend(
+            self.params
+                .iter()
+                .map(|p| (p.path.clone(), p.values.clone())),
+        );
+        v
+    }
+}
+
+/// Where one grid point is on the scene and method axes, and which device file it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GridPoint {
+    /// Index into [`SweepPlan::scenes`].
+    pub scene: usize,
+    /// Index into [`SweepPlan::cfgs`].
+    pub method: usize,
+    /// Index into [`Grid::devices`].
+    pub device: usize,
+}
+
+/// A validated grid: each point's axes, device file and key.
 pub struct Grid {
-    /// Per point: the value index of each parameter.
-    pub points: Vec<Vec<usize>>,
-    /// Per point: its device file.
+    /// Per point, in grid order.
+    pub points: Vec<GridPoint>,
+    /// Per combination of the device parameters (the inner loops): its device file.
     pub devices: Vec<DeviceFile>,
     /// Per point: its key (`{"timing.lanes": 4, …}`), serialised.
     pub keys: Vec<String>,
@@ -148,9 +209,29 @@ pub struct Grid {
 
 /// Builds and validates every point of the grid before anything runs.
 pub fn grid(plan: &SweepPlan) -> Result<Grid, BenchError> {
-    let mut points: Vec<Vec<usize>> = vec![Vec::new()];
+    if plan.scenes.is_empty() || plan.cfgs.is_empty() {
+        return Err(BenchError::Invalid(
+            "a sweep needs at least one scene and one method".into(),
+        ));
+    }
+    for (i, (n, _)) in plan.scenes.iter().enumerate() {
+        if plan.scenes[..i].iter().any(|(m, _)| m == n) {
+            return Err(BenchError::Invalid(format!(
+                "--scene names {n} twice; each scene is one value of the scene axis"
+            )));
+        }
+    }
+    for (i, c) in plan.cfgs.iter().enumerate() {
+        if plan.cfgs[..i].iter().any(|d| d.label() == c.label()) {
+            return Err(BenchError::Invalid(format!(
+                "--method names {} twice; each method is one value of the method axis",
+                c.label()
+            )));
+        }
+    }
+    let mut combos: Vec<Vec<usize>> = vec![Vec::new()];
     for p in &plan.params {
-        points = points
+        combos = combos
             .into_iter()
             .flat_map(|pt| {
                 (0..p.values.len()).map(move |i| {
@@ -161,9 +242,9 @@ pub fn grid(plan: &SweepPlan) -> Result<Grid, BenchError> {
             })
             .collect();
     }
-    let mut devices = Vec::with_capacity(points.len());
-    let mut keys = Vec::with_capacity(points.len());
-    for pt in &points {
+    let mut devices = Vec::with_capacity(combos.len());
+    let mut dev_keys = Vec::with_capacity(combos.len());
+    for pt in &combos {
         let mut v = plan.base.clone();
         let mut key = serde_json::Map::new();
         let mut desc = Vec::new();
@@ -177,7 +258,28 @@ pub fn grid(plan: &SweepPlan) -> Result<Grid, BenchError> {
         }
         let name = format!("{} with {}", plan.base_name, desc.join(", "));
         devices.push(DeviceFile::parse(&v.to_string(), &name)?);
-        keys.push(Value::Object(key).to_string());
+        dev_keys.push(key);
+    }
+    let mut points = Vec::new();
+    let mut keys = Vec::new();
+    for (si, (sname, _)) in plan.scenes.iter().enumerate() {
+        for (mi, cfg) in plan.cfgs.iter().enumerate() {
+            for (di, dk) in dev_keys.iter().enumerate() {
+                let mut key = dk.clone();
+                if plan.scenes.len() > 1 {
+                    key.insert("scene".into(), json!(sname));
+                }
+                if plan.cfgs.len() > 1 {
+                    key.insert("method".into(), json!(cfg.label()));
+                }
+                points.push(GridPoint {
+                    scene: si,
+                    method: mi,
+                    device: di,
+                });
+                keys.push(Value::Object(key).to_string());
+            }
+        }
     }
     Ok(Grid {
         points,
@@ -187,7 +289,15 @@ pub fn grid(plan: &SweepPlan) -> Result<Grid, BenchError> {
 }
 
 /// The header line: what the sweep is, so that a resume of a different sweep is refused.
+/// `scene` and `method` are a string for one value and a list for several.
 pub fn header(plan: &SweepPlan) -> String {
+    let one_or_list = |v: Vec<String>| {
+        if v.len() == 1 {
+            json!(v[0])
+        } else {
+            json!(v)
+        }
+    };
     let params: Vec<Value> = plan
         .params
         .iter()
@@ -197,14 +307,15 @@ pub fn header(plan: &SweepPlan) -> String {
         "shadesim_sweep": SWEEP_SCHEMA,
         "hw": plan.base_name,
         "base_fnv": format!("{:016x}", fnv(plan.base.to_string().as_bytes())),
-        "scene": plan.scene_name,
-        "method": plan.cfg.label(),
+        "scene": one_or_list(plan.scenes.iter().map(|(n, _)| n.clone()).collect()),
+        "method": one_or_list(plan.cfgs.iter().map(ShadeConfig::label).collect()),
         "params": params,
     })
     .to_string()
 }
 
-fn fnv(b: &[u8]) -> u64 {
+/// FNV-1a, 64 bits: the hash of the header's base file and of the job manifest's inputs.
+pub fn fnv(b: &[u8]) -> u64 {
     b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
         (h ^ u64::from(x)).wrapping_mul(0x0000_0100_0000_01b3)
     })
@@ -236,7 +347,7 @@ pub struct PointResult {
     pub error: Option<String>,
 }
 
-type IdealCache = Mutex<HashMap<(u32, i64), Arc<(Option<Image>, Image)>>>;
+type IdealCache = Mutex<HashMap<(usize, usize, u32, i64), Arc<(Option<Image>, Image)>>>;
 
 /// The ideal counterpart of a method, if it has one.
 pub fn method_ideal(cfg: &ShadeConfig) -> Option<ShadeConfig> {
@@ -248,22 +359,29 @@ pub fn method_ideal(cfg: &ShadeConfig) -> Option<ShadeConfig> {
 
 fn ideals(
     plan: &SweepPlan,
+    at: GridPoint,
     dev: &DeviceFile,
     cache: &IdealCache,
 ) -> Result<Arc<(Option<Image>, Image)>, BenchError> {
-    let k = (dev.functional.subpixel_bits, dev.functional.guard_band_px);
+    let k = (
+        at.scene,
+        at.method,
+        dev.functional.subpixel_bits,
+        dev.functional.guard_band_px,
+    );
     if let Some(v) = cache.lock().ok().and_then(|c| c.get(&k).cloned()) {
         return Ok(v);
     }
-    let screen = screen_for(&plan.scene, dev);
+    let scene = &plan.scenes[at.scene].1;
+    let screen = screen_for(scene, dev);
     let exact = ShadeConfig {
         method: Method::Phong,
         normalize: Normalize::Exact,
         classifier: ClassifierKind::Thesis,
     };
-    let (ex, _) = raster::ideal::render(&plan.scene, &screen, &exact)?;
-    let mi = match method_ideal(&plan.cfg) {
-        Some(c) => Some(raster::ideal::render(&plan.scene, &screen, &c)?.0),
+    let (ex, _) = raster::ideal::render(scene, &screen, &exact)?;
+    let mi = match method_ideal(&plan.cfgs[at.method]) {
+        Some(c) => Some(raster::ideal::render(scene, &screen, &c)?.0),
         None => None,
     };
     let v = Arc::new((mi, ex));
@@ -276,13 +394,16 @@ fn ideals(
 /// Runs one grid point.
 fn run_point(
     plan: &SweepPlan,
-    dev: &DeviceFile,
-    key: &str,
+    g: &Grid,
+    i: usize,
     functional: bool,
     cache: &IdealCache,
 ) -> Result<PointResult, BenchError> {
-    let params: Value = serde_json::from_str(key).unwrap_or(Value::Null);
-    let screen = screen_for(&plan.scene, dev);
+    let at = g.points[i];
+    let dev = &g.devices[at.device];
+    let (scene, cfg) = (&plan.scenes[at.scene].1, &plan.cfgs[at.method]);
+    let params: Value = serde_json::from_str(&g.keys[i]).unwrap_or(Value::Null);
+    let screen = screen_for(scene, dev);
     let mut r = PointResult {
         params,
         cycles: None,
@@ -295,13 +416,7 @@ fn run_point(
         bit_exact: None,
         error: None,
     };
-    let out = match device::run(
-        &plan.scene,
-        &screen,
-        dev,
-        &plan.cfg,
-        &mut RunOptions::default(),
-    ) {
+    let out = match device::run(scene, &screen, dev, cfg, &mut RunOptions::default()) {
         Ok(o) => o,
         Err(e) => {
             r.error = Some(e.to_string());
@@ -315,9 +430,9 @@ fn run_point(
     r.frames_per_second = Some(s.frames_per_second);
     r.mpixels_per_second = Some(s.mpixels_per_second);
     if functional {
-        match raster::reference::render(&plan.scene, &screen, &dev.functional, &plan.cfg) {
+        match raster::reference::render(scene, &screen, &dev.functional, cfg) {
             Ok(refo) => {
-                let id = ideals(plan, dev, cache)?;
+                let id = ideals(plan, at, dev, cache)?;
                 r.nmse_vs_method_ideal = id.0.as_ref().and_then(|m| metrics::nmse(m, &refo.image));
                 r.nmse_vs_exact_phong = metrics::nmse(&id.1, &refo.image);
                 r.bit_exact = Some(refo.image == out.image);
@@ -432,9 +547,25 @@ pub fn run_sweep(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SweepSummary, BenchError> {
     let g = grid(plan)?;
-    let head = header(plan);
     let n = g.keys.len();
-    let state = resume_state(out, &head, &g.keys)?;
+    run_range(plan, &g, 0..n, &header(plan), out, threads, progress)
+}
+
+/// Runs (or resumes) the points `range` of the grid into `out` under the first line `head`:
+/// the one writer of both a whole sweep and a cluster chunk, so that their point lines are the
+/// same bytes. `progress(done, total)` counts within the range.
+pub fn run_range(
+    plan: &SweepPlan,
+    g: &Grid,
+    range: Range<usize>,
+    head: &str,
+    out: &Path,
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SweepSummary, BenchError> {
+    let (lo, hi) = (range.start, range.end.min(g.keys.len()));
+    let n = hi.saturating_sub(lo);
+    let state = resume_state(out, head, &g.keys[lo..lo + n])?;
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -452,39 +583,39 @@ pub fn run_sweep(
         .append(true)
         .open(&hpath)
         .map_err(io_err(&hpath))?;
-    let functional = plan.params.iter().any(Param::functional);
+    let functional = plan.functional();
     let threads = threads.max(1);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| BenchError::Invalid(format!("cannot start {threads} threads: {e}")))?;
-    let next = AtomicUsize::new(resumed);
+    let next = AtomicUsize::new(lo + resumed);
     let cache: IdealCache = Mutex::new(HashMap::new());
     let t0 = Instant::now();
     progress(resumed, n);
     let (tx, rx) = mpsc::channel::<(usize, Result<PointResult, BenchError>, f64)>();
     let mut first_err: Option<BenchError> = None;
     std::thread::scope(|s| {
-        let (next, cache, g) = (&next, &cache, &g);
+        let (next, cache) = (&next, &cache);
         s.spawn(move || {
             pool.broadcast(|_| loop {
                 let i = next.fetch_add(1, Ordering::SeqCst);
-                if i >= n {
+                if i >= hi {
                     break;
                 }
                 let t = Instant::now();
-                let r = run_point(plan, &g.devices[i], &g.keys[i], functional, cache);
+                let r = run_point(plan, g, i, functional, cache);
                 let failed = r.is_err();
                 if tx.send((i, r, t.elapsed().as_secs_f64())).is_err() || failed {
                     // The writer stopped, or this point failed: take no more points.
-                    next.store(n, Ordering::SeqCst);
+                    next.store(hi, Ordering::SeqCst);
                     break;
                 }
             });
             drop(tx);
         });
         let mut pending: BTreeMap<usize, (Result<PointResult, BenchError>, f64)> = BTreeMap::new();
-        let mut want = resumed;
+        let mut want = lo + resumed;
         for (i, r, secs) in rx.iter() {
             pending.insert(i, (r, secs));
             while let Some((r, secs)) = pending.remove(&want) {
@@ -510,10 +641,10 @@ pub fn run_sweep(
                     json!({"params": serde_json::from_str::<Value>(&g.keys[want]).unwrap_or(Value::Null), "host_seconds": secs, "threads": threads})
                 );
                 want += 1;
-                progress(want, n);
+                progress(want - lo, n);
             }
             if first_err.is_some() {
-                next.store(n, Ordering::SeqCst);
+                next.store(hi, Ordering::SeqCst);
             }
         }
     });
@@ -561,7 +692,8 @@ fn cell(v: Option<&Value>) -> String {
     }
 }
 
-/// The results as CSV: one column per parameter, then the measurements.
+/// The results as CSV: one column per axis (scene and method when swept, then the
+/// parameters), then the measurements.
 pub fn to_csv(plan: &SweepPlan, rows: &[Value]) -> String {
     const COLS: [&str; 9] = [
         "cycles",
@@ -575,19 +707,18 @@ pub fn to_csv(plan: &SweepPlan, rows: &[Value]) -> String {
         "error",
     ];
     let mut s = String::new();
-    let head: Vec<String> = plan
-        .params
+    let axes = plan.axes();
+    let head: Vec<String> = axes
         .iter()
-        .map(|p| p.path.clone())
+        .map(|(path, _)| path.clone())
         .chain(COLS.iter().map(|c| c.to_string()))
         .collect();
     s.push_str(&head.join(","));
     s.push('\n');
     for r in rows {
-        let mut cells: Vec<String> = plan
-            .params
+        let mut cells: Vec<String> = axes
             .iter()
-            .map(|p| cell(r.get("params").and_then(|q| q.get(&p.path))))
+            .map(|(path, _)| cell(r.get("params").and_then(|q| q.get(path))))
             .collect();
         cells.extend(COLS.iter().map(|c| cell(r.get(*c))));
         s.push_str(&cells.join(","));
@@ -607,8 +738,9 @@ fn label(v: &Value) -> String {
 /// combination of the others; for functional sweeps, NMSE against each parameter too.
 pub fn sweep_figure(plan: &SweepPlan, rows: &[Value]) -> super::plot::Figure {
     use super::plot::*;
-    let functional = plan.params.iter().any(Param::functional);
-    let has_method_ideal = method_ideal(&plan.cfg).is_some();
+    let functional = plan.functional();
+    let has_method_ideal = plan.cfgs.iter().all(|c| method_ideal(c).is_some());
+    let axes = plan.axes();
     let nmse_field = if has_method_ideal {
         "nmse_vs_method_ideal"
     } else {
@@ -630,33 +762,29 @@ pub fn sweep_figure(plan: &SweepPlan, rows: &[Value]) -> super::plot::Figure {
         ));
     }
     for (metric, ylabel, yscale) in &metrics_ {
-        for (pi, p) in plan.params.iter().enumerate() {
+        for (pi, (path, values)) in axes.iter().enumerate() {
             // Group rows by the values of the other parameters.
             let mut groups: Vec<(String, Vec<Point>)> = Vec::new();
             for r in rows {
                 let params = r.get("params");
-                let Some(v) = params.and_then(|q| q.get(&p.path)) else {
+                let Some(v) = params.and_then(|q| q.get(path)) else {
                     continue;
                 };
-                let Some(xi) = p.values.iter().position(|x| x == v) else {
+                let Some(xi) = values.iter().position(|x| x == v) else {
                     continue;
                 };
                 let Some(y) = r.get(*metric).and_then(Value::as_f64) else {
                     continue;
                 };
-                let others: Vec<String> = plan
-                    .params
+                let others: Vec<String> = axes
                     .iter()
                     .enumerate()
                     .filter(|(j, _)| *j != pi)
-                    .map(|(_, q)| {
+                    .map(|(_, (q, _))| {
                         format!(
                             "{}={}",
-                            short_path(&q.path),
-                            params
-                                .and_then(|x| x.get(&q.path))
-                                .map(label)
-                                .unwrap_or_default()
+                            short_path(q),
+                            params.and_then(|x| x.get(q)).map(label).unwrap_or_default()
                         )
                     })
                     .collect();
@@ -699,10 +827,10 @@ pub fn sweep_figure(plan: &SweepPlan, rows: &[Value]) -> super::plot::Figure {
                 })
                 .collect();
             panels.push(Panel {
-                title: format!("{} against {}", short_metric(metric), short_path(&p.path)),
-                x_label: p.path.clone(),
+                title: format!("{} against {}", short_metric(metric), short_path(path)),
+                x_label: path.clone(),
                 y_label: ylabel.clone(),
-                x_scale: Scale::Category(p.values.iter().map(label).collect()),
+                x_scale: Scale::Category(values.iter().map(label).collect()),
                 y_scale: yscale.clone(),
                 series,
                 hlines: if *yscale == Scale::Log {
@@ -716,11 +844,19 @@ pub fn sweep_figure(plan: &SweepPlan, rows: &[Value]) -> super::plot::Figure {
     Figure {
         title: format!(
             "shadesim sweep: {} on {} ({})",
-            plan.scene_name,
+            plan.scenes
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
             plan.base_name,
-            plan.cfg.label()
+            plan.cfgs
+                .iter()
+                .map(ShadeConfig::label)
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
-        columns: plan.params.len().max(1),
+        columns: axes.len().max(1),
         panels,
         legend,
     }
@@ -768,14 +904,14 @@ mod tests {
         let base: Value =
             serde_json::from_str(include_str!("../../hw/baseline.json")).expect("json");
         let (scene, _) = crate::scene::file::resolve("cube").expect("built in");
-        let plan = SweepPlan {
+        let plan = SweepPlan::single(
             base,
-            base_name: "hw/baseline.json".into(),
+            "hw/baseline.json".into(),
+            "cube".into(),
             scene,
-            scene_name: "cube".into(),
-            cfg: ShadeConfig::default(),
-            params: vec![parse_param("timing.lanez=1,2").expect("syntax")],
-        };
+            ShadeConfig::default(),
+            vec![parse_param("timing.lanez=1,2").expect("syntax")],
+        );
         let e = grid(&plan).err().expect("refused").to_string();
         assert!(e.contains("lanez"), "{e}");
     }

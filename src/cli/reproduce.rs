@@ -67,20 +67,20 @@ pub fn run(a: &ReproduceArgs) -> Result<i32> {
 fn lanes_sweep(dir: &std::path::Path) -> Result<(String, f64, usize)> {
     use shadesim::bench::sweep;
     let (scene, _) = shadesim::scene::file::resolve("teapot")?;
-    let plan = sweep::SweepPlan {
-        base: serde_json::to_value(shadesim::hw::DeviceFile::builtin_default())?,
-        base_name: "hw/midline4.json".into(),
+    let plan = sweep::SweepPlan::single(
+        serde_json::to_value(shadesim::hw::DeviceFile::builtin_default())?,
+        "hw/midline4.json".into(),
+        "teapot".into(),
         scene,
-        scene_name: "teapot".into(),
-        cfg: shadesim::shade::ShadeConfig {
+        shadesim::shade::ShadeConfig {
             method: shadesim::shade::Method::Gouraud,
             ..Default::default()
         },
-        params: vec![
+        vec![
             sweep::parse_param("lanes=1,2,4,8")?,
             sweep::parse_param("dispatch=midline,triangle_parallel")?,
         ],
-    };
+    );
     let tmp = std::env::temp_dir().join(format!("shadesim-results-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let out = tmp.join("sweep.jsonl");
