@@ -240,3 +240,175 @@ fn a_functional_sweep_reports_nmse_and_stays_bit_exact() {
     assert!(rows.iter().all(|r| r["bit_exact"] == true));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Scenes and methods as axes: in every key, in the CSV, and byte-identical across threads.
+#[test]
+fn scenes_and_methods_are_axes_identical_across_thread_counts() {
+    let d = tmpdir("axes");
+    let run = |out: &Path, threads: &str| {
+        bin()
+            .args([
+                "sweep",
+                "--scene",
+                "cube,sphere",
+                "--size",
+                "64x64",
+                "--method",
+                "gouraud,phong",
+                "--param",
+                "lanes=1,2",
+                "--threads",
+                threads,
+                "--json",
+                "--out",
+            ])
+            .arg(out)
+            .output()
+            .expect("runs")
+    };
+    let (one, two) = (d.join("one.jsonl"), d.join("two.jsonl"));
+    assert_eq!(summary(&run(&one, "1"))["points"], 8);
+    summary(&run(&two, "2"));
+    let text = std::fs::read_to_string(&one).expect("written");
+    assert_eq!(text.as_bytes(), std::fs::read(&two).expect("written"));
+    let head: serde_json::Value =
+        serde_json::from_str(text.lines().next().expect("header")).expect("json");
+    assert_eq!(head["scene"], serde_json::json!(["cube", "sphere"]));
+    assert_eq!(
+        head["method"],
+        serde_json::json!(["gouraud", "phong+znorm"])
+    );
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .skip(1)
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    // Scene outermost, then method, then the parameters.
+    assert_eq!(rows[0]["params"]["scene"], "cube");
+    assert_eq!(rows[0]["params"]["method"], "gouraud");
+    assert_eq!(rows[2]["params"]["method"], "phong+znorm");
+    assert_eq!(rows[4]["params"]["scene"], "sphere");
+    // Several methods change pixels: each point is compared with the reference.
+    assert!(rows.iter().all(|r| r["bit_exact"] == true));
+    assert_ne!(rows[0]["cycles"], rows[4]["cycles"], "the scenes differ");
+    let csv = std::fs::read_to_string(d.join("one.csv")).expect("csv");
+    assert!(
+        csv.starts_with("scene,method,timing.lanes,cycles,"),
+        "{csv}"
+    );
+    // A scene named twice is refused before anything runs.
+    let o = bin()
+        .args([
+            "sweep",
+            "--scene",
+            "cube,cube",
+            "--param",
+            "lanes=1",
+            "--out",
+        ])
+        .arg(d.join("dup.jsonl"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cube twice"));
+    assert!(!d.join("dup.jsonl").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A chunk refuses to run when an input or the binary changed after `--emit-jobs`.
+#[test]
+fn a_chunk_refuses_a_changed_input_or_binary() {
+    let d = tmpdir("jobs-hash");
+    let hw = d.join("dev.json");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("hw/parallel4.json"),
+        &hw,
+    )
+    .expect("copy");
+    // A copy of the binary, so that it can be changed.
+    let exe = d.join("shadesim");
+    std::fs::copy(env!("CARGO_BIN_EXE_shadesim"), &exe).expect("copy binary");
+    let jobs = d.join("jobs");
+    let emit = Command::new(&exe)
+        .args([
+            "sweep",
+            "--scene",
+            "cube",
+            "--size",
+            "32x32",
+            "--param",
+            "lanes=1,2,3",
+        ])
+        .arg("--hw")
+        .arg(&hw)
+        .arg("--emit-jobs")
+        .arg(&jobs)
+        .args(["--chunk", "2"])
+        .output()
+        .expect("runs");
+    assert!(
+        emit.status.success(),
+        "{}",
+        String::from_utf8_lossy(&emit.stderr)
+    );
+    let chunk = |k: &str| {
+        Command::new(&exe)
+            .args(["sweep", "--run-chunk"])
+            .arg(&jobs)
+            .arg(k)
+            .output()
+            .expect("runs")
+    };
+    let o = chunk("0");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bad = chunk("2");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("chunk 2 does not exist"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+
+    // The device file edited (same meaning, other bytes).
+    let text = std::fs::read_to_string(&hw).expect("read");
+    std::fs::write(&hw, format!("{text}\n")).expect("edit");
+    let o = chunk("1");
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("input hw") && e.contains("changed since the jobs were emitted"),
+        "{e}"
+    );
+    std::fs::write(&hw, text).expect("restore");
+    assert!(chunk("1").status.success());
+
+    // The binary changed (one byte appended: it still runs).
+    use std::io::Write;
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(&exe)
+        .and_then(|mut f| f.write_all(b"\0"))
+        .expect("append");
+    std::fs::remove_file(jobs.join("chunks/chunk-1.jsonl")).expect("remove");
+    let o = chunk("1");
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("the shadesim binary"), "{e}");
+    assert!(!jobs.join("chunks/chunk-1.jsonl").exists());
+    // Emitting other jobs into the same directory is refused.
+    let o = Command::new(env!("CARGO_BIN_EXE_shadesim"))
+        .args([
+            "sweep",
+            "--scene",
+            "cube",
+            "--param",
+            "lanes=1",
+            "--emit-jobs",
+        ])
+        .arg(&jobs)
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("jobs of another sweep"));
+    let _ = std::fs::remove_dir_all(&d);
+}

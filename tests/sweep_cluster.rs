@@ -149,7 +149,10 @@ fn merge_refused(dir: &Path, out: &Path) -> String {
 fn gnu_parallel_jobs_merge_to_the_bytes_of_a_local_sweep() {
     let m = missing(&["parallel"]);
     if !m.is_empty() {
-        return skip(&format!("{} not installed (apt-get install parallel)", m.join(", ")));
+        return skip(&format!(
+            "{} not installed (apt-get install parallel)",
+            m.join(", ")
+        ));
     }
     let d = tmpdir("parallel-sweep");
     let (local, local_csv) = local_sweep(&d);
@@ -229,7 +232,9 @@ fn gnu_parallel_jobs_merge_to_the_bytes_of_a_local_sweep() {
     std::fs::write(&c0, &bad).expect("corrupt");
     let e = merge_refused(&jobs, &d.join("m2.jsonl"));
     assert!(
-        e.contains("chunk 0") && e.contains("does not match the manifest") && e.contains("--array=0 "),
+        e.contains("chunk 0")
+            && e.contains("does not match the manifest")
+            && e.contains("--array=0 "),
         "{e}"
     );
     // So is a chunk of other jobs (a different chunking of the same grid).
@@ -299,8 +304,7 @@ impl Cluster {
         let mut v = Vec::new();
         if let Ok(rd) = std::fs::read_dir("/proc") {
             for e in rd.flatten() {
-                let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok())
-                else {
+                let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
                     continue;
                 };
                 if pid == me {
@@ -382,7 +386,12 @@ impl Cluster {
     fn start(dir: &Path) -> Result<Cluster, String> {
         let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
             .map_err(|e| format!("cannot read the host name: {e}"))?;
-        let host = host.trim().split('.').next().unwrap_or("localhost").to_string();
+        let host = host
+            .trim()
+            .split('.')
+            .next()
+            .unwrap_or("localhost")
+            .to_string();
         let conf = dir.join("slurm.conf");
         let mut c = Cluster {
             dir: dir.to_path_buf(),
@@ -591,7 +600,14 @@ impl Drop for Cluster {
 #[test]
 fn a_slurm_array_on_a_one_node_cluster_merges_to_the_bytes_of_a_local_sweep() {
     let m = missing(&[
-        "munged", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo", "scancel", "scontrol",
+        "munged",
+        "slurmctld",
+        "slurmd",
+        "sbatch",
+        "squeue",
+        "sinfo",
+        "scancel",
+        "scontrol",
     ]);
     if !m.is_empty() {
         return skip(&format!(
@@ -618,8 +634,7 @@ fn a_slurm_array_on_a_one_node_cluster_merges_to_the_bytes_of_a_local_sweep() {
     };
 
     // First submission: task 2 dies after writing one point (SIGKILL, as a node failure).
-    let (array, merge_job) =
-        cluster.submit(&jobs, &[], &[("SHADESIM_SWEEP_KILL_CHUNK", "2:1")]);
+    let (array, merge_job) = cluster.submit(&jobs, &[], &[("SHADESIM_SWEEP_KILL_CHUNK", "2:1")]);
     cluster.wait_idle();
     assert_eq!(cluster.job_state(&format!("{array}_2")), "FAILED");
     assert_eq!(cluster.job_state(&format!("{array}_1")), "COMPLETED");
@@ -644,7 +659,10 @@ fn a_slurm_array_on_a_one_node_cluster_merges_to_the_bytes_of_a_local_sweep() {
         merged, local,
         "the Slurm array's merge equals the local sweep byte for byte"
     );
-    assert_eq!(std::fs::read(jobs.join("sweep.csv")).expect("csv"), local_csv);
+    assert_eq!(
+        std::fs::read(jobs.join("sweep.csv")).expect("csv"),
+        local_csv
+    );
     assert!(jobs.join("sweep.png").exists());
     for k in 0..6 {
         assert!(
