@@ -328,6 +328,46 @@ pub fn run_chunk(
             m.chunks.saturating_sub(1)
         )));
     }
+    let chunks = dir.join("chunks");
+    std::fs::create_dir_all(&chunks).map_err(io_err(&chunks))?;
+    // Two runs of one chunk at once (a requeue beside a rerun) would interleave their lines:
+    // the second is refused. The lock dies with its process, so a killed run never blocks.
+    let lock_path = chunks.join(format!("chunk-{k}.lock"));
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock_path)
+        .map_err(io_err(&lock_path))?;
+    match lock.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(BenchError::Invalid(format!(
+                "{}: chunk {k} is being run by another process now; wait for it to end",
+                lock_path.display()
+            )))
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(io_err(&lock_path)(e)),
+    }
+    let r = run_locked(plan, g, dir, m, mfnv, k, threads, progress, note);
+    // Removed while still locked: a run waiting on the old file finds the chunk done.
+    let _ = std::fs::remove_file(&lock_path);
+    drop(lock);
+    r
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_locked(
+    plan: &SweepPlan,
+    g: &Grid,
+    dir: &Path,
+    m: &Manifest,
+    mfnv: u64,
+    k: usize,
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    note: &dyn Fn(&str),
+) -> Result<ChunkSummary, BenchError> {
     let file = chunk_file(dir, k);
     match chunk_state(dir, m, mfnv, k, &g.keys) {
         ChunkState::Done(_) => {
@@ -347,8 +387,6 @@ pub fn run_chunk(
         }
         ChunkState::Missing | ChunkState::Incomplete(_) => {}
     }
-    let chunks = dir.join("chunks");
-    std::fs::create_dir_all(&chunks).map_err(io_err(&chunks))?;
     let range = m.chunk_range(k);
     let part = partial_file(dir, k);
     let run = run_range(
