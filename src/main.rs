@@ -27,7 +27,7 @@ enum Cmd {
     Verify(cli::verify::VerifyArgs),
     /// Run time against error for every shading method, with a Pareto plot.
     Bench(cli::bench::BenchArgs),
-    /// A grid of device parameters over all cores, resumable.
+    /// A grid of scenes, methods and device parameters over all cores, resumable; or cluster jobs.
     Sweep(Box<cli::sweep::SweepArgs>),
     /// The thesis's three claims against measurement, with a verdict each.
     Reproduce(cli::reproduce::ReproduceArgs),
