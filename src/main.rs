@@ -39,6 +39,8 @@ enum Cmd {
     Stress(cli::stress::StressArgs),
     /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
     Vectors(cli::vectors::VectorsArgs),
+    /// Write a scene's mesh as .3ds, .obj (+ .mtl) or .ply, upright in that format's convention.
+    Export(cli::export::ExportArgs),
 }
 
 fn main() {
@@ -63,6 +65,7 @@ fn main() {
         Cmd::Throughput(a) => cli::throughput::run(&a),
         Cmd::Stress(a) => cli::stress::run(&a),
         Cmd::Vectors(a) => cli::vectors::run(&a),
+        Cmd::Export(a) => cli::export::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

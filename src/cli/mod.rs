@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod common;
 pub mod compare;
+pub mod export;
 pub mod render;
 pub mod reproduce;
 pub mod scenes;

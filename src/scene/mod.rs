@@ -5,6 +5,7 @@
 //! which every renderer (ideal, reference, device) consumes.
 
 pub mod builtin;
+pub mod export;
 pub mod file;
 pub mod load;
 pub mod mesh;
