@@ -50,7 +50,11 @@ pub fn run(a: &ExportArgs) -> Result<i32> {
         ExportFormat::ThreeDs => "+z",
         _ => "+y",
     };
-    let files: Vec<String> = ex.files.iter().map(|f| f.path.display().to_string()).collect();
+    let files: Vec<String> = ex
+        .files
+        .iter()
+        .map(|f| f.path.display().to_string())
+        .collect();
     println!(
         "wrote {}: {} {} triangles, {} vertices, {} object{}; scene up ({:.3}, {:.3}, {:.3}) -> {axis}",
         files.join(" and "),
@@ -65,7 +69,7 @@ pub fn run(a: &ExportArgs) -> Result<i32> {
     );
     if let Some(s) = ex.smoothing {
         println!(
-            "smoothing groups ({}, {} bit{}): {} of {} corners re-derive within {SMOOTHING_TOLERANCE_DEG}° of the scene's normals (worst {:.2}°)",
+            "smoothing groups ({}, {} bit{}): {} of the {} corners whose normals came from smoothing re-derive within {SMOOTHING_TOLERANCE_DEG}° (worst {:.2}°); {} of all {} corners do",
             if s.kept_scene_masks {
                 "the scene's own"
             } else {
@@ -73,9 +77,11 @@ pub fn run(a: &ExportArgs) -> Result<i32> {
             },
             s.bits_used,
             if s.bits_used == 1 { "" } else { "s" },
+            s.smoothed_within,
+            s.smoothed,
+            s.max_smoothed_deg,
             s.within,
             s.corners,
-            s.max_deg
         );
     }
     Ok(0)

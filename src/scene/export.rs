@@ -118,7 +118,14 @@ pub struct SmoothingReport {
     /// Of those, corners whose normal re-derived from the groups is within
     /// [`SMOOTHING_TOLERANCE_DEG`] of the scene's.
     pub within: usize,
-    /// Largest angle between a re-derived and a scene normal, in degrees.
+    /// Corners whose normal came from smoothing: the angle-weighted mean of the faces sharing
+    /// it at its position is within [`SMOOTHING_TOLERANCE_DEG`] of it.
+    pub smoothed: usize,
+    /// Of those, corners reproduced within [`SMOOTHING_TOLERANCE_DEG`].
+    pub smoothed_within: usize,
+    /// Largest angle over the corners that came from smoothing, in degrees.
+    pub max_smoothed_deg: f64,
+    /// Largest angle between a re-derived and a scene normal over all corners, in degrees.
     pub max_deg: f64,
     /// Distinct group bits used.
     pub bits_used: u32,
@@ -242,8 +249,8 @@ pub fn export_scene(
     match format {
         ExportFormat::ThreeDs => {
             let (masks, report) = choose_smoothing(&prep, scene.mesh.smoothing.as_deref());
-            let (bytes, objects, vertices) = write_3ds(&prep, &masks, &name, scene)
-                .ok_or_else(|| {
+            let (bytes, objects, vertices) =
+                write_3ds(&prep, &masks, &name, scene).ok_or_else(|| {
                     too_large("the mesh needs more than the 4 GiB a 3DS file can hold".into())
                 })?;
             ex.objects = objects;
@@ -348,31 +355,42 @@ fn classes(positions: &[[f32; 3]]) -> (Vec<u32>, usize) {
     (class, ids.len())
 }
 
+/// Which sets may explain a corner's normal when smoothing groups are derived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroupSets {
+    /// Only the faces sharing its normal (within 0.5°): right for analytic and file normals.
+    Shared,
+    /// Also the faces within some angle of its own (what a crease-angle smoother makes), where
+    /// the shared set does not reproduce the normal within [`SMOOTHING_TOLERANCE_DEG`].
+    CreaseWhereNeeded,
+    /// Also crease-angle sets, wherever one fits better than the shared set.
+    CreaseWhereBetter,
+}
+
 /// Smoothing-group masks derived from the normals, one per triangle.
 ///
 /// At each position (bitwise-equal f32 positions, as the loader groups them) every face corner
-/// is explained by the set of faces there whose angle-weighted sum best reproduces its normal:
-/// the faces sharing its normal (within [`SAME_NORMAL_DEG`]), or, when `crease_sets` is set and
-/// it fits better, the faces within some angle of its own (what a crease-angle smoother
-/// produced). Two faces must share a group bit there when each is in the other's set, must not
-/// when neither both hold, and may either way when both corners are flat and coplanar. Each
-/// position's must-share pairs are covered by cliques (greedy); every clique is a label; labels
-/// whose faces must not share a bit somewhere are neighbours; a greedy colouring (most
-/// neighbours first) gives each label one of the 32 bits, and a face's mask is the union of its
-/// labels' bits. Faces needing no shared bit get group 0 (faceted). A label with 32 coloured
-/// neighbours takes the bit fewest of them use, so some corners may then be smoothed too much.
+/// is explained by a set of faces there whose angle-weighted sum reproduces its normal: the
+/// faces sharing its normal, or (see [`GroupSets`]) the faces within some angle of its own. Two
+/// faces must share a group bit there when each is in the other's set, must not when not, and
+/// may either way when both corners are flat and coplanar. Each position's must-share pairs are
+/// covered by cliques (greedy); every clique is a label; labels whose faces must not share a
+/// bit somewhere are neighbours; a greedy colouring (most neighbours first) gives each label one
+/// of the 32 bits, and a face's mask is the union of its labels' bits. Faces that share with
+/// nobody get group 0 (faceted). A label with 32 coloured neighbours takes the bit fewest of
+/// them use, so some corners may then be smoothed too much.
 pub fn smoothing_groups(
     positions: &[[f32; 3]],
     normals: &[DVec3],
     triangles: &[[u32; 3]],
-    crease_sets: bool,
+    sets: GroupSets,
 ) -> Vec<u32> {
     let prep = Prepared {
         positions: positions.to_vec(),
         normals: normals.to_vec(),
         triangles: triangles.to_vec(),
     };
-    derive_groups(&prep, crease_sets)
+    derive_groups(&prep, sets).0
 }
 
 /// Positions with more faces than this use only the shared-normal sets, and their conflicts are
@@ -396,7 +414,9 @@ fn unit_or_zero(n: DVec3) -> DVec3 {
     }
 }
 
-fn derive_groups(prep: &Prepared, crease_sets: bool) -> Vec<u32> {
+/// The masks, and per corner whether its shared-normal set reproduces its normal within
+/// [`SMOOTHING_TOLERANCE_DEG`] (the corners whose normals came from smoothing).
+fn derive_groups(prep: &Prepared, sets: GroupSets) -> (Vec<u32>, Vec<[bool; 3]>) {
     let nt = prep.triangles.len();
     let (class, n_class) = classes(&prep.positions);
     // Corners by position class, one per face (a degenerate face may touch a position twice).
@@ -440,7 +460,9 @@ fn derive_groups(prep: &Prepared, crease_sets: bool) -> Vec<u32> {
         |t: u32, k: u8| unit_or_zero(prep.normals[prep.triangles[t as usize][k as usize] as usize]);
     let cos_same = libm::cos(SAME_NORMAL_DEG.to_radians());
     let cos_flat = libm::cos(FLAT_DEG.to_radians());
+    let cos_tol = libm::cos(SMOOTHING_TOLERANCE_DEG.to_radians());
 
+    let mut smoothable = vec![[false; 3]; nt];
     let mut labels_of: Vec<Vec<u32>> = vec![Vec::new(); nt];
     let mut n_labels = 0u32;
     let mut face_conflicts: Vec<(u32, u32)> = Vec::new();
@@ -507,10 +529,18 @@ fn derive_groups(prep: &Prepared, crease_sets: bool) -> Vec<u32> {
                     class_sum += f[j] * w[j];
                 }
             }
-            if !crease_sets || f[i] == DVec3::ZERO {
+            let class_err = unit_or_zero(class_sum).dot(n[i]);
+            if class_err >= cos_tol {
+                smoothable[star[i].0 as usize][star[i].1 as usize] = true;
+            }
+            let try_crease = match sets {
+                GroupSets::Shared => false,
+                GroupSets::CreaseWhereNeeded => class_err < cos_tol,
+                GroupSets::CreaseWhereBetter => true,
+            };
+            if !try_crease || f[i] == DVec3::ZERO {
                 continue;
             }
-            let class_err = unit_or_zero(class_sum).dot(n[i]);
             // Nested sets by angle to this face: the best-fitting prefix.
             order.clear();
             order.extend(0..k);
@@ -569,10 +599,7 @@ fn derive_groups(prep: &Prepared, crease_sets: bool) -> Vec<u32> {
                 }
                 let mut clique = vec![i, j];
                 for h in 0..k {
-                    if h != i
-                        && h != j
-                        && clique.iter().all(|&m| pair[h * k + m] != Pair::Crease)
-                    {
+                    if h != i && h != j && clique.iter().all(|&m| pair[h * k + m] != Pair::Crease) {
                         clique.push(h);
                     }
                 }
@@ -642,14 +669,18 @@ fn derive_groups(prep: &Prepared, crease_sets: bool) -> Vec<u32> {
         };
         colour[l as usize] = c as u32;
     }
-    labels_of
+    let masks = labels_of
         .iter()
-        .map(|ls| ls.iter().fold(0u32, |m, &l| m | (1u32 << colour[l as usize])))
-        .collect()
+        .map(|ls| {
+            ls.iter()
+                .fold(0u32, |m, &l| m | (1u32 << colour[l as usize]))
+        })
+        .collect();
+    (masks, smoothable)
 }
 
 /// Re-derives normals from `masks` as the 3DS loader does, against the written normals.
-fn smoothing_fidelity(prep: &Prepared, masks: &[u32]) -> SmoothingReport {
+fn smoothing_fidelity(prep: &Prepared, masks: &[u32], smoothable: &[[bool; 3]]) -> SmoothingReport {
     let mesh = Mesh {
         positions: prep.positions.iter().map(|p| widen(*p)).collect(),
         normals: None,
@@ -662,7 +693,10 @@ fn smoothing_fidelity(prep: &Prepared, masks: &[u32]) -> SmoothingReport {
     let mut report = SmoothingReport {
         corners: 0,
         within: 0,
+        smoothed: 0,
+        smoothed_within: 0,
         max_deg: 0.0,
+        max_smoothed_deg: 0.0,
         bits_used: masks.iter().fold(0u32, |a, m| a | m).count_ones(),
         kept_scene_masks: false,
     };
@@ -677,42 +711,55 @@ fn smoothing_fidelity(prep: &Prepared, masks: &[u32]) -> SmoothingReport {
             let have = got[out.triangles[t][k] as usize];
             report.corners += 1;
             let d = want.dot(have).clamp(-1.0, 1.0);
-            if have != DVec3::ZERO && d >= cos_tol {
-                report.within += 1;
-            }
+            let ok = have != DVec3::ZERO && d >= cos_tol;
             let deg = if have == DVec3::ZERO {
                 180.0
             } else {
                 libm::acos(d).to_degrees()
             };
+            report.within += usize::from(ok);
             report.max_deg = report.max_deg.max(deg);
+            if smoothable[t][k] {
+                report.smoothed += 1;
+                report.smoothed_within += usize::from(ok);
+                report.max_smoothed_deg = report.max_smoothed_deg.max(deg);
+            }
         }
     }
     report
 }
 
-/// The best of three candidates by how many corners they reproduce: the scene's own masks
-/// (from a 3DS, or an OBJ with `s`), masks from shared normals only, and masks that may also
-/// use crease-angle sets. Ties go to the scene's masks, then to the shared-normal ones.
+/// The best candidate: the scene's own masks (from a 3DS, or an OBJ with `s`), then masks
+/// derived with each [`GroupSets`]. Best means the most corners that came from smoothing
+/// reproduced, then the most corners reproduced; ties go to the earlier candidate.
 fn choose_smoothing(prep: &Prepared, scene_masks: Option<&[u32]>) -> (Vec<u32>, SmoothingReport) {
+    let (shared, smoothable) = derive_groups(prep, GroupSets::Shared);
     let mut cands: Vec<(Vec<u32>, bool)> = Vec::new();
     if let Some(m) = scene_masks.filter(|m| m.len() == prep.triangles.len()) {
         cands.push((m.to_vec(), true));
     }
-    cands.push((derive_groups(prep, true), false));
-    let first = derive_groups(prep, false);
-    let mut best_report = smoothing_fidelity(prep, &first);
-    let mut best = first;
+    cands.push((shared, false));
+    for sets in [GroupSets::CreaseWhereNeeded, GroupSets::CreaseWhereBetter] {
+        cands.push((derive_groups(prep, sets).0, false));
+    }
+    let mut best: Option<(Vec<u32>, SmoothingReport)> = None;
     for (m, kept) in cands {
-        let mut r = smoothing_fidelity(prep, &m);
+        let mut r = smoothing_fidelity(prep, &m, &smoothable);
         r.kept_scene_masks = kept;
-        // The scene's own masks win ties; the crease-set masks must do strictly better.
-        if r.within > best_report.within || (kept && r.within == best_report.within) {
-            best_report = r;
-            best = m;
+        let better = match &best {
+            None => true,
+            Some((_, b)) => (r.smoothed_within, r.within) > (b.smoothed_within, b.within),
+        };
+        if better {
+            best = Some((m, r));
         }
     }
-    (best, best_report)
+    best.unwrap_or_else(|| {
+        (
+            vec![0; prep.triangles.len()],
+            smoothing_fidelity(prep, &vec![0; prep.triangles.len()], &smoothable),
+        )
+    })
 }
 
 // ---------------------------------------------------------------- 3DS
@@ -839,9 +886,7 @@ fn write_3ds(
         let mut trimesh = chunk(0x4110, &v)?;
         // Local axes: identity at the origin (vertices are already in world space).
         let mut axes = Vec::with_capacity(48);
-        for c in [
-            1f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
-        ] {
+        for c in [1f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0] {
             axes.extend_from_slice(&c.to_le_bytes());
         }
         trimesh.extend(chunk(0x4160, &axes)?);
@@ -1013,8 +1058,15 @@ mod tests {
         for up in ups {
             for axis in [DVec3::Y, DVec3::Z] {
                 let r = upright_rotation(up, axis);
-                assert!((det(r) - 1.0).abs() < 1e-12, "{up:?} -> {axis:?}: det {}", det(r));
-                assert!((r * up.normalize() - axis).length() < 1e-12, "{up:?} -> {axis:?}");
+                assert!(
+                    (det(r) - 1.0).abs() < 1e-12,
+                    "{up:?} -> {axis:?}: det {}",
+                    det(r)
+                );
+                assert!(
+                    (r * up.normalize() - axis).length() < 1e-12,
+                    "{up:?} -> {axis:?}"
+                );
                 assert!((r.transpose() * r - DMat3::IDENTITY).abs_diff_eq(DMat3::ZERO, 1e-12));
             }
         }
@@ -1028,9 +1080,17 @@ mod tests {
     #[test]
     fn unit_cube_is_faceted_and_a_smooth_strip_gets_one_bit() {
         // Two coplanar triangles with their face normal: faceted, group 0.
-        let pos = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        let pos = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
         let tris = [[0, 1, 2], [0, 2, 3]];
-        assert_eq!(smoothing_groups(&pos, &[DVec3::Z; 4], &tris, true), vec![0, 0]);
+        assert_eq!(
+            smoothing_groups(&pos, &[DVec3::Z; 4], &tris, GroupSets::Shared),
+            vec![0, 0]
+        );
         // The same with bent normals: one smooth patch, one bit.
         let bent = [
             DVec3::new(-0.3, 0.0, 1.0),
@@ -1038,7 +1098,7 @@ mod tests {
             DVec3::new(0.3, 0.0, 1.0),
             DVec3::new(-0.3, 0.0, 1.0),
         ];
-        let g = smoothing_groups(&pos, &bent, &tris, true);
+        let g = smoothing_groups(&pos, &bent, &tris, GroupSets::Shared);
         assert_eq!(g[0], g[1]);
         assert_eq!(g[0].count_ones(), 1);
     }
@@ -1061,7 +1121,7 @@ mod tests {
         let b = DVec3::new(0.1, 1.0, 1.0).normalize();
         let nrm = [a, a, a, a, b, b, b, b];
         let tris = [[0, 1, 3], [0, 3, 2], [6, 7, 5], [6, 5, 4]];
-        let g = smoothing_groups(&pos, &nrm, &tris, true);
+        let g = smoothing_groups(&pos, &nrm, &tris, GroupSets::CreaseWhereBetter);
         assert_eq!(g[0], g[1]);
         assert_eq!(g[2], g[3]);
         assert_eq!(g[0] & g[2], 0, "{g:?}");
