@@ -589,3 +589,43 @@ fn cli_exports_and_refuses_what_it_cannot_write() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn invalid_models_are_refused_with_one_line_and_nothing_written() {
+    let bin = env!("CARGO_BIN_EXE_shadesim");
+    let dir = tmp_dir("invalid");
+    let mut n = 0;
+    for e in std::fs::read_dir(models().join("invalid")).expect("invalid models") {
+        let path = e.expect("entry").path();
+        if MeshFormat::from_path(&path).is_none() {
+            continue;
+        }
+        n += 1;
+        let out = dir.join("out.obj");
+        let o = Command::new(bin)
+            .args(["export", "--scene"])
+            .arg(&path)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        let name = path
+            .file_name()
+            .expect("name")
+            .to_string_lossy()
+            .into_owned();
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        let last = err.lines().last().unwrap_or_default();
+        assert!(
+            last.starts_with("error: ") && last.contains(&name),
+            "{name}: {err}"
+        );
+        assert!(
+            !out.exists() && !dir.join("out.mtl").exists(),
+            "{name}: output written"
+        );
+    }
+    assert!(n >= 5, "only {n} invalid models");
+    let _ = std::fs::remove_dir_all(&dir);
+}
