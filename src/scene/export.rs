@@ -163,8 +163,13 @@ pub fn upright_rotation(up: DVec3, axis: DVec3) -> DMat3 {
         axis
     };
     let c = u.dot(axis);
-    if c < -1.0 + 1e-12 {
-        // Opposite: a half turn about any axis perpendicular to `up`.
+    let v = u.cross(axis);
+    let s2 = v.length_squared();
+    if s2 == 0.0 {
+        if c > 0.0 {
+            return DMat3::IDENTITY;
+        }
+        // Opposite: a half turn about an axis perpendicular to `up`.
         let helper = if u.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
         let w = u.cross(helper).normalize();
         return DMat3::from_cols(
@@ -173,14 +178,16 @@ pub fn upright_rotation(up: DVec3, axis: DVec3) -> DMat3 {
             w * (2.0 * w.z) - DVec3::Z,
         );
     }
-    // Rodrigues in the form R = I + K + K²/(1 + c), K the cross-product matrix of u × axis.
-    let v = u.cross(axis);
+    // Rodrigues, R = c·I + [v]× + (1 − c)·v vᵀ/|v|², with v = up × axis (|v| = sin θ): no
+    // division by 1 + c, so it stays accurate when up is nearly opposite to the axis.
     let k = DMat3::from_cols(
         DVec3::new(0.0, v.z, -v.y),
         DVec3::new(-v.z, 0.0, v.x),
         DVec3::new(v.y, -v.x, 0.0),
     );
-    DMat3::IDENTITY + k + (k * k) * (1.0 / (1.0 + c))
+    let f = (1.0 - c) / s2;
+    let outer = DMat3::from_cols(v * (v.x * f), v * (v.y * f), v * (v.z * f));
+    DMat3::IDENTITY * c + k + outer
 }
 
 /// The scene's mesh as it is written: rotated, positions rounded to f32, normals rotated.
