@@ -41,6 +41,8 @@ enum Cmd {
     Serve(cli::serve::ServeArgs),
     /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
     Vectors(cli::vectors::VectorsArgs),
+    /// Write a scene's mesh as .3ds, .obj (+ .mtl) or .ply, upright in that format's convention.
+    Export(cli::export::ExportArgs),
 }
 
 fn main() {
@@ -66,6 +68,7 @@ fn main() {
         Cmd::Stress(a) => cli::stress::run(&a),
         Cmd::Vectors(a) => cli::vectors::run(&a),
         Cmd::Serve(a) => cli::serve::run(&a),
+        Cmd::Export(a) => cli::export::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),
