@@ -209,10 +209,11 @@ fn obj_refusals_and_tolerances() {
         MeshFormat::Obj,
         "not finite",
     );
+    // Issue 20: a byte that is not UTF-8 where a number stands is refused, naming the line.
     refuse(
         b"v 0 0 0\nv 1 \xff 0\n",
         MeshFormat::Obj,
-        "line 2 is not UTF-8",
+        "line 2: '\u{FFFD}' is not a number (it holds a byte that is not UTF-8 text)",
     );
     refuse(
         b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n",
@@ -306,7 +307,7 @@ fn ply_refusals_and_byte_orders() {
     refuse(
         &ply_cube("ascii", b"0 0 0\n1 0 0\n0 1 \xe9\n3 0 1 2\n", "3"),
         MeshFormat::Ply,
-        "not UTF-8",
+        "in property 'z' of vertex 2 is not a number (it holds a byte that is not ASCII)",
     );
     refuse(
         &ply_cube("ascii", ok, "1099511627776"),
@@ -475,4 +476,213 @@ fn format_detection_and_file_errors() {
     assert!(
         matches!(e, LoadError::Io { .. }) && e.to_string().starts_with("nowhere/missing.obj: ")
     );
+}
+
+// ---- Issue 20: names and comments in other encodings -------------------------------------
+
+const SQUARE_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+
+#[test]
+fn obj_names_and_comments_in_other_encodings_load() {
+    let plain = parse_mesh(SQUARE_OBJ.as_bytes(), MeshFormat::Obj, "u.obj").expect("utf-8");
+    // Latin-1 "café", GBK "你好" (C4 E3 BA C3), Shift-JIS "テスト" (83 65 83 58 83 67),
+    // Windows-1252 curly quotes (93 94): in comments, object, group and material names.
+    let mut f = b"# caf\xe9 \x93quoted\x94\no caf\xe9\ng \xc4\xe3\xba\xc3\n".to_vec();
+    f.extend_from_slice(b"usemtl \x83\x65\x83\x58\x83\x67\n");
+    f.extend_from_slice(SQUARE_OBJ.as_bytes());
+    f.extend_from_slice(b"# \xc4\xe3 trailing comment\n");
+    let l = parse_mesh(&f, MeshFormat::Obj, "names.obj").expect("loads");
+    assert_eq!(l.mesh, plain.mesh);
+    let enc: Vec<&String> = l
+        .warnings
+        .iter()
+        .filter(|w| w.contains("not UTF-8"))
+        .collect();
+    assert_eq!(enc.len(), 1, "one warning per file: {:?}", l.warnings);
+    assert!(enc[0].starts_with("line 2 "), "{}", enc[0]);
+    // Bad bytes only in comments: nothing to warn about.
+    let mut c = b"# \xe9\xe9\n".to_vec();
+    c.extend_from_slice(SQUARE_OBJ.as_bytes());
+    let l = parse_mesh(&c, MeshFormat::Obj, "c.obj").expect("loads");
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    // Where a keyword or a number must stand, the byte is an error naming the line.
+    refuse(
+        b"v 0 0 0\nv 1 0 0\nv\xe9 0 1 0\nf 1 2 3\n",
+        MeshFormat::Obj,
+        "line 3: the statement keyword holds a byte that is not UTF-8 text",
+    );
+    refuse(
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\xb2\n",
+        MeshFormat::Obj,
+        "line 4: face vertex index '3\u{FFFD}' is not an integer (it holds a byte",
+    );
+}
+
+#[test]
+fn ply_and_3ds_names_in_other_encodings_load() {
+    let body = b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    let mut h = b"ply\nformat ascii 1.0\ncomment Cr\xe9\xe9 par \x93me\x94\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n".to_vec();
+    h.extend_from_slice(b"element face 1\nproperty list uchar int vertex_indices\n");
+    h.extend_from_slice(b"element \xc4\xe3\xba\xc3 0\nproperty float caf\xe9\nend_header\n");
+    h.extend_from_slice(body);
+    let l = parse_mesh(&h, MeshFormat::Ply, "n.ply").expect("loads");
+    assert_eq!(l.mesh.triangles, vec![[0, 1, 2]]);
+    assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
+    assert!(l.warnings[0].starts_with("header line 10 "), "{:?}", l.warnings);
+    refuse(
+        b"ply\nformat ascii 1.0\nelement vertex 3\xb3\nend_header\n",
+        MeshFormat::Ply,
+        "header line 3: element 'vertex' has no valid count",
+    );
+    refuse(
+        b"ply\nformat ascii 1.0\n\xe9lement vertex 3\nend_header\n",
+        MeshFormat::Ply,
+        "header line 3: the keyword holds a byte that is not UTF-8 text",
+    );
+    // 3DS object names are C strings in the exporter's code page.
+    let verts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    let one = tds(&verts, &[[0, 1, 2]], None);
+    let named = tds_named(&[b"\xc4\xe3\xba\xc3", b"\x83\x65\x83\x58"], &verts);
+    let m = parse_mesh(&named, MeshFormat::ThreeDs, "n.3ds").expect("loads");
+    assert_eq!(m.mesh.triangles.len(), 2);
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(m.warnings[0].contains("not UTF-8"), "{:?}", m.warnings);
+    let m = parse_mesh(&one, MeshFormat::ThreeDs, "one.3ds").expect("loads");
+    assert!(m.warnings.is_empty());
+}
+
+/// A 3DS file of one triangle object per name.
+fn tds_named(names: &[&[u8]], verts: &[[f32; 3]]) -> Vec<u8> {
+    fn chunk(id: u16, body: &[u8]) -> Vec<u8> {
+        let mut v = id.to_le_bytes().to_vec();
+        v.extend(((body.len() + 6) as u32).to_le_bytes());
+        v.extend_from_slice(body);
+        v
+    }
+    let mut ed = Vec::new();
+    for name in names {
+        let mut vb = (verts.len() as u16).to_le_bytes().to_vec();
+        vb.extend(verts.iter().flatten().flat_map(|c| c.to_le_bytes()));
+        let mut fb = 1u16.to_le_bytes().to_vec();
+        for i in [0u16, 1, 2, 0] {
+            fb.extend(i.to_le_bytes());
+        }
+        let mut tm = chunk(0x4110, &vb);
+        tm.extend(chunk(0x4120, &fb));
+        let mut ob = name.to_vec();
+        ob.push(0);
+        ob.extend(chunk(0x4100, &tm));
+        ed.extend(chunk(0x4000, &ob));
+    }
+    chunk(0x4D4D, &chunk(0x3D3D, &ed))
+}
+
+// ---- Issue 20: concave polygons -----------------------------------------------------------
+
+/// An OBJ file of the given polygons over the given 2-D corners (z = 0).
+fn obj_of(corners: &[(f64, f64)], faces: &[&[usize]]) -> String {
+    let mut s = String::new();
+    for (x, y) in corners {
+        s += &format!("v {x} {y} 0\n");
+    }
+    for f in faces {
+        s += "f";
+        for i in *f {
+            s += &format!(" {}", i + 1);
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// An L listed from (2,0), a corner that does not see (1,2); and a comb of three teeth, from
+/// whose corners none sees all the others.
+const L_CORNERS: &[(f64, f64)] = &[(2., 0.), (2., 1.), (1., 1.), (1., 2.), (0., 2.), (0., 0.)];
+const COMB_CORNERS: &[(f64, f64)] = &[
+    (0., 0.),
+    (5., 0.),
+    (5., 3.),
+    (4., 3.),
+    (4., 1.),
+    (3., 1.),
+    (3., 3.),
+    (2., 3.),
+    (2., 1.),
+    (1., 1.),
+    (1., 3.),
+    (0., 3.),
+];
+
+fn signed_area(m: &Mesh, t: &[u32; 3]) -> f64 {
+    let p = t.map(|i| m.positions[i as usize]);
+    (p[1] - p[0]).cross(p[2] - p[0]).z * 0.5
+}
+
+#[test]
+fn concave_polygons_are_ear_clipped_not_fanned() {
+    for (corners, area) in [(L_CORNERS, 3.0), (COMB_CORNERS, 11.0)] {
+        let all: Vec<usize> = (0..corners.len()).collect();
+        let text = obj_of(corners, &[&all]);
+        let l = parse_mesh(text.as_bytes(), MeshFormat::Obj, "poly.obj").expect("loads");
+        assert_eq!(l.mesh.triangles.len(), corners.len() - 2);
+        assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+        let mut sum = 0.0;
+        for t in &l.mesh.triangles {
+            let a = signed_area(&l.mesh, t);
+            assert!(a > 0.0, "triangle {t:?} is back-facing or empty");
+            sum += a;
+        }
+        assert!((sum - area).abs() < 1e-12, "area {sum}, not {area}");
+        // The same polygon as PLY gives the same triangles.
+        let mut ply = format!(
+            "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n",
+            corners.len()
+        );
+        for (x, y) in corners {
+            ply += &format!("{x} {y} 0\n");
+        }
+        ply += &format!("{}", corners.len());
+        for i in &all {
+            ply += &format!(" {i}");
+        }
+        ply += "\n";
+        let p = parse_mesh(ply.as_bytes(), MeshFormat::Ply, "poly.ply").expect("loads");
+        assert_eq!(p.mesh.triangles, l.mesh.triangles);
+        // Slightly non-planar (±2% of the size along z): still every triangle faces +z.
+        let bent: String = text
+            .lines()
+            .enumerate()
+            .map(|(i, line)| match line.strip_suffix(" 0") {
+                Some(v) => format!("{v} {}\n", if i % 2 == 0 { 0.05 } else { -0.05 }),
+                None => format!("{line}\n"),
+            })
+            .collect();
+        let b = parse_mesh(bent.as_bytes(), MeshFormat::Obj, "bent.obj").expect("loads");
+        assert_eq!(b.mesh.triangles, l.mesh.triangles);
+    }
+    // Convex polygons keep the fan from the first corner.
+    let l = parse_mesh(
+        obj_of(
+            &[(0., 0.), (2., 0.), (3., 1.), (2., 2.), (0., 2.)],
+            &[&[0, 1, 2, 3, 4]],
+        )
+        .as_bytes(),
+        MeshFormat::Obj,
+        "convex.obj",
+    )
+    .expect("loads");
+    assert_eq!(l.mesh.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 3, 4]]);
+    // A bow tie and a polygon folded onto a line load without panic, with one warning.
+    let l = parse_mesh(
+        obj_of(
+            &[(0., 0.), (1., 1.), (1., 0.), (0., 1.), (2., 0.), (3., 3.)],
+            &[&[0, 1, 2, 3, 4, 5], &[0, 4, 2, 1]],
+        )
+        .as_bytes(),
+        MeshFormat::Obj,
+        "bad.obj",
+    )
+    .expect("loads");
+    assert!(l.mesh.triangles.len() <= 6);
+    assert!(l.warnings.len() <= 1, "{:?}", l.warnings);
 }

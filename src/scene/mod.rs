@@ -11,6 +11,7 @@ pub mod mesh;
 pub mod normals;
 pub mod obj;
 pub mod ply;
+pub mod polygon;
 pub mod primitives;
 pub mod screen;
 pub mod tds;

@@ -2,7 +2,8 @@
 //!
 //! Hand-written rather than `tobj`, because tobj reports errors without line numbers, reads
 //! index 0 as "missing" instead of refusing it, and stores f32. Every object and group is merged
-//! into one mesh; polygons are fan-triangulated; a vertex of the output is one distinct
+//! into one mesh; polygons are triangulated by [`Triangulator`] (a fan where convex, ear clipping
+//! where concave); a vertex of the output is one distinct
 //! (position, normal) pair, so positions and normals share indices.
 
 use std::collections::{BTreeSet, HashMap, HashSet};
@@ -11,23 +12,13 @@ use glam::DVec3;
 
 use super::load::Parsed;
 use super::mesh::Mesh;
+use super::polygon::Triangulator;
 
 /// Marks a face corner without a normal reference.
 const NO_NORMAL: u32 = u32::MAX;
 
 /// Parses OBJ text; `mtl` returns the bytes of a material library by name, if it can be found.
 pub(crate) fn parse(bytes: &[u8], mtl: &dyn Fn(&str) -> Option<Vec<u8>>) -> Result<Parsed, String> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = 1 + bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
-        format!(
-            "line {line} is not UTF-8 text (invalid byte at offset {})",
-            e.valid_up_to()
-        )
-    })?;
-
     let mut file_pos: Vec<DVec3> = Vec::new();
     let mut file_nrm: Vec<DVec3> = Vec::new();
     let mut map: HashMap<(u32, u32), u32> = HashMap::new();
@@ -45,15 +36,38 @@ pub(crate) fn parse(bytes: &[u8], mtl: &dyn Fn(&str) -> Option<Vec<u8>>) -> Resu
     let mut used_mtl: Vec<(String, usize)> = Vec::new();
     let mut seen_mtl: HashSet<String> = HashSet::new();
     let mut corner: Vec<u32> = Vec::new();
+    let mut corner_pos: Vec<DVec3> = Vec::new();
+    let mut local: Vec<[usize; 3]> = Vec::new();
+    let mut tri = Triangulator::default();
 
-    for (ln, raw) in text.lines().enumerate() {
+    let mut lossy_line: Option<usize> = None;
+    let mut decoded = String::new();
+    for (ln, raw) in lines(bytes).enumerate() {
         let ln = ln + 1;
-        let line = match raw.find('#') {
+        // '#' (0x23) is never a trail byte of GBK or Shift-JIS, so a comment can be cut off
+        // before decoding: whatever bytes it holds, it is dropped unread.
+        let raw = match raw.iter().position(|&b| b == b'#') {
             Some(i) => &raw[..i],
             None => raw,
         };
+        let (line, lossy): (&str, bool) = match std::str::from_utf8(raw) {
+            Ok(t) => (t, false),
+            Err(_) => {
+                // A name in a locale's code page: keep it lossily; a keyword or number with
+                // such a byte fails to parse below, naming this line.
+                lossy_line.get_or_insert(ln);
+                decoded.clear();
+                decoded.push_str(&String::from_utf8_lossy(raw));
+                (&decoded, true)
+            }
+        };
         let mut words = line.split_whitespace();
         let Some(key) = words.next() else { continue };
+        if lossy && key.contains(char::REPLACEMENT_CHARACTER) {
+            return Err(format!(
+                "line {ln}: the statement keyword holds a byte that is not UTF-8 text"
+            ));
+        }
         match key {
             "v" | "vn" => {
                 let mut c = [0.0f64; 3];
@@ -63,7 +77,7 @@ pub(crate) fn parse(bytes: &[u8], mtl: &dyn Fn(&str) -> Option<Vec<u8>>) -> Resu
                     })?;
                     let x: f64 = w
                         .parse()
-                        .map_err(|_| format!("line {ln}: '{w}' is not a number"))?;
+                        .map_err(|_| format!("line {ln}: '{w}' is not a number{}", not_text(w)))?;
                     if !x.is_finite() {
                         return Err(format!("line {ln}: coordinate '{w}' is not finite"));
                     }
@@ -127,9 +141,18 @@ pub(crate) fn parse(bytes: &[u8], mtl: &dyn Fn(&str) -> Option<Vec<u8>>) -> Resu
                         "line {ln}: a face needs at least 3 vertices but has {refs}"
                     ));
                 }
-                for k in 1..corner.len() - 1 {
-                    triangles.push([corner[0], corner[k], corner[k + 1]]);
+                if corner.len() == 3 {
+                    triangles.push([corner[0], corner[1], corner[2]]);
                     smoothing.push(group);
+                } else {
+                    corner_pos.clear();
+                    corner_pos.extend(corner.iter().map(|&c| positions[c as usize]));
+                    local.clear();
+                    tri.triangulate(&corner_pos, &mut local);
+                    for t in &local {
+                        triangles.push(t.map(|k| corner[k]));
+                        smoothing.push(group);
+                    }
                 }
             }
             "s" => {
@@ -166,6 +189,12 @@ pub(crate) fn parse(bytes: &[u8], mtl: &dyn Fn(&str) -> Option<Vec<u8>>) -> Resu
     }
 
     let mut warnings = Vec::new();
+    if let Some(ln) = lossy_line {
+        warnings.push(format!(
+            "line {ln} (and maybe others) holds names that are not UTF-8 (a Latin-1, GBK, Shift-JIS or Windows-1252 exporter?); they were kept with replacement characters"
+        ));
+    }
+    warnings.extend(tri.warning());
     material_warnings(&libs, &used_mtl, mtl, &mut warnings);
     if !ignored.is_empty() {
         let list: Vec<&str> = ignored.iter().map(String::as_str).take(10).collect();
@@ -205,6 +234,22 @@ pub(crate) fn parse(bytes: &[u8], mtl: &dyn Fn(&str) -> Option<Vec<u8>>) -> Resu
     Ok(Parsed { mesh, warnings })
 }
 
+/// The lines of `bytes`, split at `\n` with a trailing `\r` removed, as `str::lines` does.
+fn lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+    let body = bytes.strip_suffix(b"\n").unwrap_or(bytes);
+    body.split(|&b| b == b'\n')
+        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
+}
+
+/// Explains a replacement character in a word that had to be a number.
+fn not_text(w: &str) -> &'static str {
+    if w.contains(char::REPLACEMENT_CHARACTER) {
+        " (it holds a byte that is not UTF-8 text)"
+    } else {
+        ""
+    }
+}
+
 /// Turns a 1-based (or negative, relative) OBJ index into a 0-based one, checking its range.
 fn resolve(s: &str, defined: usize, (what, whats): (&str, &str), ln: usize) -> Result<u32, String> {
     if s.is_empty() {
@@ -212,7 +257,12 @@ fn resolve(s: &str, defined: usize, (what, whats): (&str, &str), ln: usize) -> R
     }
     let i: i64 = s
         .parse()
-        .map_err(|_| format!("line {ln}: face {what} index '{s}' is not an integer"))?;
+        .map_err(|_| {
+            format!(
+                "line {ln}: face {what} index '{s}' is not an integer{}",
+                not_text(s)
+            )
+        })?;
     let abs = if i == 0 {
         return Err(format!(
             "line {ln}: face {what} index 0 is invalid (OBJ indices start at 1)"

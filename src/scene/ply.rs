@@ -9,6 +9,7 @@ use glam::DVec3;
 
 use super::load::Parsed;
 use super::mesh::Mesh;
+use super::polygon::Triangulator;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Scalar {
@@ -91,10 +92,23 @@ enum Encoding {
     Big,
 }
 
+/// Whitespace-separated words of ascii PLY data, as bytes: only numbers may stand there, so a
+/// byte that is not ASCII is a parse error of the word it is in, not of the whole file.
+type Tokens<'a> = std::iter::Filter<
+    std::slice::Split<'a, u8, fn(&u8) -> bool>,
+    fn(&&'a [u8]) -> bool,
+>;
+
+fn tokens(data: &[u8]) -> Tokens<'_> {
+    let sep: fn(&u8) -> bool = u8::is_ascii_whitespace;
+    let keep: fn(&&[u8]) -> bool = |t| !t.is_empty();
+    data.split(sep).filter(keep)
+}
+
 /// Source of property values: whitespace-separated tokens, or raw bytes of one byte order.
 enum Body<'a> {
     Ascii {
-        tokens: std::str::SplitAsciiWhitespace<'a>,
+        tokens: Tokens<'a>,
         left: u64,
     },
     Binary {
@@ -120,6 +134,13 @@ impl Body<'_> {
                     .next()
                     .ok_or_else(|| format!("the file ends early, in {}", what()))?;
                 *left = left.saturating_sub(t.len() as u64 + 1);
+                let Ok(t) = std::str::from_utf8(t) else {
+                    return Err(format!(
+                        "'{}' in {} is not a number (it holds a byte that is not ASCII)",
+                        clip(&String::from_utf8_lossy(t)),
+                        what()
+                    ));
+                };
                 if s.is_float() {
                     let v: f64 = t
                         .parse()
@@ -179,19 +200,11 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
     let (encoding, elements, body_start) = parse_header(bytes, &mut warnings)?;
     let body = &bytes[body_start..];
     let mut body = match encoding {
-        Encoding::Ascii => {
-            let text = std::str::from_utf8(body).map_err(|e| {
-                format!(
-                    "the ascii data is not UTF-8 text (invalid byte at offset {})",
-                    body_start + e.valid_up_to()
-                )
-            })?;
-            // Each token is at least one character plus a separator (the last may lack it).
-            Body::Ascii {
-                tokens: text.split_ascii_whitespace(),
-                left: text.len() as u64 + 1,
-            }
-        }
+        Encoding::Ascii => Body::Ascii {
+            // Each token is at least one byte plus a separator (the last may lack it).
+            tokens: tokens(body),
+            left: body.len() as u64 + 1,
+        },
         Encoding::Little => Body::Binary {
             data: body,
             pos: 0,
@@ -225,6 +238,9 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
     let mut has_normals = false;
     let mut short_faces = 0u64;
     let mut list_buf: Vec<u32> = Vec::new();
+    // (triangles before it, first corner in `corners`, corner count) of each polygon.
+    let mut polygons: Vec<(usize, usize, usize)> = Vec::new();
+    let mut corners: Vec<u32> = Vec::new();
 
     for el in &elements {
         if el.count == 0 {
@@ -323,8 +339,13 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
                             short_faces += 1;
                             continue;
                         }
-                        for k in 1..list_buf.len() - 1 {
-                            triangles.push([list_buf[0], list_buf[k], list_buf[k + 1]]);
+                        if list_buf.len() == 3 {
+                            triangles.push([list_buf[0], list_buf[1], list_buf[2]]);
+                        } else {
+                            // Polygons are triangulated once every position is known (the
+                            // face element may come before the vertex element).
+                            polygons.push((triangles.len(), corners.len(), list_buf.len()));
+                            corners.extend_from_slice(&list_buf);
                         }
                     }
                 }
@@ -338,6 +359,15 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
                 }
             }
         }
+    }
+    if positions.len() as u64 != vcount {
+        return Err(format!(
+            "the header claims {vcount} vertices but {} were read",
+            positions.len()
+        ));
+    }
+    if !polygons.is_empty() {
+        triangles = insert_polygons(&triangles, &polygons, &corners, &positions, &mut warnings);
     }
     if short_faces > 0 {
         warnings.push(format!(
@@ -358,6 +388,34 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
         smoothing: None,
     };
     Ok(Parsed { mesh, warnings })
+}
+
+/// Merges the triangulated polygons into the triangles, each at its place in face order.
+fn insert_polygons(
+    triangles: &[[u32; 3]],
+    polygons: &[(usize, usize, usize)],
+    corners: &[u32],
+    positions: &[DVec3],
+    warnings: &mut Vec<String>,
+) -> Vec<[u32; 3]> {
+    let mut tri = Triangulator::default();
+    let mut out = Vec::with_capacity(triangles.len() + corners.len());
+    let mut pos = Vec::new();
+    let mut local = Vec::new();
+    let mut done = 0usize;
+    for &(before, first, n) in polygons {
+        out.extend_from_slice(&triangles[done..before]);
+        done = before;
+        let c = &corners[first..first + n];
+        pos.clear();
+        pos.extend(c.iter().map(|&v| positions[v as usize]));
+        local.clear();
+        tri.triangulate(&pos, &mut local);
+        out.extend(local.iter().map(|t| t.map(|k| c[k])));
+    }
+    out.extend_from_slice(&triangles[done..]);
+    warnings.extend(tri.warning());
+    out
 }
 
 fn read_prop(body: &mut Body, kind: Kind, what: &dyn Fn() -> String) -> Result<f64, String> {
@@ -396,6 +454,7 @@ fn parse_header(
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
     let mut ln = 0usize;
+    let mut lossy_line: Option<usize> = None;
     loop {
         let end = bytes[pos..]
             .iter()
@@ -409,11 +468,25 @@ fn parse_header(
         if ln == 1 {
             continue;
         }
-        let Ok(line) = std::str::from_utf8(raw) else {
-            if raw.starts_with(b"comment") || raw.starts_with(b"obj_info") {
-                continue;
+        let decoded;
+        let line = match std::str::from_utf8(raw) {
+            Ok(t) => t,
+            Err(_) => {
+                if raw.starts_with(b"comment") || raw.starts_with(b"obj_info") {
+                    continue;
+                }
+                // An element or property name in a locale's code page: kept lossily; a
+                // keyword or count with such a byte is refused below, naming the line.
+                lossy_line.get_or_insert(ln);
+                decoded = String::from_utf8_lossy(raw).into_owned();
+                let key = decoded.split_whitespace().next().unwrap_or("");
+                if key.contains(char::REPLACEMENT_CHARACTER) {
+                    return Err(format!(
+                        "header line {ln}: the keyword holds a byte that is not UTF-8 text"
+                    ));
+                }
+                &decoded
             }
-            return Err(format!("header line {ln} is not UTF-8 text"));
         };
         let mut w = line.split_whitespace();
         match w.next() {
@@ -487,5 +560,10 @@ fn parse_header(
         }
     }
     let encoding = encoding.ok_or("the header has no format line")?;
+    if let Some(ln) = lossy_line {
+        warnings.push(format!(
+            "header line {ln} (and maybe others) holds names that are not UTF-8; they were kept with replacement characters"
+        ));
+    }
     Ok((encoding, elements, pos))
 }

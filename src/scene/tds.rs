@@ -95,6 +95,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
     };
     let mut warnings = Vec::new();
     let mut parts: Vec<(String, Part)> = Vec::new();
+    let mut lossy_name: Option<usize> = None;
     for ed in chunks(main.data, main.offset + 6, "main chunk")? {
         if ed.id != EDITOR {
             continue;
@@ -107,7 +108,12 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
                 "the object chunk at offset {} has an unterminated name",
                 ob.offset
             ))?;
-            let name = String::from_utf8_lossy(&ob.data[..nul]).into_owned();
+            // Names are C strings in the exporter's code page (Latin-1, GBK, Shift-JIS...).
+            let raw_name = &ob.data[..nul];
+            if std::str::from_utf8(raw_name).is_err() && lossy_name.is_none() {
+                lossy_name = Some(ob.offset);
+            }
+            let name = String::from_utf8_lossy(raw_name).into_owned();
             let body = &ob.data[nul + 1..];
             for tm in chunks(body, ob.offset + 7 + nul, "object chunk")? {
                 if tm.id == TRIMESH {
@@ -118,6 +124,11 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Parsed, String> {
         }
     }
 
+    if let Some(off) = lossy_name {
+        warnings.push(format!(
+            "the name of the object at offset {off} (and maybe others) is not UTF-8; it was kept with replacement characters"
+        ));
+    }
     let total_v: usize = parts.iter().map(|(_, p)| p.vertices.len()).sum();
     let total_f: usize = parts.iter().map(|(_, p)| p.faces.len()).sum();
     let n_parts = parts.len();
