@@ -4,8 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
+use shadesim::scene::file::resolve;
 use shadesim::scene::load::{load_mesh, parse_mesh, LoadError, MeshFormat};
 use shadesim::scene::normals::{compute_normals, sanitize_normals, NormalWeighting};
+use shadesim::scene::screen::{project, ProjectConfig};
 use shadesim::scene::Mesh;
 
 fn models() -> PathBuf {
@@ -528,7 +530,11 @@ fn ply_and_3ds_names_in_other_encodings_load() {
     let l = parse_mesh(&h, MeshFormat::Ply, "n.ply").expect("loads");
     assert_eq!(l.mesh.triangles, vec![[0, 1, 2]]);
     assert_eq!(l.warnings.len(), 1, "{:?}", l.warnings);
-    assert!(l.warnings[0].starts_with("header line 10 "), "{:?}", l.warnings);
+    assert!(
+        l.warnings[0].starts_with("header line 10 "),
+        "{:?}",
+        l.warnings
+    );
     refuse(
         b"ply\nformat ascii 1.0\nelement vertex 3\xb3\nend_header\n",
         MeshFormat::Ply,
@@ -685,4 +691,97 @@ fn concave_polygons_are_ear_clipped_not_fanned() {
     .expect("loads");
     assert!(l.mesh.triangles.len() <= 6);
     assert!(l.warnings.len() <= 1, "{:?}", l.warnings);
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shadesim-loaders-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// Renders `obj` with the reference model, flat, Gouraud and Phong, through a camera looking
+/// straight at z = 0 and through the automatic one; returns the images and asserts that no
+/// triangle was culled as back-facing.
+fn render_obj(dir: &Path, file: &str, obj: &str) -> Vec<Vec<[u8; 3]>> {
+    use shadesim::hw::Functional;
+    use shadesim::raster::reference;
+    use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
+    std::fs::write(dir.join(file), obj).expect("write obj");
+    let json = dir.join(format!("{file}.json"));
+    std::fs::write(
+        &json,
+        format!(
+            r#"{{"object": {{"mesh": "{file}"}}, "resolution": [96, 64],
+                "camera": {{"eye": [2.5, 1.5, 10], "target": [2.5, 1.5, 0], "up": [0, 1, 0],
+                            "projection": {{"type": "orthographic", "half_height": 1.75}}}}}}"#
+        ),
+    )
+    .expect("write json");
+    let f = Functional::default();
+    let mut images = Vec::new();
+    for spec in [json, dir.join(file)] {
+        let (s, _) = resolve(&spec.to_string_lossy()).unwrap_or_else(|e| panic!("{e}"));
+        let sm = project(
+            &s,
+            &ProjectConfig {
+                subpixel_bits: f.subpixel_bits,
+                guard_band_px: f.guard_band_px,
+            },
+        );
+        assert_eq!(sm.cull.backface, 0, "{file}: a triangle faces away");
+        for method in [Method::Flat, Method::Gouraud, Method::Phong] {
+            let cfg = ShadeConfig {
+                method,
+                normalize: Normalize::Exact,
+                classifier: ClassifierKind::Thesis,
+            };
+            let r = reference::render(&s, &sm, &f, &cfg).expect("renders");
+            images.push(r.image.pixels);
+        }
+    }
+    images
+}
+
+#[test]
+fn concave_polygons_render_as_their_convex_pieces() {
+    let dir = scratch("concave");
+    // (corners, the polygon split by hand into convex pieces)
+    let cases: [(&str, &[(f64, f64)], &[&[usize]]); 2] = [
+        ("l", L_CORNERS, &[&[5, 0, 1, 2], &[5, 2, 3, 4]]),
+        (
+            "comb",
+            COMB_CORNERS,
+            &[
+                &[0, 9, 10, 11],
+                &[0, 1, 4, 5, 8, 9],
+                &[8, 5, 6, 7],
+                &[1, 2, 3, 4],
+            ],
+        ),
+    ];
+    for (name, corners, pieces) in cases {
+        let all: Vec<usize> = (0..corners.len()).collect();
+        let whole = render_obj(&dir, &format!("{name}.obj"), &obj_of(corners, &[&all]));
+        let split = render_obj(&dir, &format!("{name}_split.obj"), &obj_of(corners, pieces));
+        let lit = whole[1].iter().filter(|c| **c != [0, 0, 0]).count();
+        assert!(lit > 500, "{name}: only {lit} pixels lit");
+        for (k, (a, b)) in whole.iter().zip(&split).enumerate() {
+            let diff = a.iter().zip(b).filter(|(x, y)| x != y).count();
+            assert_eq!(
+                diff, 0,
+                "{name}: image {k} differs from the hand split in {diff} pixels"
+            );
+        }
+        // The fan from the first corner, the old triangulation, does differ.
+        let fan: Vec<Vec<usize>> = (1..corners.len() - 1).map(|k| vec![0, k, k + 1]).collect();
+        let fan: Vec<&[usize]> = fan.iter().map(Vec::as_slice).collect();
+        std::fs::write(dir.join(format!("{name}_fan.obj")), obj_of(corners, &fan)).expect("w");
+        let (s, _) = resolve(&dir.join(format!("{name}_fan.obj")).to_string_lossy()).expect("fan");
+        let sm = project(&s, &ProjectConfig::default());
+        assert!(
+            sm.cull.backface > 0,
+            "{name}: the fan should have a back-facing triangle"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

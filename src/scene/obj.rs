@@ -255,14 +255,12 @@ fn resolve(s: &str, defined: usize, (what, whats): (&str, &str), ln: usize) -> R
     if s.is_empty() {
         return Err(format!("line {ln}: a face vertex has no {what} index"));
     }
-    let i: i64 = s
-        .parse()
-        .map_err(|_| {
-            format!(
-                "line {ln}: face {what} index '{s}' is not an integer{}",
-                not_text(s)
-            )
-        })?;
+    let i: i64 = s.parse().map_err(|_| {
+        format!(
+            "line {ln}: face {what} index '{s}' is not an integer{}",
+            not_text(s)
+        )
+    })?;
     let abs = if i == 0 {
         return Err(format!(
             "line {ln}: face {what} index 0 is invalid (OBJ indices start at 1)"

@@ -94,10 +94,8 @@ enum Encoding {
 
 /// Whitespace-separated words of ascii PLY data, as bytes: only numbers may stand there, so a
 /// byte that is not ASCII is a parse error of the word it is in, not of the whole file.
-type Tokens<'a> = std::iter::Filter<
-    std::slice::Split<'a, u8, fn(&u8) -> bool>,
-    fn(&&'a [u8]) -> bool,
->;
+type Tokens<'a> =
+    std::iter::Filter<std::slice::Split<'a, u8, fn(&u8) -> bool>, fn(&&'a [u8]) -> bool>;
 
 fn tokens(data: &[u8]) -> Tokens<'_> {
     let sep: fn(&u8) -> bool = u8::is_ascii_whitespace;

@@ -107,8 +107,10 @@ impl Triangulator {
         let u = helper.cross(w).normalize();
         let v = w.cross(u);
         self.pts.clear();
-        self.pts
-            .extend(p.iter().map(|q| DVec2::new((*q - p[0]).dot(u), (*q - p[0]).dot(v))));
+        self.pts.extend(
+            p.iter()
+                .map(|q| DVec2::new((*q - p[0]).dot(u), (*q - p[0]).dot(v))),
+        );
         let pts = &self.pts;
 
         // Convex (every turn left or straight, and once around): the fan is correct.
@@ -288,7 +290,13 @@ mod tests {
             poly(&[(0., 0.), (1., 1.), (1., 0.), (0., 1.)]),
             poly(&[(0., 0.), (2., 0.), (1., 0.), (3., 0.), (0., 1.), (1., -1.)]),
             poly(&[(0., 0.), (1., 0.), (2., 0.), (3., 0.)]),
-            poly(&[(0., 0.), (1e300, 0.), (-1e300, 1e300), (0., -1e300), (5., 5.)]),
+            poly(&[
+                (0., 0.),
+                (1e300, 0.),
+                (-1e300, 1e300),
+                (0., -1e300),
+                (5., 5.),
+            ]),
         ] {
             let mut out = Vec::new();
             Triangulator::default().triangulate(&p, &mut out);
