@@ -597,3 +597,216 @@ fn mesh_files_resolve_with_the_default_look() {
     let e = err_of(resolve(&model("invalid/../nonexistent.obj")));
     assert!(e.contains("nonexistent.obj"), "{e}");
 }
+
+// ---- Issue 20: up axes and normals against the winding ------------------------------------
+
+/// A box of the given size with a corner at the origin: 8 corners (index x + 2y + 4z) and six
+/// outward quads, counter-clockwise seen from outside, with their outward normals.
+const BOX_QUADS: [([usize; 4], [f64; 3]); 6] = [
+    ([0, 4, 6, 2], [-1.0, 0.0, 0.0]),
+    ([1, 3, 7, 5], [1.0, 0.0, 0.0]),
+    ([0, 1, 5, 4], [0.0, -1.0, 0.0]),
+    ([2, 6, 7, 3], [0.0, 1.0, 0.0]),
+    ([0, 2, 3, 1], [0.0, 0.0, -1.0]),
+    ([4, 5, 7, 6], [0.0, 0.0, 1.0]),
+];
+
+fn box_corners(size: [f64; 3]) -> Vec<[f64; 3]> {
+    (0..8)
+        .map(|i| {
+            let b = |k: usize| ((i >> k) & 1) as f64;
+            [b(0) * size[0], b(1) * size[1], b(2) * size[2]]
+        })
+        .collect()
+}
+
+/// The box as OBJ text; with `normal_sign` ±1, one `vn` per face (−1: pointing inward).
+fn box_obj(size: [f64; 3], normal_sign: Option<f64>) -> String {
+    let mut s = String::from("# a box\n");
+    for c in box_corners(size) {
+        s += &format!("v {} {} {}\n", c[0], c[1], c[2]);
+    }
+    for (f, (q, n)) in BOX_QUADS.iter().enumerate() {
+        match normal_sign {
+            Some(k) => {
+                s += &format!("vn {} {} {}\n", k * n[0], k * n[1], k * n[2]);
+                s += "f";
+                for i in q {
+                    s += &format!(" {}//{}", i + 1, f + 1);
+                }
+                s += "\n";
+            }
+            None => s += &format!("f {} {} {} {}\n", q[0] + 1, q[1] + 1, q[2] + 1, q[3] + 1),
+        }
+    }
+    s
+}
+
+/// The box as a 3DS file (one object, triangles, no smoothing groups).
+fn box_3ds(size: [f64; 3]) -> Vec<u8> {
+    fn chunk(id: u16, body: &[u8]) -> Vec<u8> {
+        let mut v = id.to_le_bytes().to_vec();
+        v.extend(((body.len() + 6) as u32).to_le_bytes());
+        v.extend_from_slice(body);
+        v
+    }
+    let mut vb = 8u16.to_le_bytes().to_vec();
+    for c in box_corners(size) {
+        vb.extend(c.iter().flat_map(|x| (*x as f32).to_le_bytes()));
+    }
+    let mut fb = 12u16.to_le_bytes().to_vec();
+    for (q, _) in BOX_QUADS {
+        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            for i in t {
+                fb.extend((i as u16).to_le_bytes());
+            }
+            fb.extend(0u16.to_le_bytes());
+        }
+    }
+    let mut tm = chunk(0x4110, &vb);
+    tm.extend(chunk(0x4120, &fb));
+    let mut ob = b"tall\0".to_vec();
+    ob.extend(chunk(0x4100, &tm));
+    chunk(0x4D4D, &chunk(0x3D3D, &chunk(0x4000, &ob)))
+}
+
+/// Renders a scene (reference model, Gouraud, 128×128); returns the image and the lit
+/// pixels' bounding box as (width, height).
+fn render_lit(spec: &str) -> (Vec<[u8; 3]>, (usize, usize), Scene) {
+    use shadesim::hw::Functional;
+    use shadesim::raster::reference;
+    use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
+    let (mut s, _) = resolve(spec).unwrap_or_else(|e| panic!("{e}"));
+    s.width = 128;
+    s.height = 128;
+    let f = Functional::default();
+    let sm = project(
+        &s,
+        &ProjectConfig {
+            subpixel_bits: f.subpixel_bits,
+            guard_band_px: f.guard_band_px,
+        },
+    );
+    let cfg = ShadeConfig {
+        method: Method::Gouraud,
+        normalize: Normalize::Exact,
+        classifier: ClassifierKind::Thesis,
+    };
+    let img = reference::render(&s, &sm, &f, &cfg).expect("renders").image;
+    let (mut x0, mut x1, mut y0, mut y1) = (usize::MAX, 0, usize::MAX, 0);
+    for (i, c) in img.pixels.iter().enumerate() {
+        if *c != s.background {
+            let (x, y) = (i % 128, i / 128);
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+    }
+    assert!(x1 >= x0, "{spec}: nothing lit");
+    (img.pixels, (x1 - x0 + 1, y1 - y0 + 1), s)
+}
+
+#[test]
+fn automatic_camera_keeps_each_formats_up_axis_up() {
+    let d = tmp_dir("up");
+    // A tall box along +z in a 3DS file (z-up) stands upright.
+    std::fs::write(d.join("tall.3ds"), box_3ds([1.0, 1.0, 4.0])).expect("write");
+    let (_, (w, h), s) = render_lit(&d.join("tall.3ds").to_string_lossy());
+    assert_eq!(s.camera.up, DVec3::Z);
+    assert!(h as f64 > 1.5 * w as f64, "3DS box {w}×{h} is not upright");
+    // The same along +y in OBJ and PLY-like y-up: upright too.
+    let tall_y = write(&d, "tall_y.obj", &box_obj([1.0, 4.0, 1.0], None));
+    let (_, (w, h), s) = render_lit(&tall_y);
+    assert_eq!(s.camera.up, DVec3::Y);
+    assert!(h as f64 > 1.5 * w as f64, "OBJ box {w}×{h} is not upright");
+    // A scene file overrides the format's convention with `object.up_axis`...
+    write(&d, "tall_z.obj", &box_obj([1.0, 1.0, 4.0], None));
+    let z = write(
+        &d,
+        "z.json",
+        r#"{"object": {"mesh": "tall_z.obj", "up_axis": "z"}}"#,
+    );
+    let (_, (w, h), s) = render_lit(&z);
+    assert_eq!(s.camera.up, DVec3::Z);
+    assert!(
+        h as f64 > 1.5 * w as f64,
+        "z-up OBJ box {w}×{h} is not upright"
+    );
+    // ... and is then the same view as the 3DS file.
+    let (a, _, _) = render_lit(&z);
+    let (b, _, _) = render_lit(&d.join("tall.3ds").to_string_lossy());
+    assert_eq!(a, b, "a z-up OBJ and the 3DS file of the same box differ");
+    // A 3DS model read as y-up lies on its side: wider than tall.
+    let y = write(
+        &d,
+        "y.json",
+        r#"{"object": {"mesh": "tall.3ds", "up_axis": "y"}}"#,
+    );
+    let (_, (w, h), s) = render_lit(&y);
+    assert_eq!(s.camera.up, DVec3::Y);
+    assert!((h as f64) < 1.2 * w as f64, "3DS box read y-up is {w}×{h}");
+    // `camera.up` still wins over both.
+    let up = write(
+        &d,
+        "up.json",
+        r#"{"object": {"mesh": "tall.3ds"}, "camera": {"up": [1, 0, 0]}}"#,
+    );
+    assert_eq!(resolve(&up).expect("up").0.camera.up, DVec3::X);
+    let e = err_of(resolve(&write(
+        &d,
+        "bad.json",
+        r#"{"object": {"mesh": "tall.3ds", "up_axis": "x"}}"#,
+    )));
+    assert!(
+        e.contains("bad.json") && e.contains("expected `y` or `z`"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn normals_against_the_winding_are_flipped_with_a_warning() {
+    let d = tmp_dir("flip");
+    let outward = write(&d, "out.obj", &box_obj([1.0, 2.0, 1.5], Some(1.0)));
+    let inward = write(&d, "in.obj", &box_obj([1.0, 2.0, 1.5], Some(-1.0)));
+    let (good, _, _) = render_lit(&outward);
+    let (flipped, _, s) = render_lit(&inward);
+    let lit = flipped.iter().filter(|c| **c != [0, 0, 0]).count();
+    assert!(lit > 1000, "only {lit} lit pixels");
+    assert_eq!(
+        flipped, good,
+        "inward normals are not shown as outward ones"
+    );
+    for (p, n) in s.mesh.positions.iter().zip(s.mesh.normals.iter().flatten()) {
+        assert!(
+            n.dot(*p - DVec3::new(0.5, 1.0, 0.75)) > 0.0,
+            "{n:?} at {p:?}"
+        );
+    }
+    let (_, w) = resolve(&inward).expect("loads");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("24 of 24 file normals pointed away from the front side")),
+        "{w:?}"
+    );
+    let (_, w) = resolve(&outward).expect("loads");
+    assert!(w.is_empty(), "{w:?}");
+    // Without the flip the box is dark: diffuse light needs N·L > 0, and only stray
+    // specular (N·H > 0 on faces seen at a grazing angle) is left.
+    let (mut s, _) = resolve(&inward).expect("loads");
+    (s.width, s.height) = (128, 128);
+    for n in s.mesh.normals.iter_mut().flatten() {
+        *n = -*n;
+    }
+    let sm = project(&s, &ProjectConfig::default());
+    let f = shadesim::hw::Functional::default();
+    let cfg = shadesim::shade::ShadeConfig {
+        method: shadesim::shade::Method::Gouraud,
+        ..Default::default()
+    };
+    let img = shadesim::raster::reference::render(&s, &sm, &f, &cfg)
+        .expect("renders")
+        .image;
+    let energy = |p: &[[u8; 3]]| p.iter().flatten().map(|&c| u64::from(c)).sum::<u64>();
+    let (dark, bright) = (energy(&img.pixels), energy(&good));
+    assert!(dark * 4 < bright, "unflipped {dark}, flipped {bright}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -6,7 +6,7 @@ use super::load::{self, LoadError};
 use super::normals::{self, NormalWeighting};
 use super::primitives::Primitive;
 use super::teapot;
-use super::{Camera, Material, Mesh, Projection, Scene, SpecularModel};
+use super::{Camera, Material, Mesh, Projection, Scene, SpecularModel, UpAxis};
 use glam::DVec3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -72,6 +72,7 @@ struct ObjectSpec {
     mesh: Option<String>,
     normals: Option<NormalsSpec>,
     crease_deg: Option<f64>,
+    up_axis: Option<UpAxis>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -141,9 +142,10 @@ pub struct CameraSpec {
     pub eye: Option<[f64; 3]>,
     /// Point looked at; default: the centre of the object's bounding box.
     pub target: Option<[f64; 3]>,
-    /// Up vector; default +y.
+    /// Up vector; default the scene's up axis (+y, or +z for a z-up model).
     pub up: Option<[f64; 3]>,
-    /// From the target towards the eye when `eye` is absent; default [`DEFAULT_VIEW_DIR`].
+    /// From the target towards the eye when `eye` is absent; default [`DEFAULT_VIEW_DIR`]
+    /// (turned by [`UpAxis::from_y_up`] for a z-up model).
     pub direction: Option<[f64; 3]>,
     /// Projection; default perspective with a 30° vertical field of view.
     pub projection: Option<ProjectionSpec>,
@@ -211,6 +213,7 @@ pub fn bounding_sphere(mesh: &Mesh) -> (DVec3, f64) {
 pub fn frame_camera(
     mesh: &Mesh,
     spec: &CameraSpec,
+    up_axis: UpAxis,
     width: u32,
     height: u32,
 ) -> Result<Camera, String> {
@@ -222,7 +225,7 @@ pub fn frame_camera(
     };
     let up = match spec.up {
         Some(u) => finite3("camera.up", u)?,
-        None => DVec3::Y,
+        None => up_axis.vector(),
     };
     if unit(up) == DVec3::ZERO {
         return Err("field `camera.up` must not be the zero vector".into());
@@ -246,10 +249,11 @@ pub fn frame_camera(
     let eye = match spec.eye {
         Some(e) => finite3("camera.eye", e)?,
         None => {
-            let d = unit(finite3(
-                "camera.direction",
-                spec.direction.unwrap_or(DEFAULT_VIEW_DIR),
-            )?);
+            let d = match spec.direction {
+                Some(d) => finite3("camera.direction", d)?,
+                None => up_axis.from_y_up(DVec3::from_array(DEFAULT_VIEW_DIR)),
+            };
+            let d = unit(d);
             if d == DVec3::ZERO {
                 return Err("field `camera.direction` must not be the zero vector".into());
             }
@@ -386,6 +390,8 @@ pub struct Look {
     pub resolution: [u32; 2],
     /// Background colour.
     pub background: [u8; 3],
+    /// Which world axis the automatic camera keeps up.
+    pub up_axis: UpAxis,
 }
 
 impl Default for Look {
@@ -398,6 +404,7 @@ impl Default for Look {
             ii: builtin::DEFAULT_II,
             resolution: [builtin::DEFAULT_SIDE, builtin::DEFAULT_SIDE],
             background: builtin::DEFAULT_BACKGROUND,
+            up_axis: UpAxis::Y,
         }
     }
 }
@@ -452,7 +459,7 @@ pub fn assemble(name: &str, mut mesh: Mesh, look: &Look) -> Result<Scene, String
         mesh = normals::compute_normals(&mesh, NormalWeighting::Angle, DEFAULT_CREASE_DEG);
     }
     let [w, h] = look.resolution;
-    let camera = frame_camera(&mesh, &look.camera, w, h)?;
+    let camera = frame_camera(&mesh, &look.camera, look.up_axis, w, h)?;
     Ok(Scene {
         name: name.to_string(),
         mesh,
@@ -517,7 +524,7 @@ fn load_object_mesh(
     crease: f64,
     level: Option<u32>,
     warnings: &mut Vec<String>,
-) -> Result<Mesh, SceneError> {
+) -> Result<(Mesh, UpAxis), SceneError> {
     if ext_of(path) == "bpt" {
         let text = read_text(path, "patch file")?;
         let patches = teapot::parse_bpt(&text).map_err(|e| invalid(path, e))?;
@@ -531,13 +538,26 @@ fn load_object_mesh(
                 ),
             ));
         }
-        return Ok(teapot::tessellate_patches(&patches, l));
+        // The patches are turned to y-up as they are read.
+        return Ok((teapot::tessellate_patches(&patches, l), UpAxis::Y));
     }
     let loaded = load::load_mesh(path)?;
     warnings.extend(loaded.warnings);
+    let up = loaded.up;
     let mut mesh = loaded.mesh;
     mesh = match mode {
-        NormalsSpec::File if mesh.normals.is_some() => mesh,
+        NormalsSpec::File if mesh.normals.is_some() => {
+            // Only f64 normals change here: the fixed-point path sees ordinary unit normals.
+            let flipped = normals::orient_normals_to_winding(&mut mesh);
+            if flipped > 0 {
+                warnings.push(format!(
+                    "{}: {flipped} of {} file normals pointed away from the front side of their faces (against the winding) and were flipped toward it",
+                    path.display(),
+                    mesh.positions.len()
+                ));
+            }
+            mesh
+        }
         NormalsSpec::File => {
             warnings.push(format!(
                 "{}: the file has no normals; computed angle-weighted normals (crease {crease}°)",
@@ -549,14 +569,16 @@ fn load_object_mesh(
         NormalsSpec::Area => normals::compute_normals(&mesh, NormalWeighting::Area, crease),
     };
     normals::sanitize_normals(&mut mesh);
-    Ok(mesh)
+    Ok((mesh, up))
 }
 
+/// Builds the object of a scene file and says which axis is up: `object.up_axis` if given,
+/// else the convention of the mesh's format (y for primitives).
 fn build_object(
     path: &Path,
     obj: &ObjectSpec,
     warnings: &mut Vec<String>,
-) -> Result<Mesh, SceneError> {
+) -> Result<(Mesh, UpAxis), SceneError> {
     match (&obj.primitive, &obj.mesh) {
         (Some(_), Some(_)) => Err(invalid(
             path,
@@ -581,7 +603,7 @@ fn build_object(
                     ),
                 ));
             }
-            Ok(p.generate(level))
+            Ok((p.generate(level), obj.up_axis.unwrap_or_default()))
         }
         (None, Some(m)) => {
             let is_bpt = ext_of(Path::new(m)) == "bpt";
@@ -600,13 +622,14 @@ fn build_object(
             }
             let base = path.parent().unwrap_or(Path::new(""));
             let mesh_path = base.join(m);
-            load_object_mesh(
+            let (mesh, up) = load_object_mesh(
                 &mesh_path,
                 obj.normals.unwrap_or(NormalsSpec::File),
                 crease,
                 obj.level,
                 warnings,
-            )
+            )?;
+            Ok((mesh, obj.up_axis.unwrap_or(up)))
         }
     }
 }
@@ -657,7 +680,8 @@ pub fn load_scene_file(path: &Path) -> Result<(Scene, Vec<String>), SceneError> 
     }
     // Check the cheap parameters before building a possibly large object.
     validate_look(&look).map_err(|e| invalid(path, e))?;
-    let mut mesh = build_object(path, &file.object, &mut warnings)?;
+    let (mut mesh, up) = build_object(path, &file.object, &mut warnings)?;
+    look.up_axis = up;
     apply_transform(&mut mesh, &file.transform).map_err(|e| invalid(path, e))?;
     let name = file.name.unwrap_or_else(|| stem(path));
     let scene = assemble(&name, mesh, &look).map_err(|e| invalid(path, e))?;
@@ -674,14 +698,18 @@ fn stem(path: &Path) -> String {
 /// material.
 pub fn load_mesh_scene(path: &Path) -> Result<(Scene, Vec<String>), SceneError> {
     let mut warnings = Vec::new();
-    let mesh = load_object_mesh(
+    let (mesh, up_axis) = load_object_mesh(
         path,
         NormalsSpec::File,
         DEFAULT_CREASE_DEG,
         None,
         &mut warnings,
     )?;
-    let scene = assemble(&stem(path), mesh, &Look::default()).map_err(|e| invalid(path, e))?;
+    let look = Look {
+        up_axis,
+        ..Look::default()
+    };
+    let scene = assemble(&stem(path), mesh, &look).map_err(|e| invalid(path, e))?;
     Ok((scene, warnings))
 }
 

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use super::mesh::Mesh;
-use super::{normals, obj, ply, tds};
+use super::{normals, obj, ply, tds, UpAxis};
 
 /// Largest mesh file `load_mesh` reads, so a mistaken path to a huge file cannot exhaust memory.
 pub const MAX_FILE_BYTES: u64 = 1 << 30;
@@ -33,6 +33,15 @@ impl MeshFormat {
             _ => None,
         }
     }
+
+    /// The up axis files of this format are written in: z for 3DS (3D Studio's world is
+    /// z-up), y for OBJ and PLY (what most exporters write; a scene file can say otherwise).
+    pub fn up_axis(self) -> UpAxis {
+        match self {
+            MeshFormat::ThreeDs => UpAxis::Z,
+            MeshFormat::Obj | MeshFormat::Ply => UpAxis::Y,
+        }
+    }
 }
 
 /// A mesh as read from a file, with the quirks that were tolerated on the way.
@@ -42,6 +51,8 @@ pub struct LoadedMesh {
     pub mesh: Mesh,
     /// One sentence per tolerated quirk (missing material library, odd header line, ...).
     pub warnings: Vec<String>,
+    /// The up axis of the file's format ([`MeshFormat::up_axis`]); coordinates are as stored.
+    pub up: UpAxis,
 }
 
 /// Why a mesh file could not be loaded.
@@ -178,7 +189,11 @@ fn parse_with(
     }
     mesh.validate()
         .map_err(|p| malformed(format!("the mesh is invalid: {p}")))?;
-    Ok(LoadedMesh { mesh, warnings })
+    Ok(LoadedMesh {
+        mesh,
+        warnings,
+        up: format.up_axis(),
+    })
 }
 
 /// A normal that can be scaled to unit length without overflow or division by zero.

@@ -62,6 +62,38 @@ impl Default for Material {
     }
 }
 
+/// Which axis of world space is up: the convention of the format a model came from (3DS and
+/// 3D Studio's heirs are z-up; OBJ and PLY are usually y-up, as are shadesim's primitives).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    /// +y is up; the front view looks along −z.
+    #[default]
+    Y,
+    /// +z is up; the front view looks along +y (from −y), as in 3ds Max.
+    Z,
+}
+
+impl UpAxis {
+    /// The unit up vector.
+    pub fn vector(self) -> DVec3 {
+        match self {
+            UpAxis::Y => DVec3::Y,
+            UpAxis::Z => DVec3::Z,
+        }
+    }
+
+    /// Maps a direction given in the y-up convention to this convention: the identity for y-up,
+    /// and the proper rotation (x, y, z) → (x, −z, y) for z-up, which takes y-up's front (+z)
+    /// to z-up's front (−y) and y-up's up to +z.
+    pub fn from_y_up(self, v: DVec3) -> DVec3 {
+        match self {
+            UpAxis::Y => v,
+            UpAxis::Z => DVec3::new(v.x, -v.z, v.y),
+        }
+    }
+}
+
 /// Camera projection.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]

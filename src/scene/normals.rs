@@ -250,6 +250,38 @@ pub fn sanitize_normals(mesh: &mut Mesh) {
     mesh.normals = Some(normals);
 }
 
+/// Flips every vertex normal that points away from the front side of the faces using that
+/// vertex (the side their counter-clockwise winding faces), and returns how many were flipped.
+///
+/// The front side at a vertex is the angle-weighted sum of the unit normals of the faces that
+/// use that very vertex (not merely its position, so normals split at a crease are judged by
+/// their own faces). A vertex whose faces cancel out, or that no face uses, is left alone, as
+/// is a zero normal. Exporters write normals and winding from separate data, and a normal
+/// against the winding would light a visible face as if from behind: black.
+pub fn orient_normals_to_winding(mesh: &mut Mesh) -> usize {
+    let faces = face_data(mesh, NormalWeighting::Angle);
+    let n = mesh.positions.len();
+    let Some(normals) = mesh.normals.as_mut() else {
+        return 0;
+    };
+    let mut front = vec![DVec3::ZERO; n];
+    for (ti, t) in mesh.triangles.iter().enumerate() {
+        for (k, &i) in t.iter().enumerate() {
+            if (i as usize) < n {
+                front[i as usize] += faces.normal[ti] * faces.weight[ti][k];
+            }
+        }
+    }
+    let mut flipped = 0;
+    for (nrm, f) in normals.iter_mut().zip(&front) {
+        if nrm.dot(*f) < 0.0 {
+            *nrm = -*nrm;
+            flipped += 1;
+        }
+    }
+    flipped
+}
+
 /// Angle-weighted normal per vertex over all faces using its position, without splitting.
 fn smooth_vertex_normals(mesh: &Mesh) -> Vec<DVec3> {
     let faces = face_data(mesh, NormalWeighting::Angle);
