@@ -215,3 +215,35 @@ fn stacked_coincident_faces_stay_fast() {
     assert_eq!(c.positions.len(), 3);
     assert!(check(&obj, MeshFormat::Obj, "stack.obj"));
 }
+
+#[test]
+fn huge_concave_polygons_are_triangulated_in_bounded_time() {
+    // One zig-zag face of 50,002 corners: ear clipping it fully would take ~10^9 steps, so
+    // the file's work limit ends the clipping and the rest is fanned, with a warning.
+    let n = 50_000usize;
+    let mut obj = Vec::new();
+    for i in 0..n {
+        obj.extend(format!("v {i} {} 0\n", i % 2).bytes());
+    }
+    obj.extend(format!("v {n} -5 0\nv 0 -5 0\nf").bytes());
+    for i in 1..=n + 2 {
+        obj.extend(format!(" {i}").bytes());
+    }
+    obj.push(b'\n');
+    let t0 = Instant::now();
+    let l = parse_mesh(&obj, MeshFormat::Obj, "zigzag.obj").expect("loads");
+    let dt = t0.elapsed();
+    println!(
+        "{} triangles in {dt:?}, warnings {:?}",
+        l.mesh.triangles.len(),
+        l.warnings
+    );
+    assert!(dt < LIMIT, "{dt:?}");
+    assert!(l.mesh.triangles.len() <= n);
+    assert!(
+        l.warnings.iter().any(|w| w.contains("work limit")),
+        "{:?}",
+        l.warnings
+    );
+    assert!(check(&obj, MeshFormat::Obj, "zigzag.obj"));
+}

@@ -12,9 +12,9 @@
 use glam::{DVec2, DVec3};
 
 /// Steps (ear candidates visited plus point-in-triangle tests) one file may spend on ear
-/// clipping: a few tenths of a second, far above what any real model needs, so that a hostile
+/// clipping: about a tenth of a second, far above what any real model needs, so that a hostile
 /// file with a million-corner polygon is still read in bounded time.
-pub const WORK_BUDGET: u64 = 1 << 25;
+pub const WORK_BUDGET: u64 = 1 << 22;
 
 /// Triangulates polygons for one file and counts the ones that could not be clipped properly.
 #[derive(Debug)]
