@@ -742,11 +742,17 @@ fn render_obj(dir: &Path, file: &str, obj: &str) -> Vec<Vec<[u8; 3]>> {
     images
 }
 
+/// (name, corners, the polygon split by hand into convex pieces)
+type Case = (
+    &'static str,
+    &'static [(f64, f64)],
+    &'static [&'static [usize]],
+);
+
 #[test]
 fn concave_polygons_render_as_their_convex_pieces() {
     let dir = scratch("concave");
-    // (corners, the polygon split by hand into convex pieces)
-    let cases: [(&str, &[(f64, f64)], &[&[usize]]); 2] = [
+    let cases: [Case; 2] = [
         ("l", L_CORNERS, &[&[5, 0, 1, 2], &[5, 2, 3, 4]]),
         (
             "comb",

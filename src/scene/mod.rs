@@ -112,7 +112,8 @@ pub struct Camera {
     pub eye: DVec3,
     /// Point looked at.
     pub target: DVec3,
-    /// Up direction (need not be orthogonal to the view direction).
+    /// Up direction (need not be orthogonal to the view direction): the model's up in world
+    /// space (+y, or +z for a z-up model such as a 3DS file) unless the scene gave another.
     pub up: DVec3,
     /// Near clipping distance (> 0).
     pub near: f64,
