@@ -284,6 +284,52 @@ mod tests {
     }
 
     #[test]
+    fn random_star_shaped_polygons_are_tiled_exactly() {
+        // Star-shaped polygons (random radii at increasing angles) are simple, so ear clipping
+        // must succeed: n − 2 triangles, none back-facing, areas summing to the polygon's.
+        let mut z = 0x1234_5678_u64;
+        let mut rnd = || {
+            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut x = z;
+            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((x ^ (x >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut concave = 0;
+        for round in 0..500 {
+            let n = 4 + round % 40;
+            let p: Vec<DVec3> = (0..n)
+                .map(|i| {
+                    let a = (i as f64 + 0.8 * rnd()) * std::f64::consts::TAU / n as f64;
+                    let r = 0.2 + rnd();
+                    DVec3::new(r * libm::cos(a), r * libm::sin(a), 0.01 * rnd())
+                })
+                .collect();
+            let shoelace: f64 = (0..n)
+                .map(|i| {
+                    let (a, b) = (p[i], p[(i + 1) % n]);
+                    0.5 * (a.x * b.y - b.x * a.y)
+                })
+                .sum();
+            let mut t = Triangulator::default();
+            let mut out = Vec::new();
+            t.triangulate(&p, &mut out);
+            concave += t.clipped;
+            assert_eq!(out.len(), n - 2, "round {round}");
+            assert_eq!((t.not_simple, t.over_budget), (0, 0), "round {round}");
+            for tri in &out {
+                assert!(area(&p, &[*tri]) > 0.0, "round {round}: {tri:?}");
+            }
+            let sum = area(&p, &out);
+            assert!(
+                (sum - shoelace).abs() < 1e-9,
+                "round {round}: {sum} vs {shoelace}"
+            );
+        }
+        assert!(concave > 400, "only {concave} concave polygons");
+    }
+
+    #[test]
     fn hostile_polygons_terminate() {
         // A bow tie, a figure that doubles back on itself, and collinear corners.
         for p in [
