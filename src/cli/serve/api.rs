@@ -15,9 +15,8 @@ use shadesim::device::{self, Probe, RunOptions, STATE_NAMES};
 use shadesim::hw::{DeviceFile, PowConfig};
 use shadesim::metrics::compare::{compare, diff_heatmap, ComparisonJson};
 use shadesim::metrics::Image;
-use shadesim::scene::file::{assemble, bounding_sphere, validate_look, Look, DEFAULT_CREASE_DEG};
+use shadesim::scene::file::{bounding_sphere, scene_from_loaded, validate_look, Look};
 use shadesim::scene::load::{parse_mesh, MeshFormat};
-use shadesim::scene::normals::{compute_normals, sanitize_normals, NormalWeighting};
 use shadesim::scene::Scene;
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
@@ -723,21 +722,11 @@ impl State {
         }
         let _guard = self.acquire(None)?;
         let loaded = parse_mesh(body, format, base).map_err(|e| bad(e.to_string()))?;
-        let mut warnings = loaded.warnings;
-        let mut mesh = loaded.mesh;
-        if mesh.normals.is_none() {
-            warnings.push(format!(
-                "{base}: the file has no normals; computed angle-weighted normals (crease {DEFAULT_CREASE_DEG}°)"
-            ));
-            mesh = compute_normals(&mesh, NormalWeighting::Angle, DEFAULT_CREASE_DEG);
-        }
-        sanitize_normals(&mut mesh);
         let stem = Path::new(base)
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "upload".into());
-        let scene =
-            assemble(&stem, mesh, &Look::default()).map_err(|e| bad(format!("{base}: {e}")))?;
+        let (scene, warnings) = scene_from_loaded(base, &stem, loaded).map_err(bad)?;
         let id = {
             let mut n = lock(&self.next_upload);
             let id = format!("upload{n}");
