@@ -27,7 +27,7 @@ enum Cmd {
     Verify(cli::verify::VerifyArgs),
     /// Run time against error for every shading method, with a Pareto plot.
     Bench(cli::bench::BenchArgs),
-    /// A grid of device parameters over all cores, resumable.
+    /// A grid of scenes, methods and device parameters over all cores, resumable; or cluster jobs.
     Sweep(Box<cli::sweep::SweepArgs>),
     /// The thesis's three claims against measurement, with a verdict each.
     Reproduce(cli::reproduce::ReproduceArgs),
@@ -37,8 +37,12 @@ enum Cmd {
     Throughput(cli::throughput::ThroughputArgs),
     /// Numerical stress suite and bit-width search (docs/stress.md).
     Stress(cli::stress::StressArgs),
+    /// The viewer: a local web page with two panes side by side and the device's activity.
+    Serve(cli::serve::ServeArgs),
     /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
     Vectors(cli::vectors::VectorsArgs),
+    /// Write a scene's mesh as .3ds, .obj (+ .mtl) or .ply, upright in that format's convention.
+    Export(cli::export::ExportArgs),
 }
 
 fn main() {
@@ -63,6 +67,8 @@ fn main() {
         Cmd::Throughput(a) => cli::throughput::run(&a),
         Cmd::Stress(a) => cli::stress::run(&a),
         Cmd::Vectors(a) => cli::vectors::run(&a),
+        Cmd::Serve(a) => cli::serve::run(&a),
+        Cmd::Export(a) => cli::export::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -1,6 +1,7 @@
 //! Hostile inputs: the invalid files, truncations and single-bit flips of every valid model,
-//! the fuzzers' saved inputs in tests/corpus/, and lying size fields. Every parse must finish
-//! quickly without panicking, and every mesh it accepts must be valid with sane normals.
+//! the fuzzers' saved inputs in tests/corpus/ and their minimised corpora in fuzz/corpus/, and
+//! lying size fields. Every parse must finish quickly without panicking, and every mesh it
+//! accepts must be valid with sane normals.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -102,6 +103,43 @@ fn saved_fuzz_corpus_never_panics() {
         check(&bytes, *fmt, &p.display().to_string());
     }
     println!("{} saved corpus inputs checked", files.len());
+}
+
+/// The fuzzers' minimised corpora (`fuzz/corpus/<target>/`, written by `cargo fuzz cmin`;
+/// docs/loaders.md, "Fuzzing"): every input replays without a panic, in bounded time.
+#[test]
+fn minimised_fuzz_corpus_replays() {
+    let mut total = 0usize;
+    let mut accepted = 0usize;
+    for (target, fmt) in [
+        ("obj", MeshFormat::Obj),
+        ("tds", MeshFormat::ThreeDs),
+        ("ply", MeshFormat::Ply),
+    ] {
+        let dir = data(&format!("fuzz/corpus/{target}"));
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+            .map(|e| e.expect("dir entry").path())
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        assert!(
+            files.len() >= 100,
+            "{}: only {} inputs; the committed corpus is missing",
+            dir.display(),
+            files.len()
+        );
+        for p in &files {
+            let bytes = std::fs::read(p).expect("readable");
+            let name = format!(
+                "{target}/{}",
+                p.file_name().expect("name").to_string_lossy()
+            );
+            accepted += check(&bytes, fmt, &name) as usize;
+            total += 1;
+        }
+    }
+    println!("{total} fuzz corpus inputs replayed, {accepted} accepted");
 }
 
 #[test]
@@ -214,4 +252,36 @@ fn stacked_coincident_faces_stay_fast() {
     assert!(t0.elapsed() < LIMIT, "{:?}", t0.elapsed());
     assert_eq!(c.positions.len(), 3);
     assert!(check(&obj, MeshFormat::Obj, "stack.obj"));
+}
+
+#[test]
+fn huge_concave_polygons_are_triangulated_in_bounded_time() {
+    // One zig-zag face of 50,002 corners: ear clipping it fully would take ~10^9 steps, so
+    // the file's work limit ends the clipping and the rest is fanned, with a warning.
+    let n = 50_000usize;
+    let mut obj = Vec::new();
+    for i in 0..n {
+        obj.extend(format!("v {i} {} 0\n", i % 2).bytes());
+    }
+    obj.extend(format!("v {n} -5 0\nv 0 -5 0\nf").bytes());
+    for i in 1..=n + 2 {
+        obj.extend(format!(" {i}").bytes());
+    }
+    obj.push(b'\n');
+    let t0 = Instant::now();
+    let l = parse_mesh(&obj, MeshFormat::Obj, "zigzag.obj").expect("loads");
+    let dt = t0.elapsed();
+    println!(
+        "{} triangles in {dt:?}, warnings {:?}",
+        l.mesh.triangles.len(),
+        l.warnings
+    );
+    assert!(dt < LIMIT, "{dt:?}");
+    assert!(l.mesh.triangles.len() <= n);
+    assert!(
+        l.warnings.iter().any(|w| w.contains("work limit")),
+        "{:?}",
+        l.warnings
+    );
+    assert!(check(&obj, MeshFormat::Obj, "zigzag.obj"));
 }

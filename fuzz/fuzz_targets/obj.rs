@@ -10,6 +10,10 @@ fuzz_target!(|data: &[u8]| {
         assert!(l.mesh.validate().is_ok());
         let c = compute_normals(&l.mesh, NormalWeighting::Angle, 30.0);
         assert!(c.validate().is_ok());
-        assert!(c.normals.iter().flatten().all(|n| n.is_finite()));
+        // Every normal, the file's and the computed ones, is unit length or zero (unlit).
+        for n in l.mesh.normals.iter().chain(c.normals.iter()).flatten() {
+            let len = n.length();
+            assert!(n.is_finite() && (len == 0.0 || (len - 1.0).abs() < 1e-9), "{n:?}");
+        }
     }
 });

@@ -3,9 +3,11 @@
 pub mod bench;
 pub mod common;
 pub mod compare;
+pub mod export;
 pub mod render;
 pub mod reproduce;
 pub mod scenes;
+pub mod serve;
 pub mod simulate;
 pub mod stress;
 pub mod sweep;

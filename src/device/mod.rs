@@ -35,7 +35,8 @@ pub mod probe;
 pub(crate) mod ring;
 mod run;
 pub(crate) mod setup;
-pub(crate) mod stats;
+pub mod stats;
+pub mod timeline;
 pub mod vcd;
 
 use std::time::Instant;

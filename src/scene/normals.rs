@@ -30,7 +30,15 @@ struct Faces {
 fn unit_or_zero(v: DVec3) -> DVec3 {
     if usable_normal(v) {
         let u = v / v.length();
-        if u.is_finite() {
+        if u.is_finite() && (u.length_squared() - 1.0).abs() < 1e-12 {
+            return u;
+        }
+        // Components below ~1e-154 have subnormal squares, so `length` lost bits and `u` is
+        // not unit (found by fuzzing). Scaling by the largest component first is exact; it is
+        // only taken here, so every ordinary normal keeps its bits.
+        let s = v / v.abs().max_element();
+        let u = s / s.length();
+        if u.is_finite() && (u.length_squared() - 1.0).abs() < 1e-12 {
             return u;
         }
     }
@@ -250,6 +258,38 @@ pub fn sanitize_normals(mesh: &mut Mesh) {
     mesh.normals = Some(normals);
 }
 
+/// Flips every vertex normal that points away from the front side of the faces using that
+/// vertex (the side their counter-clockwise winding faces), and returns how many were flipped.
+///
+/// The front side at a vertex is the angle-weighted sum of the unit normals of the faces that
+/// use that very vertex (not merely its position, so normals split at a crease are judged by
+/// their own faces). A vertex whose faces cancel out, or that no face uses, is left alone, as
+/// is a zero normal. Exporters write normals and winding from separate data, and a normal
+/// against the winding would light a visible face as if from behind: black.
+pub fn orient_normals_to_winding(mesh: &mut Mesh) -> usize {
+    let faces = face_data(mesh, NormalWeighting::Angle);
+    let n = mesh.positions.len();
+    let Some(normals) = mesh.normals.as_mut() else {
+        return 0;
+    };
+    let mut front = vec![DVec3::ZERO; n];
+    for (ti, t) in mesh.triangles.iter().enumerate() {
+        for (k, &i) in t.iter().enumerate() {
+            if (i as usize) < n {
+                front[i as usize] += faces.normal[ti] * faces.weight[ti][k];
+            }
+        }
+    }
+    let mut flipped = 0;
+    for (nrm, f) in normals.iter_mut().zip(&front) {
+        if nrm.dot(*f) < 0.0 {
+            *nrm = -*nrm;
+            flipped += 1;
+        }
+    }
+    flipped
+}
+
 /// Angle-weighted normal per vertex over all faces using its position, without splitting.
 fn smooth_vertex_normals(mesh: &Mesh) -> Vec<DVec3> {
     let faces = face_data(mesh, NormalWeighting::Angle);
@@ -314,6 +354,23 @@ mod tests {
             .collect();
         v.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).expect("finite"));
         v
+    }
+
+    #[test]
+    fn tiny_face_normals_are_unit() {
+        // A face whose cross product has components near 1e-160: their squares are
+        // subnormal (the fuzzer's input had a vertex at 1e166 beside ordinary ones).
+        let v = DVec3::new(3e-160, -4e-161, 1e-170);
+        let u = unit_or_zero(v);
+        assert!((u.length() - 1.0).abs() < 1e-12, "{u:?}");
+        assert!(
+            u.x > 0.991 && u.x < 0.992 && u.y < -0.132 && u.y > -0.133,
+            "{u:?}"
+        );
+        assert_eq!(
+            unit_or_zero(DVec3::new(0.0, 3.0, 4.0)),
+            DVec3::new(0.0, 0.6, 0.8)
+        );
     }
 
     #[test]

@@ -27,14 +27,14 @@ fn a_misspelt_field_is_refused_by_name() {
     let base: Value =
         serde_json::from_str(include_str!("../../../hw/baseline.json")).expect("json");
     let (scene, _) = crate::scene::file::resolve("cube").expect("built in");
-    let plan = SweepPlan {
+    let plan = SweepPlan::single(
         base,
-        base_name: "hw/baseline.json".into(),
+        "hw/baseline.json".into(),
+        "cube".into(),
         scene,
-        scene_name: "cube".into(),
-        cfg: ShadeConfig::default(),
-        params: vec![parse_param("timing.lanez=1,2").expect("syntax")],
-    };
+        ShadeConfig::default(),
+        vec![parse_param("timing.lanez=1,2").expect("syntax")],
+    );
     let e = grid(&plan).err().expect("refused").to_string();
     assert!(e.contains("lanez"), "{e}");
 }
