@@ -14,6 +14,7 @@ pub mod fixed;
 pub mod hw;
 pub mod metrics;
 pub mod raster;
+pub mod rtl;
 pub mod scene;
 pub mod shade;
 pub mod stress;

@@ -39,6 +39,10 @@ enum Cmd {
     Stress(cli::stress::StressArgs),
     /// Golden vectors: generate, check (exit 3 value, 4 timing-only difference), regenerate.
     Vectors(cli::vectors::VectorsArgs),
+    /// RTL support: the Verilog parameter header of a device file.
+    Rtl(cli::rtl::RtlArgs),
+    /// Per-unit area of a device from Yosys synthesis (committed table; NAND2 equivalents).
+    Area(cli::area::AreaArgs),
 }
 
 fn main() {
@@ -63,6 +67,8 @@ fn main() {
         Cmd::Throughput(a) => cli::throughput::run(&a),
         Cmd::Stress(a) => cli::stress::run(&a),
         Cmd::Vectors(a) => cli::vectors::run(&a),
+        Cmd::Rtl(a) => cli::rtl::run(&a),
+        Cmd::Area(a) => cli::area::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),

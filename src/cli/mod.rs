@@ -1,10 +1,12 @@
 //! One file per subcommand: its clap `Args` and its `run`, which returns the exit code.
 
+pub mod area;
 pub mod bench;
 pub mod common;
 pub mod compare;
 pub mod render;
 pub mod reproduce;
+pub mod rtl;
 pub mod scenes;
 pub mod simulate;
 pub mod stress;

@@ -91,6 +91,27 @@ pub(crate) fn spec_x(dp: &mut Datapath, fr: &Frame, n: [i64; 3]) -> Result<i64, 
     Ok(s.clamp(0, dp.pow_one()))
 }
 
+/// The `frame.const` word: the per-frame constants the lighting and level units read
+/// (light and half vectors, kd·Ii, ks·Ii, ambient, the pow skip, 255.0, 2ε, model, n).
+pub(crate) fn frame_const(fr: &Frame) -> Words {
+    let mut v: Vec<i128> = vec![0];
+    v.extend(fr.l.iter().chain(&fr.h).map(|&c| c as i128));
+    v.extend(
+        fr.kd_ii
+            .iter()
+            .chain(&fr.ks_ii)
+            .chain(&fr.amb)
+            .map(|&c| c as i128),
+    );
+    v.push(fr.skip_below.is_some() as i128);
+    v.push(fr.skip_below.unwrap_or(0) as i128);
+    v.push(fr.accum_255 as i128);
+    v.push(fr.znorm_two_eps as i128);
+    v.push((fr.model == SpecularModel::Phong) as i128);
+    v.push(fr.n as i128);
+    vec![(0, v)]
+}
+
 /// Fallback code of a plan: 0 none, 1 ends only, 2 antiparallel, 3 depth limit.
 pub(crate) fn fallback_code(f: Option<Fallback>) -> i128 {
     match f {
@@ -178,7 +199,14 @@ pub(crate) fn write_streams(
             layout,
         });
     }
-    let names: Vec<&str> = streams.iter().map(|s| s.0.as_str()).collect();
+    // Every known stream's layout, whether or not this set has it, so that one testbench
+    // compiles against any set of these formats.
+    let mut names: Vec<&str> = super::layout::ALL_STREAMS.to_vec();
+    for s in streams {
+        if !names.contains(&s.0.as_str()) {
+            names.push(s.0.as_str());
+        }
+    }
     files.push(write_file(out, "fields.svh", "header", &w.header(&names))?);
     Ok((infos, files))
 }
@@ -337,6 +365,7 @@ pub fn generate_scene(
     };
     streams.push(("pow.in".into(), pw(Tap::PowIn, false), true));
     streams.push(("pow.out".into(), pw(Tap::PowOut, true), true));
+    streams.push(("frame.const".into(), frame_const(&fr), false));
     streams.push(("depth.in".into(), plain(Tap::DepthIn), true));
     streams.push(("depth.out".into(), plain(Tap::DepthOut), true));
     // The whole device: triangles in (input order), the framebuffer out.

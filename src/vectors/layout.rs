@@ -132,6 +132,37 @@ fn range(f: &Field) -> (i128, i128) {
     }
 }
 
+/// Every stream with a layout, in pipeline order (the header of a set declares them all).
+pub const ALL_STREAMS: [&str; 27] = [
+    "setup.in",
+    "setup.out",
+    "div.in",
+    "div.out",
+    "interpolator.in",
+    "interpolator.out",
+    "normalizer.in",
+    "normalizer.out",
+    "znorm_span.in",
+    "znorm_span.out",
+    "znorm_level.in",
+    "znorm_level.out",
+    "znorm_node.in",
+    "znorm_node.out",
+    "frame.const",
+    "lighting.in",
+    "lighting.out",
+    "diffuse.in",
+    "diffuse.out",
+    "specular.in",
+    "specular.out",
+    "pow.in",
+    "pow.out",
+    "depth.in",
+    "depth.out",
+    "device.in",
+    "framebuffer",
+];
+
 /// Field widths shared by every stream of one functional section.
 #[derive(Debug, Clone)]
 pub struct Widths {
@@ -302,6 +333,65 @@ impl Widths {
                 if name == "depth.out" {
                     v.push(int("write", 1, false));
                 }
+            }
+            "frame.const" => {
+                v.extend(["lx", "ly", "lz", "hx", "hy", "hz"].map(|c| self.fmt(c, f.normal)));
+                v.extend(
+                    ["kd_r", "kd_g", "kd_b", "ks_r", "ks_g", "ks_b"].map(|c| self.fmt(c, f.color)),
+                );
+                v.extend(["amb_r", "amb_g", "amb_b"].map(|c| self.fmt(c, f.accum)));
+                v.push(int("skip", 1, false));
+                let pin = crate::shade::datapath::pow_in_format(&self.func);
+                v.push(self.fmt("skip_below", pin));
+                v.push(self.fmt("accum_255", f.accum));
+                v.push(self.fmt("two_eps", f.znorm_z));
+                v.push(int("model", 1, false));
+                v.push(int("n", 20, false));
+            }
+            "znorm_node.in" => {
+                v.push(tri);
+                v.push(px("y"));
+                v.push(int("k", 4, false));
+                v.extend(["nlx", "nly", "nlz"].map(|c| self.fmt(c, f.normal)));
+                v.extend(["nrx", "nry", "nrz"].map(|c| self.fmt(c, f.normal)));
+                v.push(self.fmt("w", f.znorm_recip));
+            }
+            "znorm_node.out" => {
+                v.push(tri);
+                v.push(px("y"));
+                v.push(int("k", 4, false));
+                v.extend(n3(""));
+            }
+            "div.in" => {
+                let (nw, dw) = crate::rtl::div_widths(&self.func);
+                v.push(tri);
+                v.push(int("num", nw, true));
+                v.push(int("den", dw, false));
+            }
+            "div.out" => {
+                v.push(tri);
+                v.push(int("q", PLANE_W, true));
+            }
+            "diffuse.in" | "specular.in" => {
+                v.push(tri);
+                v.push(px("x"));
+                v.push(px("y"));
+                v.extend(n3(""));
+            }
+            "diffuse.out" => {
+                v.push(tri);
+                v.push(px("x"));
+                v.push(px("y"));
+                v.push(self.fmt("d", f.dot));
+                v.extend(["ar", "ag", "ab"].map(|c| self.fmt(c, f.accum)));
+            }
+            "specular.out" => {
+                v.push(tri);
+                v.push(px("x"));
+                v.push(px("y"));
+                let pin = crate::shade::datapath::pow_in_format(&self.func);
+                v.push(self.fmt("xin", pin));
+                v.push(int("skip", 1, false));
             }
             "framebuffer" => v.extend(rgb()),
             _ => return None,

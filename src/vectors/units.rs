@@ -24,6 +24,8 @@ use super::{Manifest, SplitMix64, VectorError, CHECKSUM, SCHEMA_VERSION};
 pub const LONGEST_SPAN: i64 = 4096;
 /// The largest specular exponent exercised (the exact pow unit's documented limit).
 pub const LARGEST_N: u32 = 1_000_000;
+/// Node-unit cases taken from the planned spans (a few hundred spans' worth).
+pub const NODE_CASES: usize = 2000;
 /// Random cases per unit.
 pub const RANDOM_CASES: usize = 200;
 
@@ -366,6 +368,60 @@ pub fn generate_units(
             ],
         ));
     }
+    // The node unit alone: every node (l + r)·(1/z_k) of the spans' plans, coarse to fine,
+    // and sums at both ends of the normal range.
+    let (mut ni_, mut no_): (Words, Words) = (Vec::new(), Vec::new());
+    let mut node_case = |i: i128, k: i64, l: [i64; 3], r: [i64; 3], wv: i64, dp: &mut Datapath| {
+        let n = znorm::node(dp, l, r, wv)?;
+        let mut a = vec![0, i, 0, k as i128];
+        a.extend(l.iter().chain(&r).map(|&c| c as i128));
+        a.push(wv as i128);
+        ni_.push((0, a));
+        let mut b = vec![0, i, 0, k as i128];
+        b.extend(n.iter().map(|&c| c as i128));
+        no_.push((0, b));
+        Ok::<(), VectorError>(())
+    };
+    let wmax = f.znorm_recip.max_raw();
+    for (j, (l, r, wv)) in [
+        ([nmax; 3], [nmax; 3], wmax),
+        ([nmin; 3], [nmin; 3], wmax),
+        ([nmax, nmin, 0], [nmax, nmin, 1], 1),
+        ([0; 3], [0; 3], 0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        node_case(j as i128, 1, l, r, wv, &mut dp)?;
+    }
+    let mut taken = 0usize;
+    for (i, (a, b, len)) in zs.iter().enumerate() {
+        let (na, nb) = (unit(*a, &mut dp)?, unit(*b, &mut dp)?);
+        let plan = znorm::plan(&mut dp, &fr, na, nb, *len as u32)?;
+        // The longest span's thousands of nodes add nothing the shorter ones do not cover.
+        if plan.fallback.is_some() || *len > 255 || taken > NODE_CASES {
+            continue;
+        }
+        let k = plan.levels;
+        let n = 1usize << k;
+        let mut nodes = vec![[0i64; 3]; n + 1];
+        nodes[0] = na;
+        nodes[n] = nb;
+        for level in 1..=k {
+            let step = 1usize << (k - level);
+            let wv = plan.recips[level as usize];
+            let mut pos = step;
+            while pos < n {
+                let (l, r) = (nodes[pos - step], nodes[pos + step]);
+                node_case(i as i128, level as i64, l, r, wv, &mut dp)?;
+                taken += 1;
+                nodes[pos] = znorm::node(&mut dp, l, r, wv)?;
+                pos += 2 * step;
+            }
+        }
+    }
+    streams.push(("znorm_node.in".into(), ni_, false));
+    streams.push(("znorm_node.out".into(), no_, false));
     streams.push(("znorm_span.in".into(), zi, false));
     streams.push(("znorm_span.out".into(), zo, false));
     streams.push(("znorm_level.in".into(), li, false));
@@ -398,6 +454,28 @@ pub fn generate_units(
             (!skipped) as i64,
         ]));
     }
+    // Diffuse and specular apart, on the same normals.
+    let (mut dfi, mut dfo, mut spi, mut spo): (Words, Words, Words, Words) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (i, n) in ls.iter().enumerate() {
+        dfi.push(w(&[0, i as i64, 0, 0, n[0], n[1], n[2]]));
+        spi.push(w(&[0, i as i64, 0, 0, n[0], n[1], n[2]]));
+        let d = dp.dot.dot(*n, fr.l)?.max(0);
+        let mut o = vec![0, i as i64, 0, 0, d];
+        for c in 0..3 {
+            let a = dp.kd_mul.mul(fr.kd_ii[c], d)?;
+            o.push(dp.acc.add(fr.amb[c], a)?);
+        }
+        dfo.push(w(&o));
+        let x = spec_x(&mut dp, &fr, *n)?;
+        let skip = matches!(fr.skip_below, Some(t) if x <= t);
+        spo.push(w(&[0, i as i64, 0, 0, x, skip as i64]));
+    }
+    streams.push(("diffuse.in".into(), dfi, false));
+    streams.push(("diffuse.out".into(), dfo, false));
+    streams.push(("specular.in".into(), spi, false));
+    streams.push(("specular.out".into(), spo, false));
+    streams.push(("frame.const".into(), super::gen::frame_const(&fr), false));
     streams.push(("lighting.in".into(), gi, false));
     streams.push(("lighting.out".into(), go, false));
 
@@ -463,6 +541,58 @@ pub fn generate_units(
     }
     streams.push(("depth.in".into(), di, false));
     streams.push(("depth.out".into(), dout, false));
+
+    // Setup's plane divider alone: ties of both signs, saturating quotients, the extreme
+    // operands, random operands over the whole width and random realistic ones.
+    let (nw, dwid) = crate::rtl::div_widths(&func);
+    let (nlo, nhi) = (-(1i128 << (nw - 1)), (1i128 << (nw - 1)) - 1);
+    let dhi = (1i128 << dwid) - 1;
+    let mut divs: Vec<(i128, i128)> = vec![
+        (0, 1),
+        (1, 2),
+        (3, 2),
+        (5, 2),
+        (-1, 2),
+        (-3, 2),
+        (-5, 2),
+        (7, 14),
+        (-7, 14),
+        (nhi, 1),
+        (nlo, 1),
+        (nhi, dhi),
+        (nlo, dhi),
+        (i64::MAX as i128, 1),
+        (i64::MIN as i128, 1),
+        (i64::MAX as i128 + 1, 1),
+        (i64::MIN as i128 - 1, 1),
+    ];
+    let wide = |r: &mut SplitMix64, bits: u32| -> i128 {
+        let v = ((r.next_u64() as i128) << 64) | r.next_u64() as i128;
+        v >> (128 - bits)
+    };
+    for k in 0..RANDOM_CASES {
+        let den = (wide(&mut rng, dwid + 1).abs() >> rng.range(0, dwid as i64 - 1)).max(1);
+        let num = wide(&mut rng, nw) >> rng.range(0, nw as i64 - 2);
+        divs.push((num, den));
+        if k % 4 == 0 {
+            // A tie: an odd multiple of half an even divisor.
+            let d = (den | 1) * 2;
+            let q = (rng.range(-1000, 1000) * 2 + 1) as i128;
+            divs.push((q * (d / 2), d.min(dhi & !1)));
+        }
+    }
+    let (mut vi, mut vo): (Words, Words) = (Vec::new(), Vec::new());
+    let pmax = crate::shade::plane::PLANE_MAX as i128;
+    for (i, (n, d)) in divs.iter().enumerate() {
+        if *d < 1 || *d > dhi || *n < nlo || *n > nhi {
+            continue;
+        }
+        let (q, _) = crate::fixed::round::div_round(*n, *d, func.rounding.setup);
+        vi.push((0, vec![0, i as i128, *n, *d]));
+        vo.push((0, vec![0, i as i128, q.clamp(-pmax - 1, pmax)]));
+    }
+    streams.push(("div.in".into(), vi, false));
+    streams.push(("div.out".into(), vo, false));
 
     prepare_dir(out, dev_text)?;
     let wd = Widths::new(&func);

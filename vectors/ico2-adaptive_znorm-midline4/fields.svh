@@ -58,6 +58,17 @@ localparam integer SETUP_OUT_P1_GY_LSB = 192; localparam integer SETUP_OUT_P1_GY
 localparam integer SETUP_OUT_P2_A0_LSB = 128; localparam integer SETUP_OUT_P2_A0_W = 64; localparam integer SETUP_OUT_P2_A0_SIGNED = 1;
 localparam integer SETUP_OUT_P2_GX_LSB = 64; localparam integer SETUP_OUT_P2_GX_W = 64; localparam integer SETUP_OUT_P2_GX_SIGNED = 1;
 localparam integer SETUP_OUT_P2_GY_LSB = 0; localparam integer SETUP_OUT_P2_GY_W = 64; localparam integer SETUP_OUT_P2_GY_SIGNED = 1;
+// div.in
+localparam integer DIV_IN_WIDTH = 160;
+localparam integer DIV_IN_LANE_LSB = 156; localparam integer DIV_IN_LANE_W = 4; localparam integer DIV_IN_LANE_SIGNED = 0;
+localparam integer DIV_IN_TRI_LSB = 124; localparam integer DIV_IN_TRI_W = 32; localparam integer DIV_IN_TRI_SIGNED = 0;
+localparam integer DIV_IN_NUM_LSB = 41; localparam integer DIV_IN_NUM_W = 83; localparam integer DIV_IN_NUM_SIGNED = 1;
+localparam integer DIV_IN_DEN_LSB = 0; localparam integer DIV_IN_DEN_W = 41; localparam integer DIV_IN_DEN_SIGNED = 0;
+// div.out
+localparam integer DIV_OUT_WIDTH = 100;
+localparam integer DIV_OUT_LANE_LSB = 96; localparam integer DIV_OUT_LANE_W = 4; localparam integer DIV_OUT_LANE_SIGNED = 0;
+localparam integer DIV_OUT_TRI_LSB = 64; localparam integer DIV_OUT_TRI_W = 32; localparam integer DIV_OUT_TRI_SIGNED = 0;
+localparam integer DIV_OUT_Q_LSB = 0; localparam integer DIV_OUT_Q_W = 64; localparam integer DIV_OUT_Q_SIGNED = 1;
 // interpolator.in
 localparam integer INTERPOLATOR_IN_WIDTH = 601;
 localparam integer INTERPOLATOR_IN_LANE_LSB = 597; localparam integer INTERPOLATOR_IN_LANE_W = 4; localparam integer INTERPOLATOR_IN_LANE_SIGNED = 0;
@@ -146,6 +157,52 @@ localparam integer ZNORM_LEVEL_OUT_K_LSB = 47; localparam integer ZNORM_LEVEL_OU
 localparam integer ZNORM_LEVEL_OUT_Z_NEXT_LSB = 25; localparam integer ZNORM_LEVEL_OUT_Z_NEXT_W = 22; localparam integer ZNORM_LEVEL_OUT_Z_NEXT_SIGNED = 0;
 localparam integer ZNORM_LEVEL_OUT_RECIP_LSB = 1; localparam integer ZNORM_LEVEL_OUT_RECIP_W = 24; localparam integer ZNORM_LEVEL_OUT_RECIP_SIGNED = 0;
 localparam integer ZNORM_LEVEL_OUT_REACHED_LSB = 0; localparam integer ZNORM_LEVEL_OUT_REACHED_W = 1; localparam integer ZNORM_LEVEL_OUT_REACHED_SIGNED = 0;
+// znorm_node.in
+localparam integer ZNORM_NODE_IN_WIDTH = 188;
+localparam integer ZNORM_NODE_IN_LANE_LSB = 184; localparam integer ZNORM_NODE_IN_LANE_W = 4; localparam integer ZNORM_NODE_IN_LANE_SIGNED = 0;
+localparam integer ZNORM_NODE_IN_TRI_LSB = 152; localparam integer ZNORM_NODE_IN_TRI_W = 32; localparam integer ZNORM_NODE_IN_TRI_SIGNED = 0;
+localparam integer ZNORM_NODE_IN_Y_LSB = 136; localparam integer ZNORM_NODE_IN_Y_W = 16; localparam integer ZNORM_NODE_IN_Y_SIGNED = 0;
+localparam integer ZNORM_NODE_IN_K_LSB = 132; localparam integer ZNORM_NODE_IN_K_W = 4; localparam integer ZNORM_NODE_IN_K_SIGNED = 0;
+localparam integer ZNORM_NODE_IN_NLX_LSB = 114; localparam integer ZNORM_NODE_IN_NLX_W = 18; localparam integer ZNORM_NODE_IN_NLX_SIGNED = 1;
+localparam integer ZNORM_NODE_IN_NLY_LSB = 96; localparam integer ZNORM_NODE_IN_NLY_W = 18; localparam integer ZNORM_NODE_IN_NLY_SIGNED = 1;
+localparam integer ZNORM_NODE_IN_NLZ_LSB = 78; localparam integer ZNORM_NODE_IN_NLZ_W = 18; localparam integer ZNORM_NODE_IN_NLZ_SIGNED = 1;
+localparam integer ZNORM_NODE_IN_NRX_LSB = 60; localparam integer ZNORM_NODE_IN_NRX_W = 18; localparam integer ZNORM_NODE_IN_NRX_SIGNED = 1;
+localparam integer ZNORM_NODE_IN_NRY_LSB = 42; localparam integer ZNORM_NODE_IN_NRY_W = 18; localparam integer ZNORM_NODE_IN_NRY_SIGNED = 1;
+localparam integer ZNORM_NODE_IN_NRZ_LSB = 24; localparam integer ZNORM_NODE_IN_NRZ_W = 18; localparam integer ZNORM_NODE_IN_NRZ_SIGNED = 1;
+localparam integer ZNORM_NODE_IN_W_LSB = 0; localparam integer ZNORM_NODE_IN_W_W = 24; localparam integer ZNORM_NODE_IN_W_SIGNED = 0;
+// znorm_node.out
+localparam integer ZNORM_NODE_OUT_WIDTH = 110;
+localparam integer ZNORM_NODE_OUT_LANE_LSB = 106; localparam integer ZNORM_NODE_OUT_LANE_W = 4; localparam integer ZNORM_NODE_OUT_LANE_SIGNED = 0;
+localparam integer ZNORM_NODE_OUT_TRI_LSB = 74; localparam integer ZNORM_NODE_OUT_TRI_W = 32; localparam integer ZNORM_NODE_OUT_TRI_SIGNED = 0;
+localparam integer ZNORM_NODE_OUT_Y_LSB = 58; localparam integer ZNORM_NODE_OUT_Y_W = 16; localparam integer ZNORM_NODE_OUT_Y_SIGNED = 0;
+localparam integer ZNORM_NODE_OUT_K_LSB = 54; localparam integer ZNORM_NODE_OUT_K_W = 4; localparam integer ZNORM_NODE_OUT_K_SIGNED = 0;
+localparam integer ZNORM_NODE_OUT_NX_LSB = 36; localparam integer ZNORM_NODE_OUT_NX_W = 18; localparam integer ZNORM_NODE_OUT_NX_SIGNED = 1;
+localparam integer ZNORM_NODE_OUT_NY_LSB = 18; localparam integer ZNORM_NODE_OUT_NY_W = 18; localparam integer ZNORM_NODE_OUT_NY_SIGNED = 1;
+localparam integer ZNORM_NODE_OUT_NZ_LSB = 0; localparam integer ZNORM_NODE_OUT_NZ_W = 18; localparam integer ZNORM_NODE_OUT_NZ_SIGNED = 1;
+// frame.const
+localparam integer FRAME_CONST_WIDTH = 341;
+localparam integer FRAME_CONST_LANE_LSB = 337; localparam integer FRAME_CONST_LANE_W = 4; localparam integer FRAME_CONST_LANE_SIGNED = 0;
+localparam integer FRAME_CONST_LX_LSB = 319; localparam integer FRAME_CONST_LX_W = 18; localparam integer FRAME_CONST_LX_SIGNED = 1;
+localparam integer FRAME_CONST_LY_LSB = 301; localparam integer FRAME_CONST_LY_W = 18; localparam integer FRAME_CONST_LY_SIGNED = 1;
+localparam integer FRAME_CONST_LZ_LSB = 283; localparam integer FRAME_CONST_LZ_W = 18; localparam integer FRAME_CONST_LZ_SIGNED = 1;
+localparam integer FRAME_CONST_HX_LSB = 265; localparam integer FRAME_CONST_HX_W = 18; localparam integer FRAME_CONST_HX_SIGNED = 1;
+localparam integer FRAME_CONST_HY_LSB = 247; localparam integer FRAME_CONST_HY_W = 18; localparam integer FRAME_CONST_HY_SIGNED = 1;
+localparam integer FRAME_CONST_HZ_LSB = 229; localparam integer FRAME_CONST_HZ_W = 18; localparam integer FRAME_CONST_HZ_SIGNED = 1;
+localparam integer FRAME_CONST_KD_R_LSB = 213; localparam integer FRAME_CONST_KD_R_W = 16; localparam integer FRAME_CONST_KD_R_SIGNED = 0;
+localparam integer FRAME_CONST_KD_G_LSB = 197; localparam integer FRAME_CONST_KD_G_W = 16; localparam integer FRAME_CONST_KD_G_SIGNED = 0;
+localparam integer FRAME_CONST_KD_B_LSB = 181; localparam integer FRAME_CONST_KD_B_W = 16; localparam integer FRAME_CONST_KD_B_SIGNED = 0;
+localparam integer FRAME_CONST_KS_R_LSB = 165; localparam integer FRAME_CONST_KS_R_W = 16; localparam integer FRAME_CONST_KS_R_SIGNED = 0;
+localparam integer FRAME_CONST_KS_G_LSB = 149; localparam integer FRAME_CONST_KS_G_W = 16; localparam integer FRAME_CONST_KS_G_SIGNED = 0;
+localparam integer FRAME_CONST_KS_B_LSB = 133; localparam integer FRAME_CONST_KS_B_W = 16; localparam integer FRAME_CONST_KS_B_SIGNED = 0;
+localparam integer FRAME_CONST_AMB_R_LSB = 115; localparam integer FRAME_CONST_AMB_R_W = 18; localparam integer FRAME_CONST_AMB_R_SIGNED = 0;
+localparam integer FRAME_CONST_AMB_G_LSB = 97; localparam integer FRAME_CONST_AMB_G_W = 18; localparam integer FRAME_CONST_AMB_G_SIGNED = 0;
+localparam integer FRAME_CONST_AMB_B_LSB = 79; localparam integer FRAME_CONST_AMB_B_W = 18; localparam integer FRAME_CONST_AMB_B_SIGNED = 0;
+localparam integer FRAME_CONST_SKIP_LSB = 78; localparam integer FRAME_CONST_SKIP_W = 1; localparam integer FRAME_CONST_SKIP_SIGNED = 0;
+localparam integer FRAME_CONST_SKIP_BELOW_LSB = 61; localparam integer FRAME_CONST_SKIP_BELOW_W = 17; localparam integer FRAME_CONST_SKIP_BELOW_SIGNED = 0;
+localparam integer FRAME_CONST_ACCUM_255_LSB = 43; localparam integer FRAME_CONST_ACCUM_255_W = 18; localparam integer FRAME_CONST_ACCUM_255_SIGNED = 0;
+localparam integer FRAME_CONST_TWO_EPS_LSB = 21; localparam integer FRAME_CONST_TWO_EPS_W = 22; localparam integer FRAME_CONST_TWO_EPS_SIGNED = 0;
+localparam integer FRAME_CONST_MODEL_LSB = 20; localparam integer FRAME_CONST_MODEL_W = 1; localparam integer FRAME_CONST_MODEL_SIGNED = 0;
+localparam integer FRAME_CONST_N_LSB = 0; localparam integer FRAME_CONST_N_W = 20; localparam integer FRAME_CONST_N_SIGNED = 0;
 // lighting.in
 localparam integer LIGHTING_IN_WIDTH = 122;
 localparam integer LIGHTING_IN_LANE_LSB = 118; localparam integer LIGHTING_IN_LANE_W = 4; localparam integer LIGHTING_IN_LANE_SIGNED = 0;
@@ -165,6 +222,42 @@ localparam integer LIGHTING_OUT_R_LSB = 17; localparam integer LIGHTING_OUT_R_W 
 localparam integer LIGHTING_OUT_G_LSB = 9; localparam integer LIGHTING_OUT_G_W = 8; localparam integer LIGHTING_OUT_G_SIGNED = 0;
 localparam integer LIGHTING_OUT_B_LSB = 1; localparam integer LIGHTING_OUT_B_W = 8; localparam integer LIGHTING_OUT_B_SIGNED = 0;
 localparam integer LIGHTING_OUT_POW_LSB = 0; localparam integer LIGHTING_OUT_POW_W = 1; localparam integer LIGHTING_OUT_POW_SIGNED = 0;
+// diffuse.in
+localparam integer DIFFUSE_IN_WIDTH = 122;
+localparam integer DIFFUSE_IN_LANE_LSB = 118; localparam integer DIFFUSE_IN_LANE_W = 4; localparam integer DIFFUSE_IN_LANE_SIGNED = 0;
+localparam integer DIFFUSE_IN_TRI_LSB = 86; localparam integer DIFFUSE_IN_TRI_W = 32; localparam integer DIFFUSE_IN_TRI_SIGNED = 0;
+localparam integer DIFFUSE_IN_X_LSB = 70; localparam integer DIFFUSE_IN_X_W = 16; localparam integer DIFFUSE_IN_X_SIGNED = 0;
+localparam integer DIFFUSE_IN_Y_LSB = 54; localparam integer DIFFUSE_IN_Y_W = 16; localparam integer DIFFUSE_IN_Y_SIGNED = 0;
+localparam integer DIFFUSE_IN_NX_LSB = 36; localparam integer DIFFUSE_IN_NX_W = 18; localparam integer DIFFUSE_IN_NX_SIGNED = 1;
+localparam integer DIFFUSE_IN_NY_LSB = 18; localparam integer DIFFUSE_IN_NY_W = 18; localparam integer DIFFUSE_IN_NY_SIGNED = 1;
+localparam integer DIFFUSE_IN_NZ_LSB = 0; localparam integer DIFFUSE_IN_NZ_W = 18; localparam integer DIFFUSE_IN_NZ_SIGNED = 1;
+// diffuse.out
+localparam integer DIFFUSE_OUT_WIDTH = 140;
+localparam integer DIFFUSE_OUT_LANE_LSB = 136; localparam integer DIFFUSE_OUT_LANE_W = 4; localparam integer DIFFUSE_OUT_LANE_SIGNED = 0;
+localparam integer DIFFUSE_OUT_TRI_LSB = 104; localparam integer DIFFUSE_OUT_TRI_W = 32; localparam integer DIFFUSE_OUT_TRI_SIGNED = 0;
+localparam integer DIFFUSE_OUT_X_LSB = 88; localparam integer DIFFUSE_OUT_X_W = 16; localparam integer DIFFUSE_OUT_X_SIGNED = 0;
+localparam integer DIFFUSE_OUT_Y_LSB = 72; localparam integer DIFFUSE_OUT_Y_W = 16; localparam integer DIFFUSE_OUT_Y_SIGNED = 0;
+localparam integer DIFFUSE_OUT_D_LSB = 54; localparam integer DIFFUSE_OUT_D_W = 18; localparam integer DIFFUSE_OUT_D_SIGNED = 1;
+localparam integer DIFFUSE_OUT_AR_LSB = 36; localparam integer DIFFUSE_OUT_AR_W = 18; localparam integer DIFFUSE_OUT_AR_SIGNED = 0;
+localparam integer DIFFUSE_OUT_AG_LSB = 18; localparam integer DIFFUSE_OUT_AG_W = 18; localparam integer DIFFUSE_OUT_AG_SIGNED = 0;
+localparam integer DIFFUSE_OUT_AB_LSB = 0; localparam integer DIFFUSE_OUT_AB_W = 18; localparam integer DIFFUSE_OUT_AB_SIGNED = 0;
+// specular.in
+localparam integer SPECULAR_IN_WIDTH = 122;
+localparam integer SPECULAR_IN_LANE_LSB = 118; localparam integer SPECULAR_IN_LANE_W = 4; localparam integer SPECULAR_IN_LANE_SIGNED = 0;
+localparam integer SPECULAR_IN_TRI_LSB = 86; localparam integer SPECULAR_IN_TRI_W = 32; localparam integer SPECULAR_IN_TRI_SIGNED = 0;
+localparam integer SPECULAR_IN_X_LSB = 70; localparam integer SPECULAR_IN_X_W = 16; localparam integer SPECULAR_IN_X_SIGNED = 0;
+localparam integer SPECULAR_IN_Y_LSB = 54; localparam integer SPECULAR_IN_Y_W = 16; localparam integer SPECULAR_IN_Y_SIGNED = 0;
+localparam integer SPECULAR_IN_NX_LSB = 36; localparam integer SPECULAR_IN_NX_W = 18; localparam integer SPECULAR_IN_NX_SIGNED = 1;
+localparam integer SPECULAR_IN_NY_LSB = 18; localparam integer SPECULAR_IN_NY_W = 18; localparam integer SPECULAR_IN_NY_SIGNED = 1;
+localparam integer SPECULAR_IN_NZ_LSB = 0; localparam integer SPECULAR_IN_NZ_W = 18; localparam integer SPECULAR_IN_NZ_SIGNED = 1;
+// specular.out
+localparam integer SPECULAR_OUT_WIDTH = 86;
+localparam integer SPECULAR_OUT_LANE_LSB = 82; localparam integer SPECULAR_OUT_LANE_W = 4; localparam integer SPECULAR_OUT_LANE_SIGNED = 0;
+localparam integer SPECULAR_OUT_TRI_LSB = 50; localparam integer SPECULAR_OUT_TRI_W = 32; localparam integer SPECULAR_OUT_TRI_SIGNED = 0;
+localparam integer SPECULAR_OUT_X_LSB = 34; localparam integer SPECULAR_OUT_X_W = 16; localparam integer SPECULAR_OUT_X_SIGNED = 0;
+localparam integer SPECULAR_OUT_Y_LSB = 18; localparam integer SPECULAR_OUT_Y_W = 16; localparam integer SPECULAR_OUT_Y_SIGNED = 0;
+localparam integer SPECULAR_OUT_XIN_LSB = 1; localparam integer SPECULAR_OUT_XIN_W = 17; localparam integer SPECULAR_OUT_XIN_SIGNED = 0;
+localparam integer SPECULAR_OUT_SKIP_LSB = 0; localparam integer SPECULAR_OUT_SKIP_W = 1; localparam integer SPECULAR_OUT_SKIP_SIGNED = 0;
 // pow.in
 localparam integer POW_IN_WIDTH = 105;
 localparam integer POW_IN_LANE_LSB = 101; localparam integer POW_IN_LANE_W = 4; localparam integer POW_IN_LANE_SIGNED = 0;
