@@ -234,6 +234,11 @@ pub struct PointResult {
     pub bit_exact: Option<bool>,
     /// Why the point failed (an overflow under the `error` policy, a deadlock).
     pub error: Option<String>,
+    /// The device's datapath area in NAND2 equivalents from the committed synthesis table
+    /// (docs/rtl.md; absent when an entry is missing).
+    pub area_nand2: Option<f64>,
+    /// Throughput per cost: pixels per cycle per million NAND2 equivalents.
+    pub pixels_per_cycle_per_mnand2: Option<f64>,
 }
 
 type IdealCache = Mutex<HashMap<(u32, i64), Arc<(Option<Image>, Image)>>>;
@@ -294,6 +299,8 @@ fn run_point(
         nmse_vs_exact_phong: None,
         bit_exact: None,
         error: None,
+        area_nand2: crate::rtl::area::table_area(dev).map(|a| a.total_nand2),
+        pixels_per_cycle_per_mnand2: None,
     };
     let out = match device::run(
         &plan.scene,
@@ -314,6 +321,10 @@ fn run_point(
     r.pixels_per_cycle = Some(s.pixels_per_cycle);
     r.frames_per_second = Some(s.frames_per_second);
     r.mpixels_per_second = Some(s.mpixels_per_second);
+    r.pixels_per_cycle_per_mnand2 = r
+        .area_nand2
+        .filter(|a| *a > 0.0)
+        .map(|a| s.pixels_per_cycle / (a / 1e6));
     if functional {
         match raster::reference::render(&plan.scene, &screen, &dev.functional, &plan.cfg) {
             Ok(refo) => {
@@ -563,7 +574,7 @@ fn cell(v: Option<&Value>) -> String {
 
 /// The results as CSV: one column per parameter, then the measurements.
 pub fn to_csv(plan: &SweepPlan, rows: &[Value]) -> String {
-    const COLS: [&str; 9] = [
+    const COLS: [&str; 11] = [
         "cycles",
         "pixels",
         "pixels_per_cycle",
@@ -573,6 +584,8 @@ pub fn to_csv(plan: &SweepPlan, rows: &[Value]) -> String {
         "nmse_vs_exact_phong",
         "bit_exact",
         "error",
+        "area_nand2",
+        "pixels_per_cycle_per_mnand2",
     ];
     let mut s = String::new();
     let head: Vec<String> = plan
