@@ -128,6 +128,12 @@ pub struct Comparison {
     pub notes: String,
     /// Counted in the verdict (informational rows are not).
     pub counted: bool,
+    /// Datapath area of the "before" and "after" devices, NAND2 equivalents (the committed
+    /// synthesis table, docs/rtl.md; absent where an entry is missing).
+    pub area_nand2: Option<(f64, f64)>,
+    /// The cycle speed-up at equal area: speed-up × area before / area after (throughput per
+    /// NAND2 after against before).
+    pub speedup_per_area: Option<f64>,
 }
 
 /// One claim with its reading, measurements and verdict.
@@ -365,6 +371,14 @@ fn compare(
         ),
         _ => (None, None, None),
     };
+    let area = |d: &str| {
+        ctx.devices
+            .get(d)
+            .and_then(crate::rtl::area::table_area)
+            .map(|a| a.total_nand2)
+    };
+    let area_nand2 = area(d0).zip(area(d1));
+    let speedup_cycles = ratio(before.cycles, after.cycles);
     Comparison {
         scene: s.to_string(),
         triangles: shaded,
@@ -374,7 +388,7 @@ fn compare(
             pixels / shaded as f64
         },
         what,
-        speedup_cycles: ratio(before.cycles, after.cycles),
+        speedup_cycles,
         before,
         after,
         speedup_host,
@@ -382,6 +396,10 @@ fn compare(
         nmse,
         notes: String::new(),
         counted,
+        area_nand2,
+        speedup_per_area: area_nand2
+            .filter(|a| a.1 > 0.0)
+            .map(|(a, b)| speedup_cycles * a / b),
     }
 }
 
@@ -634,24 +652,28 @@ pub fn text_table(r: &Reproduction) -> String {
             c.verdict.as_str().to_uppercase()
         ));
         s.push_str(&format!(
-            "    {:<12} {:<32} {:>10} {:>10} {:>8} {:>8}  {:<24} {}\n",
+            "    {:<12} {:<32} {:>10} {:>10} {:>8} {:>9} {:>8}  {:<24} {}\n",
             "scene",
             "comparison",
             "before cyc",
             "after cyc",
             "cycles",
+            "per area",
             "host",
             "NMSE (before → after)",
             "notes"
         ));
         for x in &c.comparisons {
             s.push_str(&format!(
-                "    {:<12} {:<32} {:>10} {:>10} {:>7.2}× {:>8}  {:<24} {}{}\n",
+                "    {:<12} {:<32} {:>10} {:>10} {:>7.2}× {:>9} {:>8}  {:<24} {}{}\n",
                 x.scene,
                 x.what,
                 x.before.cycles,
                 x.after.cycles,
                 x.speedup_cycles,
+                x.speedup_per_area
+                    .map(|h| format!("{h:.2}×"))
+                    .unwrap_or_else(|| "—".into()),
                 x.speedup_host
                     .map(|h| format!("{h:.2}×"))
                     .unwrap_or_else(|| "—".into()),
@@ -661,6 +683,81 @@ pub fn text_table(r: &Reproduction) -> String {
             ));
         }
         s.push('\n');
+    }
+    s
+}
+
+/// The claims read against cost: each shipped device's datapath area (the committed synthesis
+/// table, docs/rtl.md) and what each claim's hardware costs; empty when the table lacks an
+/// entry.
+pub fn cost_section(r: &Reproduction) -> String {
+    let dev = |n: &str| crate::bench::shipped_device(n).ok();
+    let area = |n: &str| dev(n).and_then(|d| crate::rtl::area::table_area(&d));
+    let names = [
+        "baseline",
+        "parallel4",
+        "midline4",
+        "iterative",
+        "pipelined",
+    ];
+    let mut s = String::from("\n## The claims against cost (area)\n\nDatapath area from Yosys synthesis of hw/rtl/ at each device's formats and latencies (`shadesim area --hw hw/D.json`; NAND2 equivalents by the mapping of docs/rtl.md; units whose timing has no RTL variant of its own are the pipelined RTL's upper bound, marked estimated; FIFO storage in bits, not in the total).\n\n| device | datapath NAND2 | estimated units | FIFO bits |\n|---|---:|---|---:|\n");
+    for n in names {
+        let Some(a) = area(n) else {
+            return String::new();
+        };
+        let est: Vec<&str> = a
+            .units
+            .iter()
+            .filter(|u| u.estimated)
+            .map(|u| u.name.as_str())
+            .collect();
+        s.push_str(&format!(
+            "| {n} | {:.0} | {} | {} |\n",
+            a.total_nand2,
+            if est.is_empty() {
+                "none".to_string()
+            } else {
+                est.join(", ")
+            },
+            a.storage_bits
+        ));
+    }
+    let unit = |d: &str, m: &str| {
+        area(d).and_then(|a| {
+            a.units
+                .iter()
+                .find(|u| u.name.starts_with(m))
+                .map(|u| u.nand2)
+        })
+    };
+    s.push_str("\nPer claim, the cycle speed-up at equal area is speed-up × area before / area after (throughput per NAND2):\n\n");
+    for c in &r.claims {
+        let rows: Vec<String> = c
+            .comparisons
+            .iter()
+            .filter(|x| x.counted)
+            .filter_map(|x| {
+                x.speedup_per_area.map(|p| {
+                    format!(
+                        "{} {}: {:.2}× cycles, {:.2}× at equal area",
+                        x.scene, x.what, x.speedup_cycles, p
+                    )
+                })
+            })
+            .collect();
+        if !rows.is_empty() {
+            s.push_str(&format!("- **{}**: {}.\n", c.id, rows.join("; ")));
+        }
+    }
+    if let (Some(norm), Some(lvl), Some(node)) = (
+        unit("baseline", "normalizer"),
+        unit("baseline", "znorm_level"),
+        unit("baseline", "znorm_node"),
+    ) {
+        s.push_str(&format!(
+            "- **M3's hardware**: the exact normaliser (dot3, rsqrt, scale) is {norm:.0} NAND2 per lane; the z-recurrence adds a level unit (square root and reciprocal) of {lvl:.0} and a node unit of {node:.0} per lane — {:.0} % of the normaliser it is meant to relieve. The shipped devices carry both, so M3's cycle figures above are at equal area; a device built for the recurrence alone still needs the exact normaliser for span ends and fallbacks.\n",
+            100.0 * (lvl + node) / norm
+        ));
     }
     s
 }
@@ -682,10 +779,10 @@ pub fn markdown(r: &Reproduction) -> String {
     }
     for c in &r.claims {
         s.push_str(&format!("\n### {} — {}\n\n", c.id, c.claim));
-        s.push_str("| scene | comparison | before (device, method) | cycles before | cycles after | speed-up (cycles) | speed-up (host) | host before → after | NMSE before → after | notes |\n|---|---|---|---:|---:|---:|---:|---|---|---|\n");
+        s.push_str("| scene | comparison | before (device, method) | cycles before | cycles after | speed-up (cycles) | area before → after (NAND2) | speed-up at equal area | speed-up (host) | host before → after | NMSE before → after | notes |\n|---|---|---|---:|---:|---:|---|---:|---:|---|---|---|\n");
         for x in &c.comparisons {
             s.push_str(&format!(
-                "| {} | {}{} | {}, {} | {} | {} | {:.2}× | {} | {} | {} | {} |\n",
+                "| {} | {}{} | {}, {} | {} | {} | {:.2}× | {} | {} | {} | {} | {} | {} |\n",
                 x.scene,
                 x.what,
                 if x.counted { "" } else { " (informational)" },
@@ -694,6 +791,12 @@ pub fn markdown(r: &Reproduction) -> String {
                 x.before.cycles,
                 x.after.cycles,
                 x.speedup_cycles,
+                x.area_nand2
+                    .map(|(a, b)| format!("{a:.0} → {b:.0}"))
+                    .unwrap_or_else(|| "—".into()),
+                x.speedup_per_area
+                    .map(|h| format!("{h:.2}×"))
+                    .unwrap_or_else(|| "—".into()),
                 x.speedup_host
                     .map(|h| format!("{h:.2}×"))
                     .unwrap_or_else(|| "—".into()),
@@ -705,6 +808,7 @@ pub fn markdown(r: &Reproduction) -> String {
             ));
         }
     }
+    s.push_str(&cost_section(r));
     s
 }
 

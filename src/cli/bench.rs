@@ -126,6 +126,22 @@ pub fn run(a: &BenchArgs) -> Result<i32> {
     } else {
         println!("machine: {}", rep.machine.line());
         print!("{}", bench::table(&rep));
+        // Cycles beside cost: each device's datapath area (committed synthesis table).
+        for d in &p.devices {
+            match shadesim::rtl::area::table_area(d) {
+                Some(r) => println!(
+                    "area of {}: {:.0} NAND2 equivalents{} (docs/rtl.md)",
+                    d.name,
+                    r.total_nand2,
+                    if r.units.iter().any(|u| u.estimated) {
+                        ", some units estimated"
+                    } else {
+                        ""
+                    }
+                ),
+                None => println!("area of {}: not in the synthesis table", d.name),
+            }
+        }
         println!(
             "bench wall time {:.1} s; plot: {}",
             rep.wall_seconds,

@@ -149,13 +149,35 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
             .save_png(p)
             .with_context(|| format!("cannot write {}", p.display()))?;
     }
+    let area = shadesim::rtl::area::table_area(&dev);
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&out.stats.json(&scene.name))?
-        );
+        let mut v = serde_json::to_value(out.stats.json(&scene.name))?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert(
+                "area_nand2".into(),
+                area.as_ref().map(|r| r.total_nand2).into(),
+            );
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_summary(&scene.name, scene.width, scene.height, &out.stats);
+        match &area {
+            Some(r) => println!(
+                "  area {:.0} NAND2 equivalents ({} unit kinds{}; FIFOs {} bits), {:.3} pixels/cycle per M NAND2",
+                r.total_nand2,
+                r.units.len(),
+                if r.units.iter().any(|u| u.estimated) {
+                    ", some estimated"
+                } else {
+                    ""
+                },
+                r.storage_bits,
+                out.stats.pixels_per_cycle / (r.total_nand2 / 1e6)
+            ),
+            None => println!(
+                "  area: not in the synthesis table for this device (shadesim area --hw FILE --synthesize adds it)"
+            ),
+        }
         for l in trace.lines() {
             println!("  {l}");
         }
