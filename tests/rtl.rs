@@ -201,6 +201,9 @@ fn unit_files_are_plain_synthesizable_verilog_without_lint_pragmas() {
     for e in std::fs::read_dir(crate_dir().join("hw/rtl")).unwrap() {
         let p = e.unwrap().path();
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.ends_with(".v") {
+            continue;
+        }
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(!text.contains("lint_off"), "{name}: a lint_off pragma");
         if name.starts_with("tb_") {
