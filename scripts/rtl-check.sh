@@ -63,14 +63,19 @@ for set in $sets; do
   for s in $sims; do
     exe=$build/$key/tb-$s
     if [ ! -x "$exe" ]; then
+      # Built under this process's names and renamed into place: concurrent runs sharing a
+      # cache never see a half-written testbench.
       if [ "$s" = icarus ]; then
         iverilog -g2012 -DPARAMS="\"$build/$key/params.vh\"" -DFIELDS="\"$build/$key/fields.svh\"" \
-          -o "$exe.vvp" $srcs > "$build/$key/build-$s.log" 2>&1 &&
-          printf '#!/bin/sh\nexec vvp -n "%s" "$@"\n' "$exe.vvp" > "$exe" && chmod +x "$exe"
+          -o "$exe.vvp.$$" $srcs > "$build/$key/build-$s.log" 2>&1 &&
+          mv "$exe.vvp.$$" "$exe.vvp" &&
+          printf '#!/bin/sh\nexec vvp -n "%s" "$@"\n' "$exe.vvp" > "$exe.$$" && chmod +x "$exe.$$" &&
+          mv "$exe.$$" "$exe"
       else
         verilator --binary --timing -j 2 -Wno-fatal -Wno-lint -Wno-style --top-module tb_units \
           -DPARAMS="\"$build/$key/params.vh\"" -DFIELDS="\"$build/$key/fields.svh\"" \
-          --Mdir "$build/$key/obj-$s" -o "$exe" $srcs > "$build/$key/build-$s.log" 2>&1
+          --Mdir "$build/$key/obj-$s.$$" -o "$exe.$$" $srcs > "$build/$key/build-$s.log" 2>&1 &&
+          mv "$exe.$$" "$exe" && rm -rf "$build/$key/obj-$s.$$"
       fi
       if [ ! -x "$exe" ]; then echo "FAIL: $s build for $set (log $build/$key/build-$s.log):"; tail -20 "$build/$key/build-$s.log"; fail=1; continue; fi
     fi
