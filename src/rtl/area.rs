@@ -600,9 +600,17 @@ pub fn yosys_version() -> String {
         .unwrap_or_else(|_| "yosys".into())
 }
 
-/// The table-only area of `dev` (no Yosys): None when an entry is missing.
+/// The committed table as built into this binary (so a copied binary still knows the shipped
+/// devices' areas).
+const BUILT_IN: &str = include_str!("../../hw/rtl/area.json");
+
+/// The table-only area of `dev` (no Yosys): None when an entry is missing. Reads the table
+/// file when it is there (entries added since the build), else the built-in copy.
 pub fn table_area(dev: &DeviceFile) -> Option<AreaReport> {
-    let table = Table::load(&default_table()).ok()?;
+    let table = match std::fs::read_to_string(default_table()) {
+        Ok(t) => serde_json::from_str::<Table>(&t).ok()?,
+        Err(_) => serde_json::from_str::<Table>(BUILT_IN).ok()?,
+    };
     let mut out = Vec::new();
     for spec in units(dev).ok()? {
         let (cells, nand2) = lookup(&table, &spec)?;
