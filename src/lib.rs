@@ -21,6 +21,7 @@ pub mod geom;
 pub mod hw;
 pub mod metrics;
 pub mod raster;
+pub mod rtl;
 pub mod scene;
 pub mod shade;
 pub mod stress;

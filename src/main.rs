@@ -43,6 +43,10 @@ enum Cmd {
     Vectors(cli::vectors::VectorsArgs),
     /// Write a scene's mesh as .3ds, .obj (+ .mtl) or .ply, upright in that format's convention.
     Export(cli::export::ExportArgs),
+    /// RTL support: the Verilog parameter header of a device file.
+    Rtl(cli::rtl::RtlArgs),
+    /// Per-unit area of a device from Yosys synthesis (committed table; NAND2 equivalents).
+    Area(cli::area::AreaArgs),
 }
 
 fn main() {
@@ -69,6 +73,8 @@ fn main() {
         Cmd::Vectors(a) => cli::vectors::run(&a),
         Cmd::Serve(a) => cli::serve::run(&a),
         Cmd::Export(a) => cli::export::run(&a),
+        Cmd::Rtl(a) => cli::rtl::run(&a),
+        Cmd::Area(a) => cli::area::run(&a),
     };
     match result {
         Ok(code) => std::process::exit(code),
