@@ -67,11 +67,17 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 /// Resolves the scene (printing its warnings to stderr) and applies `--size`.
 pub fn load_scene(a: &SceneArgs) -> Result<Scene> {
-    let (mut scene, warnings) = shadesim::scene::file::resolve(&a.scene)?;
+    load_scene_spec(&a.scene, a.size.as_deref())
+}
+
+/// Resolves one scene spec (a built-in name, a scene file or a mesh file), printing its
+/// warnings to stderr, and applies a `--size` value if given.
+pub fn load_scene_spec(spec: &str, size: Option<&str>) -> Result<Scene> {
+    let (mut scene, warnings) = shadesim::scene::file::resolve(spec)?;
     for w in warnings {
         eprintln!("warning: {w}");
     }
-    if let Some(s) = &a.size {
+    if let Some(s) = size {
         let (w, h) = parse_size(s)?;
         scene.width = w;
         scene.height = h;

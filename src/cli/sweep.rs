@@ -10,7 +10,7 @@ use shadesim::bench::jobs::{self, hex, Input, Manifest, JOBS_SCHEMA};
 use shadesim::bench::sweep::{self, SweepPlan};
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
-use super::common::parse_size;
+use super::common::load_scene_spec;
 
 /// Arguments of `sweep`.
 #[derive(Args, Debug, Clone)]
@@ -203,15 +203,7 @@ fn build_plan(a: &SweepArgs, cwd: Option<&Path>) -> Result<(SweepPlan, Vec<Input
         } else {
             at(Path::new(name)).display().to_string()
         };
-        let (mut scene, warnings) = shadesim::scene::file::resolve(&spec)?;
-        for w in warnings {
-            eprintln!("warning: {w}");
-        }
-        if let Some(s) = &a.size {
-            let (w, h) = parse_size(s)?;
-            scene.width = w;
-            scene.height = h;
-        }
+        let scene = load_scene_spec(&spec, a.size.as_deref())?;
         inputs.push(Input {
             what: "scene".into(),
             name: name.to_string(),
