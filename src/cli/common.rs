@@ -1,6 +1,6 @@
 //! Options shared by the subcommands (SPEC §8), and their validation into library configs.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -96,4 +96,118 @@ pub fn screen_of(scene: &Scene, dev: &DeviceFile) -> ScreenMesh {
             guard_band_px: dev.functional.guard_band_px,
         },
     )
+}
+
+/// The folder a file path is written into ("." for a bare file name).
+fn parent_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Refuses, before any work, an output file that could not be written at the end: a directory, a
+/// missing folder, a folder without write permission or a read-only file. `what` names the
+/// option (e.g. "--out"), so the sentence says which output is wrong.
+pub fn check_output_path(path: &Path, what: &str) -> Result<()> {
+    let shown = path.display();
+    if path.as_os_str().is_empty() {
+        bail!("{what}: the path is empty; give the name of a file to write");
+    }
+    if path.is_dir() {
+        bail!("{what} {shown} is a directory; give the name of a file to write inside it");
+    }
+    let dir = parent_of(path);
+    if !dir.is_dir() {
+        bail!(
+            "{what} {shown}: the folder {} does not exist; create it first",
+            dir.display()
+        );
+    }
+    // Permission bits do not tell the whole story (root, read-only mounts, ACLs): try it. The
+    // outputs are written next to themselves and renamed (util::write_atomic), so the folder
+    // must take a new file.
+    let probe = dir.join(format!(".shadesim-check{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+        }
+        Err(e) => bail!(
+            "{what} {shown}: cannot write in the folder {}: {e}",
+            dir.display()
+        ),
+    }
+    if let Ok(m) = std::fs::metadata(path) {
+        if m.permissions().readonly() {
+            bail!("{what} {shown} exists and is read-only");
+        }
+    }
+    Ok(())
+}
+
+/// Refuses an image path whose extension names a format other than PNG, the one the `image`
+/// dependency is built to write (its `png` feature only).
+pub fn check_png_path(path: &Path, what: &str) -> Result<()> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("png") => Ok(()),
+        Some(e) => bail!(
+            "{what} {}: cannot write .{e} images; the supported format is PNG (.png)",
+            path.display()
+        ),
+        None => bail!(
+            "{what} {}: the file name has no extension; the supported format is PNG (.png)",
+            path.display()
+        ),
+    }
+}
+
+/// Refuses, before any work, an output directory that could not be created or written: an
+/// existing file in its place, or no writable folder to create it in. `replace` says how an
+/// existing set is replaced, for the sentence about a file in the way.
+pub fn check_output_dir(path: &Path, what: &str, replace: &str) -> Result<()> {
+    let shown = path.display();
+    if path.as_os_str().is_empty() {
+        bail!("{what}: the path is empty; give the name of a directory to write");
+    }
+    if path.exists() && !path.is_dir() {
+        bail!("{what} {shown} already exists and is a file, not a directory; remove it or choose another path ({replace})");
+    }
+    // The nearest existing ancestor must take new entries (create_dir_all makes the rest).
+    let mut dir = path;
+    while !dir.is_dir() {
+        let up = parent_of(dir);
+        if up == dir {
+            bail!("{what} {shown}: no existing folder to create it in");
+        }
+        dir = up;
+        if dir.exists() && !dir.is_dir() {
+            bail!(
+                "{what} {shown}: {} is a file, not a directory",
+                dir.display()
+            );
+        }
+    }
+    let probe = dir.join(format!(".shadesim-check{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+        }
+        Err(e) => bail!(
+            "{what} {shown}: cannot write in the folder {}: {e}",
+            dir.display()
+        ),
+    }
+    Ok(())
+}
+
+/// Refuses `--normalize slerp` on a fixed-point model (`model`: "the reference", "the device"),
+/// which has no slerp unit and would silently give the exact-normalisation image.
+pub fn refuse_slerp(normalize: Normalize, model: &str) -> Result<()> {
+    if normalize == Normalize::Slerp {
+        bail!("--normalize slerp is the ideal renderer's counterpart of znorm and is not modelled by {model}; use --model ideal for it, or --normalize znorm or exact here");
+    }
+    Ok(())
 }

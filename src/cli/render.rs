@@ -3,13 +3,16 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use shadesim::raster::RenderStats;
 
-use super::common::{load_device, load_scene, screen_of, SceneArgs, ShadeArgs};
+use super::common::{
+    check_output_path, check_png_path, load_device, load_scene, refuse_slerp, screen_of, SceneArgs,
+    ShadeArgs,
+};
 
 /// Which renderer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
@@ -60,6 +63,14 @@ struct RenderJson<'a> {
 
 /// Runs `render`.
 pub fn run(a: &RenderArgs) -> Result<i32> {
+    // Before the work, so a bad path does not cost a whole render.
+    check_output_path(&a.out, "--out")?;
+    check_png_path(&a.out, "--out")?;
+    match a.model {
+        Model::Ideal => {}
+        Model::Reference => refuse_slerp(a.shade.normalize, "the reference")?,
+        Model::Device => refuse_slerp(a.shade.normalize, "the device")?,
+    }
     let scene = load_scene(&a.scene)?;
     let dev = load_device(a.hw.as_ref())?;
     let cfg = a.shade.config();
@@ -74,9 +85,9 @@ pub fn run(a: &RenderArgs) -> Result<i32> {
         Model::Device => render_device(&scene, &screen, &dev, &cfg)?,
     };
     let secs = t0.elapsed().as_secs_f64();
-    image
-        .save_png(&a.out)
-        .with_context(|| format!("cannot write {}", a.out.display()))?;
+    // A write that fails despite the check above (disk full, a race) is reported after the
+    // summary, so the render is not lost; the image error names the file itself.
+    let written = image.save_png(&a.out);
     if a.json {
         let j = RenderJson {
             scene: &scene.name,
@@ -100,6 +111,9 @@ pub fn run(a: &RenderArgs) -> Result<i32> {
             &stats,
             secs,
         );
+    }
+    written?;
+    if !a.json {
         println!("wrote {}", a.out.display());
     }
     Ok(0)

@@ -10,7 +10,9 @@ use shadesim::device::vcd::VcdProbe;
 use shadesim::device::{self, DeviceStats, Probe, RunOptions};
 use shadesim::shade::{ClassifierKind, Method, Normalize, ShadeConfig};
 
-use super::common::{load_device, load_scene, screen_of, SceneArgs};
+use super::common::{
+    check_output_path, check_png_path, load_device, load_scene, refuse_slerp, screen_of, SceneArgs,
+};
 
 /// Arguments of `simulate`.
 #[derive(Args, Debug)]
@@ -92,6 +94,15 @@ fn parse_window(s: &str) -> Result<(u64, u64)> {
 
 /// Runs `simulate`.
 pub fn run(a: &SimulateArgs) -> Result<i32> {
+    // Before the work, so a bad path does not cost a whole simulation.
+    if let Some(p) = &a.out {
+        check_output_path(p, "--out")?;
+        check_png_path(p, "--out")?;
+    }
+    if let Some(p) = &a.vcd {
+        check_output_path(p, "--vcd")?;
+    }
+    refuse_slerp(a.normalize, "the device")?;
     let scene = load_scene(&a.scene)?;
     let dev = load_device(a.hw.as_ref())?;
     let screen = screen_of(&scene, &dev);
@@ -139,15 +150,23 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
     };
     let out = device::run(&scene, &screen, &dev, &cfg, &mut opts)?;
     drop(opts);
+    // A write that fails despite the checks above (disk full, a race) is reported after the
+    // statistics, so the run is not lost.
+    let mut write_error: Option<anyhow::Error> = None;
     if let Some(v) = vcd {
         if let Some(e) = v.error {
-            bail!("cannot write the VCD: {e}");
+            let p = a.vcd.as_ref().map(|p| p.display().to_string());
+            write_error = Some(anyhow::anyhow!(
+                "cannot write the VCD {}: {e}",
+                p.unwrap_or_default()
+            ));
         }
     }
-    if let Some(p) = &a.out {
-        out.image
-            .save_png(p)
-            .with_context(|| format!("cannot write {}", p.display()))?;
+    if let (None, Some(p)) = (&write_error, &a.out) {
+        // The image error names the file itself; no context, so it is said once.
+        if let Err(e) = out.image.save_png(p) {
+            write_error = Some(e.into());
+        }
     }
     let area = shadesim::rtl::area::table_area(&dev);
     if a.json {
@@ -184,6 +203,9 @@ pub fn run(a: &SimulateArgs) -> Result<i32> {
         if debug.is_some() && trace.events.is_empty() {
             println!("  the followed pixel was not covered by any triangle");
         }
+    }
+    if let Some(e) = write_error {
+        return Err(e);
     }
     Ok(0)
 }

@@ -7,7 +7,7 @@ use clap::{Args, Subcommand};
 
 use shadesim::vectors::{self, SceneSpec};
 
-use super::common::{parse_size, ShadeArgs};
+use super::common::{check_output_dir, parse_size, ShadeArgs};
 
 /// Arguments of `vectors`.
 #[derive(Args, Debug)]
@@ -63,6 +63,10 @@ enum VCmd {
     },
 }
 
+/// How an existing set is replaced, for the sentence about a file in the way of `--out`.
+const REPLACE: &str =
+    "`shadesim vectors regenerate DIR` rewrites an existing set in place from its manifest";
+
 /// Runs `vectors`.
 pub fn run(a: &VectorsArgs) -> Result<i32> {
     match &a.cmd {
@@ -73,6 +77,7 @@ pub fn run(a: &VectorsArgs) -> Result<i32> {
             shade,
             out,
         } => {
+            check_output_dir(out, "--out", REPLACE)?;
             let text = std::fs::read_to_string(hw)
                 .with_context(|| format!("cannot read {}", hw.display()))?;
             let spec = SceneSpec {
@@ -96,6 +101,7 @@ pub fn run(a: &VectorsArgs) -> Result<i32> {
             seed,
             out,
         } => {
+            check_output_dir(out, "--out", REPLACE)?;
             let text = std::fs::read_to_string(hw)
                 .with_context(|| format!("cannot read {}", hw.display()))?;
             let m = vectors::generate_units(&text, &hw.display().to_string(), scene, *seed, out)?;
