@@ -13,15 +13,33 @@ struct Cli {
     cmd: Cmd,
 }
 
+/// Why `render`'s defaults are not `simulate`'s (issue 26: users expected the same image).
+const RENDER_DEFAULTS: &str =
+    "Defaults: --model reference --method phong --normalize exact --classifier thesis. \
+`render` makes the quality baseline: plain Phong with an exact square root per pixel, the image \
+the other methods are measured against. `simulate` defaults instead to the device's own mode \
+(adaptive + znorm); pass --method adaptive --normalize znorm here for the same image. \
+--normalize slerp exists only for --model ideal (the ideal renderer's counterpart of znorm).";
+
+/// Why `simulate`'s defaults are not `render`'s.
+const SIMULATE_DEFAULTS: &str =
+    "Defaults: --method adaptive --normalize znorm --classifier thesis, on the built-in \
+hw/midline4.json. `simulate` models the thesis's device, which runs all three methods at once \
+(flat, Gouraud or Phong chosen per triangle) and normalises Phong pixels by the z-recurrence; \
+`render` defaults instead to the quality baseline (phong + exact). --normalize slerp is refused: \
+it is the ideal renderer's counterpart of znorm, with no unit in the device.";
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Render one image with the ideal, reference or device model.
+    #[command(after_help = RENDER_DEFAULTS)]
     Render(cli::render::RenderArgs),
     /// Compare two images (NMSE, PSNR, max error, differing pixels; optional heat-map).
     Compare(cli::compare::CompareArgs),
     /// Self-test every arithmetic unit: error in output LSBs against exact oracles.
     Units(cli::units::UnitsArgs),
     /// Run a scene through the cycle-level device and report its statistics.
+    #[command(after_help = SIMULATE_DEFAULTS)]
     Simulate(Box<cli::simulate::SimulateArgs>),
     /// Check the device against the reference, bit for bit, for every method.
     Verify(cli::verify::VerifyArgs),

@@ -221,3 +221,40 @@ fn a_late_write_failure_keeps_the_statistics() {
         "{out}"
     );
 }
+
+/// `--help` states the defaults, says why `simulate`'s and `render`'s differ, and the stated
+/// defaults are the ones clap applies (its "[default: …]" marks).
+#[test]
+fn help_states_the_defaults_and_why_they_differ() {
+    for (cmd, stated, marks, why) in [
+        (
+            "simulate",
+            "Defaults: --method adaptive --normalize znorm --classifier thesis",
+            [
+                "[default: adaptive]",
+                "[default: znorm]",
+                "[default: thesis]",
+            ],
+            "all three methods at once",
+        ),
+        (
+            "render",
+            "Defaults: --model reference --method phong --normalize exact --classifier thesis",
+            [
+                "[default: phong]",
+                "[default: exact]",
+                "[default: reference]",
+            ],
+            "quality baseline",
+        ),
+    ] {
+        let (o, _) = run(&[cmd, "--help"]);
+        assert_eq!(o.status.code(), Some(0));
+        let h = String::from_utf8_lossy(&o.stdout);
+        assert!(h.contains(stated), "{cmd} --help: {h}");
+        assert!(h.contains(why), "{cmd} --help: {h}");
+        for m in marks {
+            assert!(h.contains(m), "{cmd} --help lacks {m}: {h}");
+        }
+    }
+}
