@@ -174,6 +174,23 @@ fn slerp_is_refused_where_it_is_not_modelled() {
         &["simulate", "--size", "16x16", "--normalize", "slerp"],
         &["--normalize slerp", "counterpart of znorm", "device"],
     );
+    let vdir = dir.join("vec");
+    refused(
+        &[
+            "vectors",
+            "generate",
+            "--hw",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/hw/midline4.json"),
+            "--size",
+            "16x16",
+            "--normalize",
+            "slerp",
+            "--out",
+            vdir.to_str().unwrap(),
+        ],
+        &["--normalize slerp", "counterpart of znorm", "device"],
+    );
+    assert!(!vdir.exists());
     assert!(!Path::new(p).exists());
     let (o, _) = run(&[
         "render",

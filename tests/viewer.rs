@@ -187,7 +187,11 @@ fn random_query(r: &mut Rng) -> String {
     format!(
         "scene={}&model={model}&method={method}&normalize={}&classifier={}&hw={}&pow={}&size={side}x{}&n={}&ka={:.2}&kd={:.2}&ks={:.2}&ia={},{},{}&ii={},{},{}&light={:.3},{:.3},{:.3}&rotate={},{}",
         r.pick(&["teapot", "sphere", "icosphere", "cube", "torus", "highlight"]),
-        r.pick(&["exact", "znorm", "slerp"]),
+        if model == "ideal" {
+            r.pick(&["exact", "znorm", "slerp"])
+        } else {
+            r.pick(&["exact", "znorm"])
+        },
         r.pick(&["thesis", "cone"]),
         r.pick(&["midline4", "parallel4", "pipelined", "iterative", "baseline"]),
         r.pick(&["exact", "square_multiply", "table", "table:8"]),
@@ -336,6 +340,8 @@ fn load_hostile_uploads_and_foreign_origins() {
         ("scene=%2Fetc%2Fpasswd", "scene"),
         ("scene=tests/data/models/box.obj", "scene"),
         ("model=ideal&method=adaptive", "adaptive"),
+        ("model=reference&normalize=slerp", "slerp"),
+        ("model=device&normalize=slerp", "slerp"),
         ("vcd_window=9..3", "vcd_window"),
         ("file=x", "unknown"),
         ("rotate=1e9,0", "rotate"),

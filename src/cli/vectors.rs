@@ -7,7 +7,7 @@ use clap::{Args, Subcommand};
 
 use shadesim::vectors::{self, SceneSpec};
 
-use super::common::{check_output_dir, parse_size, ShadeArgs};
+use super::common::{check_output_dir, parse_size, refuse_slerp, ShadeArgs};
 
 /// Arguments of `vectors`.
 #[derive(Args, Debug)]
@@ -78,6 +78,7 @@ pub fn run(a: &VectorsArgs) -> Result<i32> {
             out,
         } => {
             check_output_dir(out, "--out", REPLACE)?;
+            refuse_slerp(shade.normalize, "the device")?;
             let text = std::fs::read_to_string(hw)
                 .with_context(|| format!("cannot read {}", hw.display()))?;
             let spec = SceneSpec {

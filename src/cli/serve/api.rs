@@ -407,6 +407,11 @@ impl State {
                 .transpose()?
                 .unwrap_or(ClassifierKind::Thesis),
         };
+        if model != Model::Ideal && cfg.normalize == Normalize::Slerp {
+            return Err(bad(
+                "normalize=slerp is the ideal renderer's counterpart of znorm and is not modelled by the reference or the device; use model=ideal for it, or normalize=znorm or exact",
+            ));
+        }
         if model == Model::Ideal && cfg.method == Method::Adaptive {
             return Err(bad(
                 "the ideal model has no adaptive method (its classifier is a device decision); choose flat, gouraud or phong",

@@ -115,12 +115,16 @@ function choice(p, k) {
   return $(`select[data-k="${k}"]`, p.root).value;
 }
 
-// The ideal model has no adaptive method; pow and hw do not change it.
+// The ideal model has no adaptive method; pow and hw do not change it. Slerp is the ideal
+// renderer's counterpart of znorm: the fixed-point models have no slerp unit.
 function fixChoices(p) {
   const ideal = choice(p, 'model') === 'ideal';
   const m = $('select[data-k="method"]', p.root);
   m.querySelector('option[value="adaptive"]').disabled = ideal;
   if (ideal && m.value === 'adaptive') m.value = 'phong';
+  const nz = $('select[data-k="normalize"]', p.root);
+  nz.querySelector('option[value="slerp"]').disabled = !ideal;
+  if (!ideal && nz.value === 'slerp') nz.value = 'znorm';
   $('select[data-k="pow"]', p.root).disabled = ideal;
   $('select[data-k="hw"]', p.root).disabled = ideal;
 }
