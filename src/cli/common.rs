@@ -130,9 +130,19 @@ pub fn check_output_path(path: &Path, what: &str) -> Result<()> {
             dir.display()
         );
     }
-    // Permission bits do not tell the whole story (root, read-only mounts, ACLs): try it. The
-    // outputs are written next to themselves and renamed (util::write_atomic), so the folder
-    // must take a new file.
+    // The outputs are written next to themselves and renamed, so the folder must take a new file.
+    check_folder_takes_files(dir, what, &shown)?;
+    if let Ok(m) = std::fs::metadata(path) {
+        if m.permissions().readonly() {
+            bail!("{what} {shown} exists and is read-only");
+        }
+    }
+    Ok(())
+}
+
+/// Permission bits do not tell the whole story (root, read-only mounts, ACLs): try to create a
+/// file in `dir`, as `util::write_atomic` will.
+fn check_folder_takes_files(dir: &Path, what: &str, shown: &std::path::Display) -> Result<()> {
     let probe = dir.join(format!(".shadesim-check{}", std::process::id()));
     match std::fs::File::create(&probe) {
         Ok(_) => {
@@ -142,11 +152,6 @@ pub fn check_output_path(path: &Path, what: &str) -> Result<()> {
             "{what} {shown}: cannot write in the folder {}: {e}",
             dir.display()
         ),
-    }
-    if let Ok(m) = std::fs::metadata(path) {
-        if m.permissions().readonly() {
-            bail!("{what} {shown} exists and is read-only");
-        }
     }
     Ok(())
 }
@@ -196,16 +201,7 @@ pub fn check_output_dir(path: &Path, what: &str, replace: &str) -> Result<()> {
             );
         }
     }
-    let probe = dir.join(format!(".shadesim-check{}", std::process::id()));
-    match std::fs::File::create(&probe) {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-        }
-        Err(e) => bail!(
-            "{what} {shown}: cannot write in the folder {}: {e}",
-            dir.display()
-        ),
-    }
+    check_folder_takes_files(dir, what, &shown)?;
     Ok(())
 }
 
